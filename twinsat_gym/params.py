@@ -1,0 +1,292 @@
+"""System parameters of the tethered twin-satellite model, named after the paper's symbols.
+
+Everything here is dimensionless, as in Kumar & Kumar (EQUATIONS.md):
+
+=========  ======================================================================
+symbol     meaning (unit)
+=========  ======================================================================
+``C``      rigidity parameter EA / (m2 L_ref Omega^2)                       (-)
+``f``      mass ratio m1 / m2                                               (-)
+``g``      pitch-inertia ratio Ix1 / Ix2                                    (-)
+``Ir1``    mass-distribution parameter (Iy1 - Iz1) / Ix1, in [-1, 1]        (-)
+``Ir2``    mass-distribution parameter (Iy2 - Iz2) / Ix2, in [-1, 1]        (-)
+``a_hat``  common tether offset a / L_ref                                   (-)
+``lt0``    common unstretched tether length L_t0 / L_ref                    (-)
+``offsets``  optional per-tether offsets ((a11, a12), (a21, a22)) / L_ref   (-)
+``lengths``  optional per-tether unstretched lengths ((l110, l120), (l210, l220)) (-)
+=========  ======================================================================
+
+with L_ref = sqrt(Ix1 / m2) the reference length. Tether ``ij`` is the j-th tether attached to
+satellite ``i`` at its offset point A_ij (j = 1 at -a_i, j = 2 at +a_i on its roll axis).
+
+This module imports only numpy.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+
+import numpy as np
+
+#: Earth's gravitational parameter, m^3/s^2.
+MU_EARTH = 3.986004418e14
+
+#: Layout of the flat parameter vector the compiled kernel reads (see :meth:`SystemParams.as_array`).
+P_C, P_K, P_G, P_IR1, P_IR2 = 0, 1, 2, 3, 4
+P_A = 5  # a11, a12, a21, a22
+P_L0 = 9  # l110, l120, l210, l220
+N_PARAMS = 13
+
+
+def _check_finite(name: str, value, lo=None, hi=None, lo_open=True, hi_open=True) -> float:
+    """Return ``value`` as float or raise a ValueError naming it, its value and the allowed range."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number, got {value!r}") from None
+    lo_s = "-inf" if lo is None else f"{lo:g}"
+    hi_s = "inf" if hi is None else f"{hi:g}"
+    rng = f"{'(' if lo_open else '['}{lo_s}, {hi_s}{')' if hi_open else ']'}"
+    bad = not math.isfinite(x)
+    if lo is not None and (x <= lo if lo_open else x < lo):
+        bad = True
+    if hi is not None and (x >= hi if hi_open else x > hi):
+        bad = True
+    if bad:
+        raise ValueError(f"{name}={value!r} is outside the allowed range {rng}")
+    return x
+
+
+def _check_pairs(name: str, value) -> tuple[tuple[float, float], tuple[float, float]]:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a 2x2 array of positive numbers, got {value!r}") from None
+    if arr.shape != (2, 2):
+        raise ValueError(f"{name} must have shape (2, 2) (satellite i, tether j), got shape {arr.shape}")
+    for i in range(2):
+        for j in range(2):
+            _check_finite(f"{name}[{i}][{j}]", arr[i, j], lo=0.0)
+    return ((float(arr[0, 0]), float(arr[0, 1])), (float(arr[1, 0]), float(arr[1, 1])))
+
+
+def equilibrium_length_symmetric(C: float, k: float, a: np.ndarray, l0: np.ndarray) -> float:
+    """Length l_e solving 3 = k * sum_ij lambda_ij / l_ij at alpha = beta = 0 (pure numpy).
+
+    ``a`` and ``l0`` are flat arrays of the four offsets and unstretched lengths. The function
+    3 l - k N(l) is monotone in l once a tether is taut, so bisection is safe. Returns the root.
+    The full (possibly tilted) equilibrium for asymmetric geometry is solved by the compiled
+    kernel; this is its starting point and the validation check.
+    """
+    a = np.asarray(a, dtype=float).ravel()
+    l0 = np.asarray(l0, dtype=float).ravel()
+
+    def resid(length):
+        lij = np.sqrt(a * a + length * length)
+        eps = lij / l0 - 1.0
+        lam = np.where(eps > 0.0, C * eps, 0.0)
+        return 3.0 * length - k * np.sum(lam * length / lij)
+
+    lo = 0.0
+    hi = float(np.max(l0)) * 1.5 + 1.0
+    while resid(hi) > 0.0:  # stretched far enough, tension beats the tidal force
+        hi *= 2.0
+        if hi > 1e12:
+            raise ValueError("no equilibrium: tether tension can never balance the tidal force (C too small)")
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if resid(mid) > 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+@dataclass(frozen=True)
+class SystemParams:
+    """Dimensionless parameters of the twin-satellite system (paper symbols, all unitless).
+
+    Parameters
+    ----------
+    C : float
+        Tether rigidity parameter EA / (m2 L_ref Omega^2), > 0. Default 1e4.
+    f : float
+        Mass ratio m1/m2, > 0. Default 1.
+    g : float
+        Pitch-inertia ratio Ix1/Ix2, > 0. Default 1.
+    Ir1, Ir2 : float
+        Mass-distribution parameters (Iy_i - Iz_i)/Ix_i in [-1, 1]; +1 is the most unstable
+        gravity-gradient case. Default 1.
+    a_hat : float
+        Common tether offset a/L_ref, > 0. Default 0.1. Used for every tether unless ``offsets``
+        is given.
+    lt0 : float
+        Common unstretched tether length L_t0/L_ref, > 0. Default 5. Used for every tether
+        unless ``lengths`` is given.
+    offsets : ((a11, a12), (a21, a22)) or None
+        Per-tether offsets (dimensionless), each > 0. Overrides ``a_hat``.
+    lengths : ((l110, l120), (l210, l220)) or None
+        Per-tether unstretched lengths (dimensionless), each > its offset. Overrides ``lt0``.
+
+    The tethers must all be taut at the equilibrium (checked; otherwise ``ValueError``).
+    Instances are immutable; use :func:`dataclasses.replace` or :meth:`replace` for variants.
+    """
+
+    C: float = 1e4
+    f: float = 1.0
+    g: float = 1.0
+    Ir1: float = 1.0
+    Ir2: float = 1.0
+    a_hat: float = 0.1
+    lt0: float = 5.0
+    offsets: tuple | None = field(default=None)
+    lengths: tuple | None = field(default=None)
+
+    def __post_init__(self):
+        set_ = object.__setattr__
+        set_(self, "C", _check_finite("C", self.C, lo=0.0))
+        set_(self, "f", _check_finite("f", self.f, lo=0.0))
+        set_(self, "g", _check_finite("g", self.g, lo=0.0))
+        set_(self, "Ir1", _check_finite("Ir1", self.Ir1, lo=-1.0, hi=1.0, lo_open=False, hi_open=False))
+        set_(self, "Ir2", _check_finite("Ir2", self.Ir2, lo=-1.0, hi=1.0, lo_open=False, hi_open=False))
+        set_(self, "a_hat", _check_finite("a_hat", self.a_hat, lo=0.0))
+        set_(self, "lt0", _check_finite("lt0", self.lt0, lo=0.0))
+        if self.offsets is not None:
+            set_(self, "offsets", _check_pairs("offsets", self.offsets))
+        if self.lengths is not None:
+            set_(self, "lengths", _check_pairs("lengths", self.lengths))
+        a = self.a
+        l0 = self.l0
+        for i in range(2):
+            for j in range(2):
+                if l0[i, j] <= a[i, j]:
+                    nm = "lengths" if self.lengths is not None else "lt0"
+                    raise ValueError(
+                        f"{nm}: unstretched length l{i + 1}{j + 1}0={l0[i, j]:g} must exceed its offset "
+                        f"a{i + 1}{j + 1}={a[i, j]:g} (allowed range ({a[i, j]:g}, inf))"
+                    )
+        le = equilibrium_length_symmetric(self.C, self.k, a, l0)
+        lij = np.sqrt(a * a + le * le)
+        eps = lij / l0 - 1.0
+        if np.any(eps <= 0.0):
+            i, j = np.argwhere(eps <= 0.0)[0]
+            raise ValueError(
+                f"lengths: tether {i + 1}{j + 1} (l{i + 1}{j + 1}0={l0[i, j]:g}) is slack at the equilibrium "
+                f"l_e={le:.6g}; unstretched lengths must all be below the stretched length "
+                f"sqrt(a^2 + l_e^2) there (allowed range ({a[i, j]:g}, {lij[i, j]:.6g}))"
+            )
+
+    # ------------------------------------------------------------------ derived quantities
+    @property
+    def k(self) -> float:
+        """k = 1 + 1/f, the inverse of the reduced mass in units of m2."""
+        return 1.0 + 1.0 / self.f
+
+    @property
+    def a(self) -> np.ndarray:
+        """Per-tether offsets a_ij as a (2, 2) array (dimensionless)."""
+        if self.offsets is not None:
+            return np.array(self.offsets, dtype=float)
+        return np.full((2, 2), self.a_hat)
+
+    @property
+    def l0(self) -> np.ndarray:
+        """Per-tether unstretched lengths l_ij0 as a (2, 2) array (dimensionless)."""
+        if self.lengths is not None:
+            return np.array(self.lengths, dtype=float)
+        return np.full((2, 2), self.lt0)
+
+    @property
+    def symmetric(self) -> bool:
+        """True when all offsets and all lengths are equal (the paper's configuration)."""
+        a, l0 = self.a, self.l0
+        return bool(np.all(a == a[0, 0]) and np.all(l0 == l0[0, 0]))
+
+    @property
+    def l0_zero_strain(self) -> float:
+        """l_0 = sqrt(l_t0^2 - a_hat^2): the distance at zero strain (common geometry)."""
+        return math.sqrt(self.lt0**2 - self.a_hat**2)
+
+    def as_array(self) -> np.ndarray:
+        """Flat float64 vector read by the compiled kernel.
+
+        Layout: ``[C, k, g, Ir1, Ir2, a11, a12, a21, a22, l110, l120, l210, l220]``.
+        """
+        p = np.empty(N_PARAMS)
+        p[P_C] = self.C
+        p[P_K] = self.k
+        p[P_G] = self.g
+        p[P_IR1] = self.Ir1
+        p[P_IR2] = self.Ir2
+        p[P_A : P_A + 4] = self.a.ravel()
+        p[P_L0 : P_L0 + 4] = self.l0.ravel()
+        return p
+
+    def replace(self, **changes) -> SystemParams:
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        """Plain-Python dict of the fields (round-trips through :meth:`from_dict` and YAML)."""
+        out = {}
+        for fl in fields(self):
+            v = getattr(self, fl.name)
+            if isinstance(v, tuple):
+                v = [list(row) for row in v]
+            out[fl.name] = v
+        return out
+
+    @classmethod
+    def from_dict(cls, d: dict) -> SystemParams:
+        """Build from a dict of field names (unknown keys raise ``ValueError``)."""
+        if isinstance(d, SystemParams):
+            return d
+        if not isinstance(d, dict):
+            raise ValueError(f"params must be a SystemParams or a dict of its fields, got {type(d).__name__}")
+        names = {fl.name for fl in fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f"params: unknown field(s) {unknown}; allowed fields are {sorted(names)}")
+        return cls(**d)
+
+    @classmethod
+    def from_physical(
+        cls,
+        m1: float,
+        m2: float,
+        Ix1: float,
+        Iy1: float,
+        Iz1: float,
+        Ix2: float,
+        Iy2: float,
+        Iz2: float,
+        EA: float,
+        a1: float,
+        a2: float,
+        Lt0: float,
+        orbit_radius: float = 6.778e6,
+        mu: float = MU_EARTH,
+    ) -> SystemParams:
+        """Dimensionless parameters from SI data.
+
+        Parameters
+        ----------
+        m1, m2 : kg.  Ix*, Iy*, Iz* : principal inertias, kg m^2 (x is the pitch axis).
+        EA : tether modulus of rigidity, N.  a1, a2 : tether offsets, m.  Lt0 : unstretched
+        tether length, m.  orbit_radius : circular-orbit radius R, m.  mu : gravitational
+        parameter, m^3/s^2 (Earth's by default).
+        """
+        vals = {}
+        for name, v in dict(m1=m1, m2=m2, Ix1=Ix1, Ix2=Ix2, Iy1=Iy1, Iy2=Iy2, Iz1=Iz1, Iz2=Iz2, EA=EA,
+                            a1=a1, a2=a2, Lt0=Lt0, orbit_radius=orbit_radius, mu=mu).items():
+            vals[name] = _check_finite(name, v, lo=0.0)
+        omega2 = vals["mu"] / vals["orbit_radius"] ** 3
+        L_ref = math.sqrt(vals["Ix1"] / vals["m2"])
+        Ir1 = (vals["Iy1"] - vals["Iz1"]) / vals["Ix1"]
+        Ir2 = (vals["Iy2"] - vals["Iz2"]) / vals["Ix2"]
+        C = vals["EA"] / (vals["m2"] * L_ref * omega2)
+        a1h, a2h = vals["a1"] / L_ref, vals["a2"] / L_ref
+        offsets = None if a1h == a2h else ((a1h, a1h), (a2h, a2h))
+        return cls(C=C, f=vals["m1"] / vals["m2"], g=vals["Ix1"] / vals["Ix2"], Ir1=Ir1, Ir2=Ir2,
+                   a_hat=a1h, lt0=vals["Lt0"] / L_ref, offsets=offsets)

@@ -1,0 +1,258 @@
+"""``simulate``: integrate the full nonlinear model from given initial pitch rates and angles,
+returning a :class:`Trajectory` that can tabulate and plot itself.
+
+Time is the orbit angle theta = Omega t (rad); one orbit is 2 pi. Angles are in rad, lengths in
+units of L_ref, rates are d/dtheta.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .dynamics import equilibrium, integrators, kernel
+from .dynamics.integrators import STATUS_MESSAGES
+from .params import SystemParams, _check_finite
+
+METHODS = ("auto", "dop853", "rk4")
+STATE_NAMES = ("alpha1", "alpha2", "beta", "l", "dalpha1", "dalpha2", "dbeta", "dl")
+
+
+@dataclass
+class Trajectory:
+    """Result of :func:`simulate`.
+
+    Attributes
+    ----------
+    theta : (n,) orbit angle, rad (0 .. 2 pi orbits).
+    state : (n, 8) ``alpha1, alpha2, beta, l, alpha1', alpha2', beta', l'`` (rad, -, per rad).
+    strain, tension : (n, 2, 2) tether strains eps_ij and tensions lambda_ij (0 when slack;
+        tension in units of m2 L_ref Omega^2).
+    jacobi : (n,) Jacobi integral, units of Ix1 Omega^2 (constant for the passive system).
+    status, message : 0 and ``"completed"`` when the whole span was integrated; otherwise the
+        stop reason (tumbling, tether break, collision, ...), and the arrays end at the stop.
+    method : integrator used (``"dop853"`` or ``"rk4"``); nfev, n_steps, n_rejected: its work.
+    """
+
+    theta: np.ndarray
+    state: np.ndarray
+    strain: np.ndarray
+    tension: np.ndarray
+    jacobi: np.ndarray
+    params: SystemParams
+    l_e: float
+    status: int
+    message: str
+    method: str
+    nfev: int
+    n_steps: int
+    n_rejected: int
+    wall_time: float
+    settings: dict = field(default_factory=dict)
+
+    # convenient views -------------------------------------------------------------------
+    @property
+    def alpha1(self) -> np.ndarray:
+        return self.state[:, 0]
+
+    @property
+    def alpha2(self) -> np.ndarray:
+        return self.state[:, 1]
+
+    @property
+    def beta(self) -> np.ndarray:
+        return self.state[:, 2]
+
+    @property
+    def l(self) -> np.ndarray:  # noqa: E743 -- the paper's symbol
+        return self.state[:, 3]
+
+    @property
+    def orbits(self) -> np.ndarray:
+        """theta / (2 pi): time in orbits."""
+        return self.theta / (2.0 * math.pi)
+
+    @property
+    def completed(self) -> bool:
+        return self.status == 0
+
+    @property
+    def slack(self) -> np.ndarray:
+        """(n, 2, 2) bool: tether slack (strain <= 0)."""
+        return self.strain <= 0.0
+
+    def max_amplitudes_deg(self) -> dict:
+        """max |alpha1|, |alpha2|, |beta| over the run, degrees."""
+        return {n: float(np.degrees(np.max(np.abs(self.state[:, i])))) for i, n in enumerate(STATE_NAMES[:3])}
+
+    def table(self) -> dict:
+        """Pandas-free table: a dict of equal-length 1-D arrays (theta, orbits, the 8 states,
+        the four strains and tensions, jacobi)."""
+        out = {"theta": self.theta, "orbits": self.orbits}
+        for i, n in enumerate(STATE_NAMES):
+            out[n] = self.state[:, i]
+        for i in range(2):
+            for j in range(2):
+                out[f"eps{i + 1}{j + 1}"] = self.strain[:, i, j]
+        for i in range(2):
+            for j in range(2):
+                out[f"lambda{i + 1}{j + 1}"] = self.tension[:, i, j]
+        out["jacobi"] = self.jacobi
+        return out
+
+    def to_csv(self, path, header_lines=()) -> None:
+        """Write :meth:`table` as CSV; ``header_lines`` are written first as ``# ...`` comments."""
+        tab = self.table()
+        with open(path, "w", newline="") as fh:
+            for line in header_lines:
+                fh.write(f"# {line}\n")
+            w = csv.writer(fh)
+            w.writerow(list(tab))
+            cols = [tab[k] for k in tab]
+            for r in range(len(self.theta)):
+                w.writerow([f"{c[r]:.12g}" for c in cols])
+
+    def plot(self, ax=None, title=None, labels=("alpha1", "alpha2", "beta"), **kw):
+        """Pitch angles in degrees against orbits (the paper's figure style). Returns the axes."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(7, 3.5))
+        styles = ("-", "--", ":")
+        for i, name in enumerate(labels):
+            ax.plot(self.orbits, np.degrees(self.state[:, i]), styles[i % 3], label=_greek(name), **kw)
+        ax.set_xlabel("orbits")
+        ax.set_ylabel("pitch angle, deg")
+        if title is None:
+            p = self.params
+            title = f"C={p.C:g}, Ir1={p.Ir1:g}, Ir2={p.Ir2:g}, lt0={p.lt0:g}, a_hat={p.a_hat:g}, f={p.f:g}, g={p.g:g}"
+        ax.set_title(title, fontsize=9)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+        if not self.completed:
+            ax.axvline(self.orbits[-1], color="r", lw=0.8)
+            ax.text(self.orbits[-1], ax.get_ylim()[1], " " + self.message.split(":")[0], color="r", fontsize=8,
+                    va="top")
+        return ax
+
+
+def _greek(name: str) -> str:
+    return {"alpha1": r"$\alpha_1$", "alpha2": r"$\alpha_2$", "beta": r"$\beta$"}.get(name, name)
+
+
+def _vec(name, value, n):
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be {n} real numbers, got {value!r}") from None
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must have {n} entries, got shape {arr.shape}")
+    for i, v in enumerate(arr):
+        _check_finite(f"{name}[{i}]", v)
+    return arr
+
+
+def initial_state(params: SystemParams, rates0=(0.01, 0.0, 0.0, 0.0), angles0=(0.0, 0.0, 0.0), l0=None):
+    """Initial state: ``angles0`` (alpha1, alpha2, beta; rad) added to the exact equilibrium
+    angles, ``l`` at the exact equilibrium l_e unless ``l0`` is given, and rates
+    ``rates0`` = (alpha1', alpha2', beta', l')."""
+    rates0 = _vec("rates0", rates0, 4)
+    angles0 = _vec("angles0", angles0, 3)
+    q = equilibrium(params)
+    y = np.zeros(8)
+    y[:3] = q[:3] + angles0
+    if l0 is None:
+        y[3] = q[3]
+    else:
+        y[3] = _check_finite("l0", l0, lo=0.0)
+    y[4:] = rates0
+    return y, float(q[3])
+
+
+def simulate(
+    params: SystemParams | None = None,
+    rates0=(0.01, 0.0, 0.0, 0.0),
+    angles0=(0.0, 0.0, 0.0),
+    orbits: float = 5.0,
+    samples_per_orbit: int = 200,
+    l0: float | None = None,
+    method: str = "auto",
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+    rk4_omega_h: float = 0.25,
+    angle_limit_deg: float | None = None,
+    max_strain: float | None = None,
+    min_separation: float = 0.0,
+    max_steps: int = 50_000_000,
+) -> Trajectory:
+    """Integrate the full nonlinear model (EQUATIONS.md, Eqs. 4-8) over ``orbits`` orbits.
+
+    Parameters
+    ----------
+    params : SystemParams (default: the paper's nominal class-1 system).
+    rates0 : (alpha1', alpha2', beta', l') at theta = 0, per rad of orbit.
+    angles0 : (alpha1, alpha2, beta) at theta = 0, rad, relative to the equilibrium.
+    orbits : span, orbits (> 0). samples_per_orbit : output samples per orbit (integer >= 1);
+        the output grid has ``orbits * samples_per_orbit + 1`` points, both ends included.
+    l0 : initial l (default: the exact equilibrium l_e).
+    method : ``"auto"`` (DOP853), ``"dop853"`` (adaptive 8th order, error controlled by
+        ``rtol``/``atol``) or ``"rk4"`` (fixed step, ``rk4_omega_h`` = fastest-mode frequency
+        times step).
+    angle_limit_deg, max_strain, min_separation : optional stops (tumbling, tether break,
+        collision). A stop ends the run with ``status`` and ``message`` set, never with NaN.
+    """
+    params = SystemParams() if params is None else SystemParams.from_dict(params)
+    orbits = _check_finite("orbits", orbits, lo=0.0, hi=1e6)
+    if isinstance(samples_per_orbit, bool) or not isinstance(samples_per_orbit, (int, np.integer)) \
+            or samples_per_orbit < 1:
+        raise ValueError(f"samples_per_orbit={samples_per_orbit!r} must be an integer in [1, inf)")
+    if method not in METHODS:
+        raise ValueError(f"method={method!r} is not one of {METHODS}")
+    rtol = _check_finite("rtol", rtol, lo=1e-15, hi=1.0)
+    atol = _check_finite("atol", atol, lo=0.0, hi=1.0)
+    lim = math.inf if angle_limit_deg is None else math.radians(
+        _check_finite("angle_limit_deg", angle_limit_deg, lo=0.0, hi=180.0, hi_open=False))
+    ms = math.inf if max_strain is None else _check_finite("max_strain", max_strain, lo=0.0)
+    sep = _check_finite("min_separation", min_separation, lo=0.0, lo_open=False)
+    if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
+        raise ValueError(f"max_steps={max_steps!r} must be an integer in [1, inf)")
+
+    y0, l_e = initial_state(params, rates0, angles0, l0)
+    n = int(round(orbits * samples_per_orbit)) + 1
+    if n < 2:
+        raise ValueError(f"orbits={orbits!r} with samples_per_orbit={samples_per_orbit} gives no output interval")
+    theta = np.linspace(0.0, 2.0 * math.pi * orbits, n)
+    p = params.as_array()
+    stop = np.array([lim, ms, sep])
+    Y = np.empty((n, 8))
+    used = "dop853" if method == "auto" else method
+    t0 = time.perf_counter()
+    if used == "dop853":
+        n_done, status, nfev, nacc, nrej = integrators.dop853_grid(y0, p, theta, rtol, atol, max_steps, stop, Y)
+    else:
+        from .dynamics import fastest_mode, rk4_substeps
+
+        nsub = rk4_substeps(fastest_mode(params), theta[1] - theta[0], rk4_omega_h)
+        n_done, status, nfev, nacc, nrej = integrators.rk4_grid(y0, p, theta, nsub, stop, Y)
+    wall = time.perf_counter() - t0
+    if status == integrators.NONFINITE:  # never hand out NaN: end at the last finite sample
+        n_done -= 1
+    Y = Y[:n_done]
+    theta = theta[:n_done]
+    P1 = p[None, :]
+    L = np.empty((n_done, 4))
+    E = np.empty((n_done, 4))
+    LAM = np.empty((n_done, 4))
+    kernel.geometry_batch(Y, P1, L, E, LAM)
+    J = np.empty(n_done)
+    kernel.jacobi_batch(Y, P1, J)
+    settings = dict(rates0=list(map(float, y0[4:])), angles0=list(map(float, np.asarray(angles0, float))),
+                    orbits=orbits, samples_per_orbit=int(samples_per_orbit), method=used, rtol=rtol, atol=atol,
+                    angle_limit_deg=angle_limit_deg, max_strain=max_strain, min_separation=sep)
+    return Trajectory(theta=theta, state=Y, strain=E.reshape(-1, 2, 2), tension=LAM.reshape(-1, 2, 2), jacobi=J,
+                      params=params, l_e=l_e, status=int(status), message=STATUS_MESSAGES[int(status)], method=used,
+                      nfev=int(nfev), n_steps=int(nacc), n_rejected=int(nrej), wall_time=wall, settings=settings)
