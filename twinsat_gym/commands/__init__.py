@@ -1,0 +1,1 @@
+"""Front-end subcommands of the physics layer (``twinsat simulate``, ``twinsat stability``)."""
