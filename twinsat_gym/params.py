@@ -54,7 +54,8 @@ def _check_finite(name: str, value, lo=None, hi=None, lo_open=True, hi_open=True
     if hi is not None and (x >= hi if hi_open else x > hi):
         bad = True
     if bad:
-        raise ValueError(f"{name}={value!r} is outside the allowed range {rng}")
+        shown = value.item() if isinstance(value, np.generic) else value
+        raise ValueError(f"{name}={shown!r} is outside the allowed range {rng}")
     return x
 
 

@@ -1,0 +1,172 @@
+"""Kernel, integrators and simulate: conservation, accuracy against SciPy, equilibrium, symmetry."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from twinsat_gym import SystemParams, presets, simulate
+from twinsat_gym.dynamics import equilibrium, equilibrium_state, fastest_mode, integrators, kernel
+
+
+def _scipy_reference(params, y0, theta, rtol=1e-11, atol=1e-13):
+    p = params.as_array()
+
+    def f(t, y):
+        d = np.empty(8)
+        kernel.rhs(t, y, p, d)
+        return d
+
+    sol = solve_ivp(f, (theta[0], theta[-1]), y0, method="DOP853", rtol=rtol, atol=atol, t_eval=theta)
+    assert sol.success
+    return sol.y.T
+
+
+def test_fig2_accuracy_against_scipy_dop853():
+    """10 orbits of the Fig. 2 case: angles within 1e-5 of the amplitude of a tight SciPy run."""
+    tr = simulate(SystemParams(), rates0=(0.01, 0, 0, 0), orbits=10, samples_per_orbit=50)
+    assert tr.completed and tr.method == "dop853"
+    ref = _scipy_reference(tr.params, tr.state[0], tr.theta)
+    amp = np.max(np.abs(ref[:, :3]))
+    err = np.max(np.abs(tr.state[:, :3] - ref[:, :3]))
+    assert err < 1e-5 * amp
+    # and l to the same relative accuracy of its excursion
+    dl = np.max(np.abs(ref[:, 3] - tr.l_e))
+    # l moves by only ~1e-6 about l_e = 5, so its error is at the rounding level of l itself
+    assert np.max(np.abs(tr.state[:, 3] - ref[:, 3])) < 1e-4 * dl
+
+
+def test_jacobi_conserved_fig2():
+    """Drift over 10 orbits below 1e-6 of the initial perturbation energy."""
+    p = SystemParams()
+    tr = simulate(p, rates0=(0.01, 0, 0, 0), orbits=10)
+    h_eq = kernel.jacobi(equilibrium_state(p), p.as_array())
+    pert = tr.jacobi[0] - h_eq
+    assert pert == pytest.approx(0.5 * 0.01**2, rel=1e-6)
+    assert np.max(np.abs(tr.jacobi - tr.jacobi[0])) < 1e-6 * pert
+
+
+def test_jacobi_conserved_with_slack_tethers():
+    p = SystemParams(C=1e4)
+    tr = simulate(p, rates0=(0.3, -0.3, 0.0, 0.0), orbits=2, samples_per_orbit=400)
+    assert tr.completed
+    assert tr.slack.any(), "this case must make tethers go slack"
+    assert (~tr.slack).any()
+    h_eq = kernel.jacobi(equilibrium_state(p), p.as_array())
+    pert = tr.jacobi[0] - h_eq
+    assert np.max(np.abs(tr.jacobi - tr.jacobi[0])) < 1e-6 * pert
+
+
+def test_rk4_path_agrees_with_dop853():
+    p = SystemParams()
+    a = simulate(p, orbits=2, samples_per_orbit=100)
+    b = simulate(p, orbits=2, samples_per_orbit=100, method="rk4")
+    assert b.method == "rk4"
+    amp = np.max(np.abs(a.state[:, :3]))
+    assert np.max(np.abs(a.state[:, :3] - b.state[:, :3])) < 1e-4 * amp
+
+
+def test_output_grid_and_shapes():
+    tr = simulate(orbits=3, samples_per_orbit=20)
+    assert tr.theta.shape == (61,)
+    assert tr.theta[0] == 0.0 and tr.theta[-1] == pytest.approx(6 * np.pi, rel=1e-15)
+    np.testing.assert_allclose(np.diff(tr.theta), 2 * np.pi / 20, rtol=1e-12)
+    assert tr.state.shape == (61, 8) and tr.strain.shape == (61, 2, 2) and tr.tension.shape == (61, 2, 2)
+    assert tr.jacobi.shape == (61,)
+    tab = tr.table()
+    assert set(tab) >= {"theta", "alpha1", "dl", "eps11", "lambda22", "jacobi"}
+    assert all(len(v) == 61 for v in tab.values())
+    # tension is C * strain where taut, zero where slack
+    np.testing.assert_allclose(tr.tension, np.where(tr.strain > 0, tr.params.C * tr.strain, 0.0))
+
+
+def test_starts_at_exact_equilibrium_length():
+    p = SystemParams()
+    tr = simulate(p, orbits=0.1, rates0=(0.0, 0.0, 0.0, 0.02))
+    assert tr.state[0, 3] == equilibrium(p)[3]
+    assert tr.state[0, 7] == 0.02
+    tr2 = simulate(p, orbits=0.1, l0=5.001)
+    assert tr2.state[0, 3] == 5.001
+
+
+def test_equilibrium_residual_and_taut():
+    for p in (SystemParams(), presets.CLASS2, SystemParams(C=1e3, lt0=2.5),
+              SystemParams(offsets=((0.1, 0.12), (0.1, 0.1)), lengths=((5, 5), (5.0005, 5)))):
+        y = equilibrium_state(p)
+        dy = np.empty(8)
+        kernel.rhs(0.0, y, p.as_array(), dy)
+        assert np.max(np.abs(dy[4:])) < 1e-10
+        lij, eps, lam = np.empty(4), np.empty(4), np.empty(4)
+        kernel.tether_geometry(y, p.as_array(), lij, eps, lam)
+        assert np.all(eps > 0)
+        if p.symmetric:
+            assert np.all(y[:3] == 0.0)
+        # l_e is close to, but not equal to, l_t0 (the tethers are stretched)
+        assert y[3] != p.lt0 or not p.symmetric
+
+
+def test_equilibrium_is_a_fixed_point_of_simulate():
+    tr = simulate(SystemParams(), rates0=(0, 0, 0, 0), orbits=1)
+    assert np.max(np.abs(tr.state[:, :3])) < 1e-12
+    assert np.max(np.abs(tr.state[:, 3] - tr.l_e)) < 1e-10
+
+
+def test_class1_equal_rates_keep_alpha1_equal_alpha2():
+    tr = simulate(presets.CLASS1, rates0=(0.02, 0.02, -0.01, 0.0), orbits=3)
+    np.testing.assert_allclose(tr.alpha1, tr.alpha2, atol=1e-13)
+    assert np.max(np.abs(tr.alpha1)) > 1e-3
+
+
+def test_negation_symmetry_exact_in_linear_limit_broken_by_orbit_rate_at_second_order():
+    """Negating all angles and rates negates the linearized motion. The full model is not
+    exactly odd: the orbital rotation enters as (1 + beta')^2 and (1 + beta') l' (Coriolis), so
+    the mirrored run differs at second order in the amplitude. The test checks both: the
+    asymmetry is small, and quarters when the amplitude halves."""
+    p = presets.CLASS2
+    asym = []
+    for scale in (1.0, 0.5):
+        r = scale * np.array([0.01, -0.02, 0.005, 0.0])
+        q = scale * np.array([0.001, 0.0, -0.002])
+        a = simulate(p, rates0=r, angles0=q, orbits=2)
+        b = simulate(p, rates0=-r, angles0=-q, orbits=2)
+        amp = np.max(np.abs(a.state[:, :3]))
+        asym.append(np.max(np.abs(b.state[:, :3] + a.state[:, :3])) / amp)
+    assert asym[0] < 0.01
+    assert asym[1] / asym[0] == pytest.approx(0.5, rel=0.1)  # relative asymmetry ~ amplitude
+
+
+def test_batched_dop853_equals_scalar():
+    ps = [SystemParams(), presets.CLASS2, SystemParams(C=3e3, a_hat=0.15)]
+    theta = np.linspace(0, 2 * np.pi, 101)
+    Y0 = np.array([simulate(p, orbits=0.01).state[0] for p in ps])
+    P = np.array([p.as_array() for p in ps])
+    stop = np.array([np.inf, np.inf, 0.0])
+    Yb = np.empty((3, theta.size, 8))
+    info = np.empty((3, 5), dtype=np.int64)
+    integrators.dop853_grid_batch(Y0, P, theta, 1e-10, 1e-12, 10**7, stop, Yb, info)
+    for m, p in enumerate(ps):
+        Ys = np.empty((theta.size, 8))
+        integrators.dop853_grid(Y0[m], p.as_array(), theta, 1e-10, 1e-12, 10**7, stop, Ys)
+        np.testing.assert_array_equal(Yb[m], Ys)
+        assert info[m, 1] == 0
+
+
+def test_stops_with_reason_never_nan():
+    # C = 700 is linearly unstable: it tumbles
+    tr = simulate(SystemParams(C=700), rates0=(0.01, 0, 0, 0), orbits=10, angle_limit_deg=45)
+    assert tr.status == integrators.TUMBLING and "tumbling" in tr.message
+    assert np.all(np.isfinite(tr.state)) and np.all(np.isfinite(tr.jacobi))
+    assert tr.theta[-1] < 20 * np.pi
+    assert np.max(np.abs(np.degrees(tr.state[-1, :3]))) > 45
+    # a stretch-rate kick l' = 1 stretches the tethers to ~2e-3 strain (equilibrium: 1.9e-4)
+    tr = simulate(SystemParams(), rates0=(0, 0, 0, 1.0), orbits=1, max_strain=1e-3)
+    assert tr.status == integrators.TETHER_BREAK and tr.strain[-1].max() > 1e-3
+    tr = simulate(SystemParams(), rates0=(0, 0, 0, -1.0), orbits=1, min_separation=4.995)
+    assert tr.status == integrators.COLLISION and tr.l[-1] <= 4.995
+
+
+def test_fastest_mode_is_tether_stretch():
+    p = SystemParams()
+    w = fastest_mode(p)
+    assert w == pytest.approx(np.sqrt(4 * p.k * p.C / p.lt0 - 3), rel=2e-3)  # sqrt(C9)

@@ -1,0 +1,52 @@
+"""Shared argument handling for the physics subcommands: parameters from flags, a YAML file or a
+Table 1 preset, with the paper's symbols as flag names."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import yaml
+
+from ..params import SystemParams
+from ..presets import TABLE1
+
+FIELDS = ("C", "f", "g", "Ir1", "Ir2", "a_hat", "lt0")
+UNITS = {"C": "rigidity EA/(m2 L_ref Omega^2)", "f": "mass ratio m1/m2", "g": "inertia ratio Ix1/Ix2",
+         "Ir1": "(Iy1-Iz1)/Ix1 in [-1,1]", "Ir2": "(Iy2-Iz2)/Ix2 in [-1,1]", "a_hat": "offset a/L_ref",
+         "lt0": "unstretched tether length L_t0/L_ref"}
+
+
+def add_params_arguments(parser: argparse.ArgumentParser) -> None:
+    g = parser.add_argument_group("system parameters (dimensionless, paper symbols; flags override --config)")
+    g.add_argument("--config", type=Path, help="YAML file with a 'params' mapping of SystemParams fields")
+    g.add_argument("--preset", choices=sorted(TABLE1), help="a Table 1 satellite pair (sets f, g, Ir1, Ir2)")
+    for name in FIELDS:
+        g.add_argument(f"--{name}", type=float, default=None, help=f"{UNITS[name]} (default {getattr(SystemParams(), name):g})")
+
+
+def load_yaml(path: Path) -> dict:
+    """``yaml.safe_load`` a mapping (ValueError otherwise)."""
+    try:
+        with open(path) as fh:
+            data = yaml.safe_load(fh) or {}
+    except OSError as exc:
+        raise ValueError(f"--config={str(path)!r}: cannot read ({exc.strerror})") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"--config={str(path)!r} must hold a mapping, got {type(data).__name__}")
+    return data
+
+
+def params_from_args(args) -> tuple[SystemParams, dict]:
+    """Build SystemParams from --config, --preset and flags (in that order of precedence, last wins).
+    Returns the params and the whole YAML mapping (for other settings)."""
+    cfg = load_yaml(args.config) if getattr(args, "config", None) else {}
+    fields_ = dict(cfg.get("params", {}) or {})
+    if getattr(args, "preset", None):
+        pair = TABLE1[args.preset]
+        fields_.update(f=pair.f, g=pair.g, Ir1=pair.Ir1, Ir2=pair.Ir2)
+    for name in FIELDS:
+        v = getattr(args, name, None)
+        if v is not None:
+            fields_[name] = v
+    return SystemParams.from_dict(fields_), cfg

@@ -1,0 +1,62 @@
+"""``twinsat stability``: exact linear stability next to the paper's approximate criteria."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from tqdm import tqdm
+
+from .. import provenance
+from ..analysis import analyze_stability, critical_value
+from ._common import add_params_arguments, params_from_args
+
+DESCRIPTION = ("Print the exact equilibrium l_e, the eight eigenvalues of the full model's Jacobian there, "
+               "stable or not, the paper's Eq. 12 and Eq. 13 conditions, and the exact critical values of "
+               "C, a_hat and lt0 (the stability boundary in each, others fixed).")
+
+#: default search brackets for the critical values (dimensionless)
+BRACKETS = {"C": (1.0, 1e12), "a_hat": (1e-4, 1.0), "lt0": (0.3, 50.0)}
+
+
+def add_arguments(parser) -> None:
+    add_params_arguments(parser)
+    parser.add_argument("--no-critical", action="store_true", help="skip the critical-value searches")
+    parser.add_argument("--json", type=Path, default=None, help="also write the results to this JSON file")
+
+
+def _critical(params, name):
+    lo, hi = BRACKETS[name]
+    if name == "lt0":
+        lo = max(lo, 1.01 * float(params.a.max()))
+    if name == "C":  # below 3 lt0 / (4 k) no tension can balance the tidal force (no equilibrium)
+        lo = max(lo, 1.5 * 3.0 * float(params.l0.max()) / (4.0 * params.k))
+    try:
+        return critical_value(params, name, bracket=(lo, hi))
+    except ValueError as exc:
+        return f"none in {BRACKETS[name]} ({str(exc).split(':')[-1].strip()})"
+
+
+def run(args) -> int:
+    params, _ = params_from_args(args)
+    rep = analyze_stability(params)
+    print(f"params: {params}")
+    print(rep.summary())
+    crit = {}
+    if not args.no_critical:
+        names = [n for n in BRACKETS if not (n == "a_hat" and params.offsets is not None)
+                 and not (n == "lt0" and params.lengths is not None)]
+        for name in tqdm(names, desc="critical values", unit="param", leave=False):
+            crit[name] = _critical(params, name)
+        print("exact critical values (others fixed):")
+        for name, v in crit.items():
+            print(f"   {name:6s} {v:.8g}" if isinstance(v, float) else f"   {name:6s} {v}")
+    if args.json:
+        out = {"params": params.to_dict(), "l_e": rep.l_e, "stable": rep.stable, "growth_rate": rep.growth_rate,
+               "eigenvalues": [[z.real, z.imag] for z in rep.eigenvalues], "coefficients": rep.coefficients,
+               "eq12": rep.approx_eq12, "eq12_stable": rep.approx_stable,
+               "eq13": {c.name: {"lhs": c.lhs, "rhs": c.rhs, "holds": c.holds} for c in rep.approx_conditions.values()},
+               "critical": crit, "provenance": provenance.record()}
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(out, indent=2))
+    return 0
