@@ -73,7 +73,7 @@ def test_paper_coefficients_match_exact_jacobian():
         assert abs(rep.A[4, 3]) < 1e-9 and abs(rep.A[7, 0]) < 1e-6 * abs(rep.A[7, 3])
 
 
-def test_paper_C700_unstable_C1e4_stable():
+def test_paper_c700_unstable_c1e4_stable():
     assert not analyze_stability(SystemParams(C=700)).stable
     assert analyze_stability(SystemParams(C=1e4)).stable
     # and the nonlinear model agrees: C = 700 grows, C = 1e4 stays small
@@ -83,7 +83,7 @@ def test_paper_C700_unstable_C1e4_stable():
     assert max(ok.max_amplitudes_deg().values()) < 1.0
 
 
-def test_critical_C_exact_vs_eq13_differ():
+def test_critical_c_exact_vs_eq13_differ():
     """The paper quotes C_cr = 750, from Eq. 13's first inequality 2 C a^2 / 3 > l_t0 alone.
     The exact boundary (eigenvalues of the full model) is near 894. Eq. 13's offset inequality,
     solved for C, gives 3 l_t0 / (2 a^2) / (1 - 2k/l_t0^2) = 893: the complete Eq. 13 is close to
@@ -117,7 +117,7 @@ def test_paper_critical_offset_about_003():
     assert cond["a_hat > sqrt(3 lt0 / (2 C)) (1 - 2 k / lt0^2)^(-1/2)"].rhs == pytest.approx(0.0299, rel=1e-3)
 
 
-def test_paper_Ir_barely_matters():
+def test_paper_ir_barely_matters():
     amps = [max(simulate(SystemParams(Ir1=ir, Ir2=ir), orbits=5).max_amplitudes_deg().values())
             for ir in (1.0, 0.0, -1.0)]
     assert max(amps) / min(amps) < 1.3

@@ -98,7 +98,7 @@ def _random_case(rng):
 
 
 @pytest.mark.slow
-def test_rhs_equals_euler_lagrange_from_paper_T_and_V():
+def test_rhs_equals_euler_lagrange_from_paper_t_and_v():
     acc_fn = _symbolic_accelerations()
     rng = np.random.default_rng(20240611)
     n_cases = 0

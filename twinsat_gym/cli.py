@@ -56,7 +56,11 @@ def main(argv=None) -> int:
                                  formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     mod.add_arguments(sp)
     args = sp.parse_args(argv[1:])
-    return int(mod.run(args) or 0)
+    try:
+        return int(mod.run(args) or 0)
+    except ValueError as exc:  # bad input: one clear line, no traceback
+        print(f"twinsat {name}: error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -37,7 +37,7 @@ class SatellitePair:
     Ir_printed: tuple  #: the paper's printed (Ir1, Ir2)
 
     @property
-    def L_ref(self) -> float:
+    def L_ref(self) -> float:  # noqa: N802 -- the paper's symbol
         """Reference length sqrt(Ix1/m2), m."""
         return math.sqrt(self.Ix1 / self.m2)
 
@@ -50,11 +50,11 @@ class SatellitePair:
         return self.Ix1 / self.Ix2
 
     @property
-    def Ir1(self) -> float:
+    def Ir1(self) -> float:  # noqa: N802 -- the paper's symbol
         return (self.Iy1 - self.Iz1) / self.Ix1
 
     @property
-    def Ir2(self) -> float:
+    def Ir2(self) -> float:  # noqa: N802 -- the paper's symbol
         return (self.Iy2 - self.Iz2) / self.Ix2
 
     @property

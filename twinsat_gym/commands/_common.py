@@ -22,7 +22,8 @@ def add_params_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--config", type=Path, help="YAML file with a 'params' mapping of SystemParams fields")
     g.add_argument("--preset", choices=sorted(TABLE1), help="a Table 1 satellite pair (sets f, g, Ir1, Ir2)")
     for name in FIELDS:
-        g.add_argument(f"--{name}", type=float, default=None, help=f"{UNITS[name]} (default {getattr(SystemParams(), name):g})")
+        default = getattr(SystemParams(), name)
+        g.add_argument(f"--{name}", type=float, default=None, help=f"{UNITS[name]} (default {default:g})")
 
 
 def load_yaml(path: Path) -> dict:

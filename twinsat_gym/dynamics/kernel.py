@@ -144,7 +144,7 @@ def _tether_partials(y, p, out):
     ``out`` (2, 13): for satellite i, columns
     0 M_i, 1 dM_i/dl, 2 dM_i/dphi_i, 3 N_i (its share of N), 4 dN_i/dl, 5 dN_i/dphi_i,
     6-7 dM_i/da_ij (j=1,2), 8-9 dN_i/da_ij, 10-11 dM_i/dl_ij0, 12 unused.
-    dN_i/dl_ij0 is returned in a separate pass (``_dN_dl0``) to keep the layout small.
+    dN_i/dl_ij0 is returned in a separate pass (``_dn_dl0``) to keep the layout small.
     """
     l = y[3]
     C = p[0]
@@ -181,7 +181,7 @@ def _tether_partials(y, p, out):
 
 
 @njit(cache=True)
-def _dN_dl0(y, p, out):
+def _dn_dl0(y, p, out):
     """dN/dl_ij0 into out (4,)."""
     l = y[3]
     C = p[0]
@@ -257,7 +257,7 @@ def input_jacobian(y, p, B):
     P = np.empty((2, 13))
     _tether_partials(y, p, P)
     dNl0 = np.empty(4)
-    _dN_dl0(y, p, dNl0)
+    _dn_dl0(y, p, dNl0)
     b = y[2]
     l = y[3]
     k = p[1]

@@ -1,0 +1,84 @@
+"""The physics layer stands alone, and its CLI commands write what they promise."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from twinsat_gym.cli import main
+
+
+def test_physics_layer_imports_without_gymnasium_or_torch():
+    code = (
+        "import sys\n"
+        "class Block:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name.split('.')[0] in ('gymnasium', 'torch', 'stable_baselines3'):\n"
+        "            raise ImportError('blocked ' + name)\n"
+        "sys.meta_path.insert(0, Block())\n"
+        "from twinsat_gym import SystemParams, simulate, analyze_stability, critical_value, linearize\n"
+        "tr = simulate(SystemParams(), orbits=0.5)\n"
+        "assert tr.completed and analyze_stability(SystemParams()).stable\n"
+        "assert not any(m.split('.')[0] in ('gymnasium', 'torch') for m in sys.modules)\n"
+        "print('ok')\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().endswith("ok")
+
+
+def test_import_contracts_hold():
+    lint = pytest.importorskip("importlinter")
+    assert lint
+    out = subprocess.run(["lint-imports"], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "broken" in out.stdout and "0 broken" in out.stdout
+
+
+def test_twinsat_simulate_writes_plot_csv_json(tmp_path, capsys):
+    rc = main(["simulate", "--C", "2e4", "--orbits", "1", "--samples-per-orbit", "50", "--out", str(tmp_path)])
+    assert rc == 0
+    csv_text = (tmp_path / "simulation.csv").read_text().splitlines()
+    assert csv_text[0].startswith("# command:")
+    header = [line for line in csv_text if not line.startswith("#")][0].split(",")
+    assert header[:3] == ["theta", "orbits", "alpha1"]
+    rows = [line for line in csv_text if not line.startswith("#")][1:]
+    assert len(rows) == 51
+    meta = json.loads((tmp_path / "simulation.json").read_text())
+    assert meta["provenance"]["params"]["C"] == 2e4
+    assert (tmp_path / "simulation.png").stat().st_size > 10_000
+    assert "completed" in capsys.readouterr().out
+
+
+def test_twinsat_simulate_from_yaml(tmp_path):
+    cfg = tmp_path / "case.yaml"
+    cfg.write_text("params: {C: 5000.0, lt0: 3.0}\nsimulate: {orbits: 0.5, rates0: [0.0, 0.01, 0.0, 0.0]}\n")
+    assert main(["simulate", "--config", str(cfg), "--out", str(tmp_path / "o"), "--no-plot"]) == 0
+    meta = json.loads((tmp_path / "o" / "simulation.json").read_text())
+    assert meta["provenance"]["params"]["lt0"] == 3.0
+    assert meta["provenance"]["simulate"]["rates0"][1] == 0.01
+
+
+def test_twinsat_stability_prints_and_writes_json(tmp_path, capsys):
+    assert main(["stability", "--C", "700", "--json", str(tmp_path / "s.json")]) == 0
+    out = capsys.readouterr().out
+    assert "UNSTABLE" in out and "Eq. 13" in out
+    data = json.loads((tmp_path / "s.json").read_text())
+    assert data["stable"] is False and data["growth_rate"] > 0.5
+    assert 850 < data["critical"]["C"] < 950
+
+
+def test_bad_flag_value_is_a_clear_error(capsys):
+    assert main(["stability", "--Ir1", "2", "--no-critical"]) == 2
+    err = capsys.readouterr().err
+    assert "Ir1=2.0 is outside the allowed range [-1, 1]" in err
+
+
+def test_help_exits_cleanly():
+    for argv in (["--help"], ["simulate", "--help"], ["stability", "--help"]):
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 0
