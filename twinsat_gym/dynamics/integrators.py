@@ -2,15 +2,18 @@
 with actuator ramps (for the environment), each in a scalar and a batched (``prange``) form.
 
 Why our own DOP853 rather than CyRK's ``nbsolve_ivp``: both are numba-compiled Dormand-Prince
-8(5,3) schemes with the same step-size control, so per-step cost is alike. We need three things
-CyRK's interface does not give in one place: (1) output exactly on a fixed theta grid without
-dense-output interpolation error (we clamp steps onto the grid, which costs < 10 % extra steps
-at the paper's sampling), (2) stopping events checked in the compiled loop (tumbling, tether
-breaking, collision, non-finite) with a stated reason, and (3) a ``prange`` batch over many
-parameter sets sharing one compiled right-hand side whose geometry is an argument. Writing it
-is ~150 lines with the coefficient tables taken from SciPy (the same tables SciPy's DOP853
-uses), and it removes a compiled dependency. The accuracy is tested against SciPy's
-``solve_ivp(method="DOP853")`` at tight tolerances.
+8(5,3) schemes with the same step-size control, so per-step cost is alike. Measured here
+(CyRK 0.20.0, 10 orbits of the Fig. 2 case, output every 1/200 orbit, error against an
+rtol = 1e-13 run, relative to the amplitude): at rtol = 1e-8 / 1e-9 / 1e-10 CyRK took 9.8 /
+22.8 / 25.7 ms with errors 1.2e-2 / 7.4e-4 / 4.5e-4, ours 11.3 / 16.0 / 21.5 ms with errors
+9.3e-10 / 1.9e-10 / 9.8e-11. CyRK's ``t_eval`` output is interpolated at low order between its
+steps, and the fast tether-stretch mode makes that interpolation error dominate; we clamp steps
+onto the output grid instead (< 10 % extra steps at the paper's sampling), so every sample is
+an integration step. We also need, in the compiled loop, stopping events with a stated reason
+(tumbling, tether breaking, collision, non-finite) and a ``prange`` batch over parameter sets
+whose geometry is an argument. The coefficient tables are SciPy's own (the ones
+``solve_ivp(method="DOP853")`` uses), and the accuracy is tested against SciPy at tight
+tolerances. One compiled dependency fewer, too.
 
 Status codes returned by every integrator (see :data:`STATUS_MESSAGES`).
 """
