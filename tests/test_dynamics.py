@@ -170,3 +170,38 @@ def test_fastest_mode_is_tether_stretch():
     p = SystemParams()
     w = fastest_mode(p)
     assert w == pytest.approx(np.sqrt(4 * p.k * p.C / p.lt0 - 3), rel=2e-3)  # sqrt(C9)
+
+
+def test_rk4_handles_slack_tethers():
+    """The force kink at eps = 0 costs RK4 its order locally but not its accuracy at omega h = 0.25."""
+    p = SystemParams()
+    a = simulate(p, rates0=(0.3, -0.3, 0, 0), orbits=1, samples_per_orbit=200)
+    b = simulate(p, rates0=(0.3, -0.3, 0, 0), orbits=1, samples_per_orbit=200, method="rk4")
+    assert a.slack.any()
+    amp = np.max(np.abs(a.state[:, :3]))
+    assert np.max(np.abs(a.state[:, :3] - b.state[:, :3])) < 1e-3 * amp
+    drift = np.max(np.abs(b.jacobi - b.jacobi[0])) / (b.jacobi[0] - kernel.jacobi(equilibrium_state(p), p.as_array()))
+    assert drift < 1e-3
+
+
+def test_rk4_control_step_batch_equals_scalar_with_actuator_ramp():
+    p = SystemParams()
+    y0 = simulate(p, orbits=0.01, rates0=(0.02, -0.01, 0.0, 0.0)).state[0]
+    g0 = p.as_array()[5:13].copy()
+    gcmd = g0.copy()
+    gcmd[4:] *= np.array([1.05, 0.95, 1.02, 0.98])
+    rate = np.full(8, 0.5)
+    Y = np.tile(y0, (3, 1))
+    P = np.tile(p.as_array(), (3, 1))
+    G0 = np.tile(g0, (3, 1))
+    Gc = np.tile(gcmd, (3, 1))
+    Gc[1] = g0  # row 1 passive
+    R = np.tile(rate, (3, 1))
+    st = np.empty(3, dtype=np.int64)
+    integrators.rk4_control_step_batch(Y, P, G0, Gc, R, 0.0628, np.array([16, 16, 16]), st)
+    for m in range(3):
+        y = y0.copy()
+        integrators.rk4_control_step(y, P[m], G0[m], Gc[m], R[m], 0.0628, 16)
+        np.testing.assert_array_equal(Y[m], y)
+    assert np.all(st == 0)
+    assert not np.allclose(Y[0], Y[1])  # the ramp acts
