@@ -1,0 +1,358 @@
+"""Shared plumbing of the paper-reproduction scripts: configs, provenance, figure saving.
+
+Every figure module ``scripts/figN.py`` reads ``configs/paper/figN.yaml`` through
+:func:`load_config` (``yaml.safe_load`` + validation; bad entries raise ``ValueError`` naming the
+file, the key, its value and what is allowed), and saves its figure with :func:`save_figure`,
+which stamps the exact command, config file (with its SHA-256) and versions on the figure, in the
+PNG metadata and in a JSON sidecar next to it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from twinsat_gym.params import SystemParams
+
+#: repository root (scripts/ lives directly under it)
+ROOT = Path(__file__).resolve().parents[1]
+#: default directory of the per-figure configs
+CONFIG_DIR = ROOT / "configs" / "paper"
+
+RUN_KEYS = {"orbits", "samples_per_orbit", "rtol", "atol", "angle_limit_deg"}
+GREEK = {"alpha1": r"$\alpha_1$", "alpha2": r"$\alpha_2$", "beta": r"$\beta$"}
+
+
+# --------------------------------------------------------------------------- run context
+@dataclass
+class Context:
+    """Where a reproduction run came from: recorded on every figure, table and the report.
+
+    ``command`` is the exact command line; ``config_dir`` the directory the YAML configs were
+    read from; ``progress`` enables tqdm bars on the long loops.
+    """
+
+    command: str = ""
+    config_dir: Path = CONFIG_DIR
+    progress: bool = False
+    started: float = field(default_factory=time.time)
+
+    def __post_init__(self):
+        self.config_dir = Path(self.config_dir)
+        if not self.command:
+            self.command = " ".join([Path(sys.argv[0]).name, *sys.argv[1:]]) if sys.argv else "python"
+
+
+def default_context(context: Context | None, module: str, out_dir, quick: bool) -> Context:
+    """``context`` or, when a figure function is called directly, one naming that call."""
+    if context is not None:
+        return context
+    return Context(command=f"python -c \"import scripts.{module} as m; m.run({str(out_dir)!r}, quick={quick})\"")
+
+
+def git_commit() -> dict:
+    """``{"commit": sha or None, "dirty": bool or None}`` of the checkout (read-only git calls)."""
+    try:
+        sha = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True,
+                             timeout=10, check=True).stdout.strip()
+        st = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no"],
+                            capture_output=True, text=True, timeout=10, check=True).stdout.strip()
+        return {"commit": sha or None, "dirty": bool(st)}
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": None, "dirty": None}
+
+
+def versions() -> dict:
+    """Versions of Python and of the packages the reproduction depends on."""
+    import matplotlib
+    import numba
+    import scipy
+
+    import twinsat_gym
+
+    return {"python": platform.python_version(), "twinsat_gym": twinsat_gym.__version__, "numpy": np.__version__,
+            "scipy": scipy.__version__, "numba": numba.__version__, "matplotlib": matplotlib.__version__,
+            "yaml": getattr(yaml, "__version__", "?")}
+
+
+def provenance(context: Context) -> dict:
+    """Command, versions, git commit, machine and time of a run (JSON-serializable)."""
+    return {"command": context.command, "versions": versions(), **git_commit(),
+            "platform": platform.platform(), "cpu_count": os.cpu_count(),
+            "utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(context.started))}
+
+
+# --------------------------------------------------------------------------- configs
+def config_path(name: str, context: Context) -> Path:
+    return context.config_dir / f"{name}.yaml"
+
+
+def file_sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def load_config(name: str, quick: bool, context: Context, required=(), optional=()) -> dict:
+    """Read ``<config_dir>/<name>.yaml`` with ``yaml.safe_load``; check its keys; merge its
+    ``quick:`` section over it when ``quick`` (one level deep: ``quick: {run: {orbits: 3}}``
+    replaces just ``run.orbits``). Returns the merged dict plus ``_path`` and ``_sha256``.
+    """
+    path = config_path(name, context)
+    if not path.is_file():
+        raise ValueError(f"config: {path} does not exist (expected one YAML file per figure in {context.config_dir})")
+    with open(path) as fh:
+        cfg = yaml.safe_load(fh)
+    if not isinstance(cfg, dict):
+        raise ValueError(f"config {path}: top level must be a mapping, got {type(cfg).__name__}")
+    allowed = set(required) | set(optional) | {"figure", "title", "caption", "quick", "notes"}
+    unknown = sorted(set(cfg) - allowed)
+    if unknown:
+        raise ValueError(f"config {path}: unknown key(s) {unknown}; allowed keys are {sorted(allowed)}")
+    missing = [k for k in required if k not in cfg]
+    if missing:
+        raise ValueError(f"config {path}: missing key(s) {missing}")
+    if cfg.get("figure", name) != name:
+        raise ValueError(f"config {path}: figure={cfg.get('figure')!r} does not match the file name {name!r}")
+    quick_cfg = cfg.pop("quick", None) or {}
+    if not isinstance(quick_cfg, dict):
+        raise ValueError(f"config {path}: quick must be a mapping of overrides, got {quick_cfg!r}")
+    if quick:
+        for key, val in quick_cfg.items():
+            if key not in cfg:
+                raise ValueError(f"config {path}: quick.{key} overrides a key that is not in the config; "
+                                 f"allowed keys are {sorted(cfg)}")
+            if isinstance(val, dict) and isinstance(cfg[key], dict):
+                merged = dict(cfg[key])
+                for k2, v2 in val.items():
+                    if isinstance(v2, dict) and isinstance(merged.get(k2), dict):
+                        merged[k2] = {**merged[k2], **v2}
+                    else:
+                        merged[k2] = v2
+                cfg[key] = merged
+            else:
+                cfg[key] = val
+    cfg["_path"] = str(path)
+    cfg["_sha256"] = file_sha256(path)
+    cfg["_quick"] = bool(quick)
+    cfg.setdefault("title", name)
+    cfg.setdefault("caption", "")
+    return cfg
+
+
+def where(cfg: dict, key: str) -> str:
+    return f"config {cfg.get('_path', '?')}: {key}"
+
+
+def number(cfg_value, what: str, lo=None, hi=None, integer=False) -> float:
+    """A finite number in (lo, hi] ... or ValueError naming ``what``, the value and the range."""
+    if isinstance(cfg_value, bool):
+        raise ValueError(f"{what}={cfg_value!r} must be a number")
+    try:
+        x = float(cfg_value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what}={cfg_value!r} must be a number") from None
+    rng = f"({'-inf' if lo is None else lo}, {'inf' if hi is None else hi}]"
+    if not math.isfinite(x) or (lo is not None and x <= lo) or (hi is not None and x > hi):
+        raise ValueError(f"{what}={cfg_value!r} is outside the allowed range {rng}")
+    if integer:
+        if x != int(x):
+            raise ValueError(f"{what}={cfg_value!r} must be an integer in {rng}")
+        return int(x)
+    return x
+
+
+def system(cfg: dict, key: str, value, base: dict | None = None) -> SystemParams:
+    """A :class:`SystemParams` from a mapping of its fields (merged over ``base``), validated."""
+    if not isinstance(value, dict):
+        raise ValueError(f"{where(cfg, key)} must be a mapping of SystemParams fields, got {value!r}")
+    merged = {**(base or {}), **value}
+    try:
+        return SystemParams.from_dict(merged)
+    except ValueError as err:
+        raise ValueError(f"{where(cfg, key)}: {err}") from None
+
+
+def run_settings(cfg: dict, key: str = "run") -> dict:
+    """Validated simulate() settings of ``cfg[key]``: orbits, samples_per_orbit, rtol, atol,
+    angle_limit_deg (None = no tumbling stop)."""
+    r = cfg.get(key)
+    if not isinstance(r, dict):
+        raise ValueError(f"{where(cfg, key)} must be a mapping with keys {sorted(RUN_KEYS)}, got {r!r}")
+    unknown = sorted(set(r) - RUN_KEYS)
+    if unknown:
+        raise ValueError(f"{where(cfg, key)}: unknown key(s) {unknown}; allowed are {sorted(RUN_KEYS)}")
+    out = {
+        "orbits": number(r.get("orbits", 5), f"{where(cfg, key)}.orbits", lo=0.0, hi=1e4),
+        "samples_per_orbit": number(r.get("samples_per_orbit", 200), f"{where(cfg, key)}.samples_per_orbit",
+                                    lo=0, hi=1e5, integer=True),
+        "rtol": number(r.get("rtol", 1e-10), f"{where(cfg, key)}.rtol", lo=0.0, hi=1e-2),
+        "atol": number(r.get("atol", 1e-12), f"{where(cfg, key)}.atol", lo=0.0, hi=1e-2),
+        "angle_limit_deg": None,
+    }
+    if r.get("angle_limit_deg") is not None:
+        out["angle_limit_deg"] = number(r["angle_limit_deg"], f"{where(cfg, key)}.angle_limit_deg", lo=0.0, hi=180.0)
+    return out
+
+
+def rates(cfg: dict, key: str, value) -> tuple:
+    """Initial rates (alpha1', alpha2', beta', l'), per rad of orbit."""
+    if not isinstance(value, (list, tuple)) or len(value) != 4:
+        raise ValueError(f"{where(cfg, key)}={value!r} must be 4 numbers (alpha1', alpha2', beta', l')")
+    return tuple(number(v, f"{where(cfg, key)}[{i}]", lo=-1.0, hi=1.0) for i, v in enumerate(value))
+
+
+def grid(cfg: dict, key: str, value) -> np.ndarray:
+    """A 1-D grid from ``{start, stop, num, spacing: linear|log}`` (both ends included)."""
+    if not isinstance(value, dict) or not {"start", "stop", "num"} <= set(value):
+        raise ValueError(f"{where(cfg, key)}={value!r} must be a mapping with start, stop, num "
+                         "(and optional spacing: linear|log)")
+    unknown = sorted(set(value) - {"start", "stop", "num", "spacing"})
+    if unknown:
+        raise ValueError(f"{where(cfg, key)}: unknown key(s) {unknown}")
+    start = number(value["start"], f"{where(cfg, key)}.start")
+    stop = number(value["stop"], f"{where(cfg, key)}.stop")
+    num = number(value["num"], f"{where(cfg, key)}.num", lo=1, hi=1e5, integer=True)
+    spacing = value.get("spacing", "linear")
+    if spacing not in ("linear", "log"):
+        raise ValueError(f"{where(cfg, key)}.spacing={spacing!r} must be 'linear' or 'log'")
+    if not start < stop:
+        raise ValueError(f"{where(cfg, key)}: start={start!r} must be below stop={stop!r}")
+    if spacing == "log":
+        if start <= 0.0:
+            raise ValueError(f"{where(cfg, key)}.start={start!r} must be > 0 for log spacing")
+        return np.geomspace(start, stop, num)
+    return np.linspace(start, stop, num)
+
+
+# --------------------------------------------------------------------------- output
+def ensure_dir(out_dir) -> Path:
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"out_dir={str(out)!r} exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def stamp(cfg: dict, context: Context) -> str:
+    """One line for a figure's foot: command, config file and hash, package version and commit."""
+    g = git_commit()
+    commit = (g["commit"] or "no-git")[:10] + ("+dirty" if g["dirty"] else "")
+    rel = os.path.relpath(cfg["_path"], ROOT) if cfg.get("_path") else "?"
+    q = ", quick" if cfg.get("_quick") else ""
+    return (f"{context.command}  |  {rel} (sha256 {cfg.get('_sha256', '?')[:12]}{q})"
+            f"  |  twinsat_gym {versions()['twinsat_gym']} @ {commit}")
+
+
+def save_figure(fig, path: Path, cfg: dict, context: Context, extra: dict | None = None) -> list:
+    """Save ``fig`` as PNG with the provenance stamp drawn at its foot and stored in its metadata,
+    plus ``<name>.json`` holding the full configuration and provenance. Returns both paths."""
+    path = Path(path)
+    line = stamp(cfg, context)
+    fig.text(0.005, 0.003, line, fontsize=5.5, color="0.45", ha="left", va="bottom")
+    meta = {"Title": cfg.get("title", path.stem), "Description": cfg.get("caption", ""), "Software": line}
+    fig.savefig(path, dpi=130, metadata=meta)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    side = path.with_suffix(".json")
+    write_json(side, {"file": path.name, "provenance": provenance(context),
+                      "config": {k: v for k, v in cfg.items() if not k.startswith("_")},
+                      "config_file": cfg.get("_path"), "config_sha256": cfg.get("_sha256"),
+                      "quick": cfg.get("_quick"), **(extra or {})})
+    return [path, side]
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        v = float(x)
+        return v if math.isfinite(v) else str(v)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (np.bool_,)):
+        return bool(x)
+    if isinstance(x, Path):
+        return str(x)
+    return x
+
+
+def write_json(path: Path, obj) -> Path:
+    with open(path, "w") as fh:
+        json.dump(_jsonable(obj), fh, indent=2, ensure_ascii=False)
+        fh.write("\n")
+    return Path(path)
+
+
+def header_lines(cfg: dict, context: Context) -> list:
+    """``# ...`` comment lines for CSV files: what made them."""
+    return [f"made by: {context.command}", f"config: {cfg.get('_path')} sha256 {cfg.get('_sha256')}",
+            f"quick: {cfg.get('_quick')}", f"twinsat_gym {versions()['twinsat_gym']}, commit {git_commit()['commit']}"]
+
+
+def write_csv(path: Path, columns: dict, header=()) -> Path:
+    """Write equal-length columns (name -> sequence) as CSV with ``# `` header comments."""
+    import csv
+
+    names = list(columns)
+    n = {len(v) for v in columns.values()}
+    if len(n) > 1:
+        raise ValueError(f"write_csv: columns of unequal length {n}")
+    with open(path, "w", newline="") as fh:
+        for line in header:
+            fh.write(f"# {line}\n")
+        w = csv.writer(fh)
+        w.writerow(names)
+        for r in range(n.pop() if n else 0):
+            row = []
+            for c in names:
+                v = columns[c][r]
+                if isinstance(v, (float, np.floating)):
+                    row.append(f"{float(v):.10g}")
+                else:
+                    row.append(v)
+            w.writerow(row)
+    return Path(path)
+
+
+def tex(label: str) -> str:
+    """Caption text with the paper's symbols as matplotlib mathtext (alpha1' -> $\\alpha_1'$, ...)."""
+    out = str(label)
+    for plain, math_ in (("alpha1'", r"$\alpha_1'$"), ("alpha2'", r"$\alpha_2'$"), ("beta'", r"$\beta'$"),
+                         ("l_t0", r"$l_{t0}$"), ("a_hat", r"$\hat a$"), ("Ir", r"$I_r$")):
+        out = out.replace(plain, math_)
+    return out
+
+
+def params_title(p: SystemParams, keys=("C", "Ir1", "Ir2", "lt0", "a_hat", "f", "g")) -> str:
+    """Caption-style parameter list, e.g. ``C=1e4, Ir=1, l_t0=5, a_hat=0.1``."""
+    names = {"C": "C", "Ir1": r"$I_{r1}$", "Ir2": r"$I_{r2}$", "lt0": r"$l_{t0}$", "a_hat": r"$\hat a$", "f": "f",
+             "g": "g", "Ir": r"$I_r$"}
+    d = p.to_dict()
+    if "Ir1" in keys and "Ir2" in keys and p.Ir1 == p.Ir2:
+        keys = [k for k in keys if k not in ("Ir2",)]
+        keys = ["Ir" if k == "Ir1" else k for k in keys]
+        d["Ir"] = p.Ir1
+    return ", ".join(f"{names[k]}={_fmt(d[k])}" for k in keys)
+
+
+def _fmt(v: float) -> str:
+    v = float(v)
+    if v != 0.0 and (abs(v) >= 1e4 or abs(v) < 1e-3):
+        m, e = f"{v:.3g}".split("e") if "e" in f"{v:.3g}" else (f"{v:.3g}", "0")
+        return f"{m}e{int(e)}"
+    return f"{v:g}"

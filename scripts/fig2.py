@@ -1,0 +1,39 @@
+"""Fig. 2: influence of the nature of the initial pitching rates (classes 1 and 2).
+
+``run(out_dir, quick)`` simulates the caption's cases (``configs/paper/fig2.yaml``), writes
+``fig2.png`` (+ ``fig2.json``) and returns ``{"files", "claims", "summary"}``.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from . import _common as cm
+from . import _response as rsp
+from . import claims as cl
+
+NAME = "fig2"
+
+
+def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict:
+    """Make Fig. 2 in ``out_dir``; ``quick`` uses the config's shorter runs."""
+    t0 = time.perf_counter()
+    ctx = cm.default_context(context, NAME, out_dir, quick)
+    out = cm.ensure_dir(out_dir)
+    cfg = cm.load_config(NAME, quick, ctx, required=rsp.RESPONSE_KEYS)
+    spec = rsp.parse(cfg)
+    res = rsp.run_cases(spec, ctx.progress)
+    systems = list(spec["systems"])
+    alpha_only, all_three = spec["cases"][0]["label"], spec["cases"][1]["label"]
+    claims = [
+        cl.fig2_small_amplitude({s: res[(s, alpha_only)]["amp"] for s in systems}),
+        cl.fig2_low_all_cases({f"{s}, {c}": r["amp"] for (s, c), r in res.items()}),
+        cl.fig2_beta_rate_larger(max(res[(systems[0], alpha_only)]["amp"].values()),
+                                 max(res[(systems[0], all_three)]["amp"].values())),
+    ]
+    summary = rsp.summary(res)
+    files = cm.save_figure(rsp.plot(spec, res, cfg), Path(out) / f"{NAME}.png", cfg, ctx,
+                           extra={"runs": summary, "claims": [c.to_dict() for c in claims]})
+    return {"name": NAME, "files": files, "claims": claims, "summary": summary, "config": cfg,
+            "seconds": time.perf_counter() - t0}

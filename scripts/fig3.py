@@ -1,0 +1,32 @@
+"""Fig. 3: the two satellites' mass distributions Ir = 1, 0, -1 (class 1).
+
+``run(out_dir, quick)`` writes ``fig3.png`` (+ ``fig3.json``) and returns
+``{"files", "claims", "summary"}``.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from . import _common as cm
+from . import _response as rsp
+from . import claims as cl
+
+NAME = "fig3"
+
+
+def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict:
+    """Make Fig. 3 in ``out_dir``; ``quick`` uses the config's shorter runs."""
+    t0 = time.perf_counter()
+    ctx = cm.default_context(context, NAME, out_dir, quick)
+    out = cm.ensure_dir(out_dir)
+    cfg = cm.load_config(NAME, quick, ctx, required=rsp.RESPONSE_KEYS)
+    spec = rsp.parse(cfg)
+    res = rsp.run_cases(spec, ctx.progress)
+    claims = [cl.fig3_ir_nearly_same({r["params"].Ir1: r["amp"] for r in res.values()})]
+    summary = rsp.summary(res)
+    files = cm.save_figure(rsp.plot(spec, res, cfg), Path(out) / f"{NAME}.png", cfg, ctx,
+                           extra={"runs": summary, "claims": [c.to_dict() for c in claims]})
+    return {"name": NAME, "files": files, "claims": claims, "summary": summary, "config": cfg,
+            "seconds": time.perf_counter() - t0}

@@ -1,0 +1,45 @@
+"""Fig. 4: tether length l_t0 = 2, 2.5, 5 for classes 1 and 2.
+
+The paper: l_t0 = 2 is unstable for class 1 and stable for class 2; 2.5 and 5 are stable for
+both, and 5 has smaller amplitudes than 2.5. ``run(out_dir, quick)`` writes ``fig4.png``
+(+ ``fig4.json``) and returns ``{"files", "claims", "summary"}``.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from . import _common as cm
+from . import _response as rsp
+from . import claims as cl
+
+NAME = "fig4"
+
+
+def paper_verdict(params) -> bool:
+    """The paper's Fig. 4 verdict: unstable only for class 1 (f = g = 1) at l_t0 = 2."""
+    class1 = params.f == 1.0 and params.g == 1.0
+    return not (class1 and params.lt0 == 2.0)
+
+
+def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict:
+    """Make Fig. 4 in ``out_dir``; ``quick`` uses the config's shorter runs."""
+    t0 = time.perf_counter()
+    ctx = cm.default_context(context, NAME, out_dir, quick)
+    out = cm.ensure_dir(out_dir)
+    cfg = cm.load_config(NAME, quick, ctx, required=rsp.RESPONSE_KEYS)
+    spec = rsp.parse(cfg)
+    res = rsp.run_cases(spec, ctx.progress)
+    key = {k: f"{k[0].split(' (')[0]}, {k[1]}" for k in res}
+    expected = {key[k]: paper_verdict(r["params"]) for k, r in res.items()}
+    exact = {key[k]: r["stable_exact"] for k, r in res.items()}
+    simulated = {key[k]: r["stable_sim"] for k, r in res.items()}
+    c1 = list(spec["systems"])[0]
+    amp = {r["params"].lt0: max(r["amp"].values()) for (s, _), r in res.items() if s == c1}
+    claims = [cl.fig4_stability(expected, exact, simulated), cl.fig4_longer_smaller(amp[2.5], amp[5.0])]
+    summary = rsp.summary(res)
+    files = cm.save_figure(rsp.plot(spec, res, cfg), Path(out) / f"{NAME}.png", cfg, ctx,
+                           extra={"runs": summary, "claims": [c.to_dict() for c in claims]})
+    return {"name": NAME, "files": files, "claims": claims, "summary": summary, "config": cfg,
+            "seconds": time.perf_counter() - t0}

@@ -1,0 +1,58 @@
+"""Fig. 5: the rigidity parameter C (class 1): C = 700 (below the paper's critical 750) is
+unstable, C = 1e4 stable; higher C reduces the amplitudes and merges the three angles.
+
+Also checks the paper's critical value C_cr = 750 against the exact eigenvalue boundary (and
+against all four inequalities of Eq. 13). ``run(out_dir, quick)`` writes ``fig5.png``
+(+ ``fig5.json``) and returns ``{"files", "claims", "summary"}``.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import _common as cm
+from . import _response as rsp
+from . import claims as cl
+
+NAME = "fig5"
+
+
+def angle_spread(state: np.ndarray) -> float:
+    """rms(alpha1 - beta, alpha2 - beta) / rms(alpha1, alpha2, beta) over a run: 0 for a rigid
+    system whose three angles coincide."""
+    a1, a2, b = state[:, 0], state[:, 1], state[:, 2]
+    num = np.sqrt(np.mean((a1 - b) ** 2 + (a2 - b) ** 2))
+    den = np.sqrt(np.mean(a1**2 + a2**2 + b**2))
+    return float(num / den)
+
+
+def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict:
+    """Make Fig. 5 in ``out_dir``; ``quick`` uses the config's shorter runs."""
+    t0 = time.perf_counter()
+    ctx = cm.default_context(context, NAME, out_dir, quick)
+    out = cm.ensure_dir(out_dir)
+    cfg = cm.load_config(NAME, quick, ctx, required=rsp.RESPONSE_KEYS)
+    spec = rsp.parse(cfg)
+    res = rsp.run_cases(spec, ctx.progress)
+    by_c = {r["params"].C: r for r in res.values()}
+    for needed in (700.0, 1e4):
+        if needed not in by_c:
+            raise ValueError(f"{cm.where(cfg, 'cases')}: Fig. 5's claims need a case with C = {needed:g}")
+    stable = {c: r for c, r in by_c.items() if r["stable_exact"]}
+    base = by_c[1e4]["params"]
+    claims = [
+        cl.fig5_unstable_stable({c: r["stable_exact"] for c, r in by_c.items()},
+                                {c: r["stable_sim"] for c, r in by_c.items()}),
+        cl.fig5_c_critical_formula(base),
+        cl.fig5_c_critical_exact(base),
+        cl.fig5_amplitude_falls({c: max(r["amp"].values()) for c, r in stable.items()}),
+        cl.fig5_rigid_like({c: angle_spread(r["traj"].state) for c, r in stable.items()}),
+    ]
+    summary = rsp.summary(res)
+    files = cm.save_figure(rsp.plot(spec, res, cfg), Path(out) / f"{NAME}.png", cfg, ctx,
+                           extra={"runs": summary, "claims": [c.to_dict() for c in claims]})
+    return {"name": NAME, "files": files, "claims": claims, "summary": summary, "config": cfg,
+            "seconds": time.perf_counter() - t0}

@@ -1,0 +1,109 @@
+"""Fig. 6: maximum librational amplitudes against the initial pitch rate (class 1), for alpha1',
+alpha2', beta' separately and all three together.
+
+:func:`sweep` takes the grid (system, directions, rates) and returns the amplitudes, so a sweep
+engine can run the same grid; :func:`run` reads ``configs/paper/fig6.yaml``, writes ``fig6.png``,
+``fig6.csv`` (+ ``fig6.json``) and returns ``{"files", "claims", "data"}``.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from twinsat_gym.dynamics.integrators import OK
+
+from . import _common as cm
+from . import claims as cl
+from .sweeps import amplitude_sweep
+
+NAME = "fig6"
+KEYS = ("system", "rates", "directions", "run")
+
+
+def sweep(params, directions: dict, rates: np.ndarray, run: dict, progress: bool = False) -> dict:
+    """Max |alpha1|, |alpha2|, |beta| (deg) for initial rates ``rate * direction`` (alpha1',
+    alpha2', beta'; l' = 0) over ``rates`` for each named direction. Returns
+    ``{direction: {"amp_deg": (n, 3), "status": (n,)}}``."""
+    names = list(directions)
+    R = np.zeros((len(names) * rates.size, 4))
+    for i, nm in enumerate(names):
+        R[i * rates.size:(i + 1) * rates.size, :3] = rates[:, None] * np.asarray(directions[nm], float)[None, :]
+    res = amplitude_sweep(params, R, orbits=run["orbits"], samples_per_orbit=run["samples_per_orbit"],
+                          rtol=run["rtol"], atol=run["atol"], angle_limit_deg=run["angle_limit_deg"],
+                          progress=progress, desc="Fig. 6 sweep")
+    out = {}
+    for i, nm in enumerate(names):
+        sl = slice(i * rates.size, (i + 1) * rates.size)
+        out[nm] = {"amp_deg": res["amp_deg"][sl], "status": res["status"][sl]}
+    return out
+
+
+def _directions(cfg: dict) -> dict:
+    d = cfg["directions"]
+    if not isinstance(d, dict) or not d:
+        raise ValueError(f"{cm.where(cfg, 'directions')} must map names to [alpha1', alpha2', beta'] weights")
+    out = {}
+    for k, v in d.items():
+        if not isinstance(v, (list, tuple)) or len(v) != 3:
+            raise ValueError(f"{cm.where(cfg, 'directions.' + str(k))}={v!r} must be 3 numbers")
+        out[str(k)] = [cm.number(x, f"{cm.where(cfg, 'directions.' + str(k))}[{i}]", lo=-10, hi=10)
+                       for i, x in enumerate(v)]
+    for need in ("alpha1'", "alpha2'", "beta'", "all three"):
+        if need not in out:
+            raise ValueError(f"{cm.where(cfg, 'directions')}: Fig. 6's claims need a direction named {need!r}")
+    return out
+
+
+def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict:
+    """Make Fig. 6 in ``out_dir``; ``quick`` uses the config's coarser grid and shorter runs."""
+    t0 = time.perf_counter()
+    ctx = cm.default_context(context, NAME, out_dir, quick)
+    out = cm.ensure_dir(out_dir)
+    cfg = cm.load_config(NAME, quick, ctx, required=KEYS)
+    p = cm.system(cfg, "system", cfg["system"])
+    rates = cm.grid(cfg, "rates", cfg["rates"])
+    directions = _directions(cfg)
+    runs = cm.run_settings(cfg)
+    data = sweep(p, directions, rates, runs, ctx.progress)
+    if any(np.any(d["status"] != OK) for d in data.values()):
+        bad = [k for k, d in data.items() if np.any(d["status"] != OK)]
+        raise RuntimeError(f"Fig. 6: runs stopped early for {bad} (status {[list(data[k]['status']) for k in bad]})")
+    amax = {k: d["amp_deg"].max(axis=1) for k, d in data.items()}
+    claims = [cl.fig6_fraction_of_degree(rates, amax),
+              cl.fig6_beta_rate_larger(float(amax["alpha1'"][-1]), float(amax["beta'"][-1]),
+                                       float(amax["all three"][-1]), float(rates[-1]))]
+    cols = {"rate": rates}
+    for k, d in data.items():
+        for j, ang in enumerate(cl.ANGLES):
+            cols[f"{k} |{ang}|max_deg"] = d["amp_deg"][:, j]
+    csv = cm.write_csv(Path(out) / f"{NAME}.csv", cols, cm.header_lines(cfg, ctx))
+    files = cm.save_figure(_plot(cfg, p, rates, data), Path(out) / f"{NAME}.png", cfg, ctx,
+                           extra={"claims": [c.to_dict() for c in claims], "data_file": csv.name})
+    return {"name": NAME, "files": [*files, csv], "claims": claims, "config": cfg,
+            "data": {"rates": rates, **{k: d["amp_deg"] for k, d in data.items()}},
+            "seconds": time.perf_counter() - t0}
+
+
+def _plot(cfg, p, rates, data):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(data)
+    fig, axes = plt.subplots(1, len(names), figsize=(3.3 * len(names), 3.6), sharey=True, squeeze=False)
+    styles = ("-", "--", ":")
+    for ax, nm in zip(axes[0], names, strict=True):
+        for j, ang in enumerate(cl.ANGLES):
+            ax.plot(rates, data[nm]["amp_deg"][:, j], styles[j], marker=".", ms=3, label=f"|{cm.GREEK[ang]}|max")
+        ax.set_xlabel(f"initial rate {cm.tex(nm)}" if nm != "all three" else "initial rate, all three")
+        ax.grid(True, alpha=0.3)
+        ax.set_title(f"disturbance: {cm.tex(nm)}", fontsize=9)
+    axes[0, 0].set_ylabel("max amplitude, deg")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(f"{cfg['title']}\n{cm.params_title(p)}", fontsize=9.5)
+    fig.tight_layout(rect=(0, 0.03, 1, 1))
+    return fig

@@ -1,0 +1,127 @@
+"""Fig. 7: maximum librational amplitudes |alpha1|max, |alpha2|max against Ir (= Ir1 = Ir2),
+l_t0 and a_hat, one at a time (class 1, C = 1e4, alpha1' = 0.01), unstable points marked.
+
+:func:`sweep` takes the grid (base system, parameter name, values) and returns amplitudes and
+stability, so a sweep engine can run the same grid; :func:`run` reads
+``configs/paper/fig7.yaml``, writes ``fig7.png``, ``fig7.csv`` (+ ``fig7.json``) and returns
+``{"files", "claims", "data"}``.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from twinsat_gym.analysis import with_value
+from twinsat_gym.dynamics.integrators import OK
+
+from . import _common as cm
+from . import claims as cl
+from .sweeps import amplitude_sweep, stability_rows
+
+NAME = "fig7"
+KEYS = ("system", "rates0", "sweeps", "run")
+PARAMS = ("Ir", "lt0", "a_hat")
+LABELS = {"Ir": r"$I_r$ ($=I_{r1}=I_{r2}$)", "lt0": r"$l_{t0}$", "a_hat": r"$\hat a$"}
+
+
+def sweep(base, grids: dict, rates0, run: dict, progress: bool = False) -> dict:
+    """For each ``name -> values`` in ``grids``: the base system with that one field varied, run
+    from ``rates0``. Returns ``{name: {"x", "amp_deg" (n, 3), "status", "stable_exact",
+    "stable_sim", "growth"}}``; all points of all grids go through one batched simulation."""
+    systems, owner = [], []
+    for name, xs in grids.items():
+        for x in xs:
+            systems.append(with_value(base, name, float(x)))
+            owner.append(name)
+    res = amplitude_sweep(systems, np.asarray(rates0, float), orbits=run["orbits"],
+                          samples_per_orbit=run["samples_per_orbit"], rtol=run["rtol"], atol=run["atol"],
+                          angle_limit_deg=run["angle_limit_deg"], progress=progress, desc="Fig. 7 sweep")
+    out, start = {}, 0
+    for name, xs in grids.items():
+        sl = slice(start, start + len(xs))
+        start += len(xs)
+        st = stability_rows(base, {name: np.asarray(xs, float)})
+        out[name] = {"x": np.asarray(xs, float), "amp_deg": res["amp_deg"][sl], "status": res["status"][sl],
+                     "stable_exact": st["stable"], "growth": st["growth"],
+                     "stable_sim": res["status"][sl] == OK}
+    return out
+
+
+def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict:
+    """Make Fig. 7 in ``out_dir``; ``quick`` uses the config's coarser grids and shorter runs."""
+    t0 = time.perf_counter()
+    ctx = cm.default_context(context, NAME, out_dir, quick)
+    out = cm.ensure_dir(out_dir)
+    cfg = cm.load_config(NAME, quick, ctx, required=KEYS)
+    p = cm.system(cfg, "system", cfg["system"])
+    rates0 = cm.rates(cfg, "rates0", cfg["rates0"])
+    sw = cfg["sweeps"]
+    if not isinstance(sw, dict) or sorted(sw) != sorted(PARAMS):
+        raise ValueError(f"{cm.where(cfg, 'sweeps')} must have exactly the grids {PARAMS}, got {sw!r}")
+    grids = {k: cm.grid(cfg, f"sweeps.{k}", sw[k]) for k in PARAMS}
+    runs = cm.run_settings(cfg)
+    data = sweep(p, grids, rates0, runs, ctx.progress)
+    amax = {k: d["amp_deg"][:, :2].max(axis=1) for k, d in data.items()}
+    a_crit = cl.exact_critical(p, "a_hat", (0.005, 0.3))
+    lt_crit = cl.exact_critical(p, "lt0", (1.2, 5.0))
+    claims = [cl.fig7_ir_low(data["Ir"]["x"], amax["Ir"]),
+              cl.fig7_lt0_critical(p, data["lt0"]["x"], data["lt0"]["stable_sim"]),
+              cl.fig7_lt0_marginal(data["lt0"]["x"], amax["lt0"]),
+              cl.fig7_a_critical(p, data["a_hat"]["x"], data["a_hat"]["stable_sim"]),
+              cl.fig7_a_little_effect(data["a_hat"]["x"], amax["a_hat"], a_crit)]
+    rows = {"parameter": [], "value": [], "stable_exact": [], "growth_rate": [], "completed": []}
+    for ang in cl.ANGLES:
+        rows[f"|{ang}|max_deg"] = []
+    for k, d in data.items():
+        for i, x in enumerate(d["x"]):
+            rows["parameter"].append(k)
+            rows["value"].append(float(x))
+            rows["stable_exact"].append(bool(d["stable_exact"][i]))
+            rows["growth_rate"].append(float(d["growth"][i]))
+            rows["completed"].append(bool(d["stable_sim"][i]))
+            for j, ang in enumerate(cl.ANGLES):
+                rows[f"|{ang}|max_deg"].append(float(d["amp_deg"][i, j]))
+    csv = cm.write_csv(Path(out) / f"{NAME}.csv", rows, cm.header_lines(cfg, ctx))
+    fig = _plot(cfg, p, data, {"lt0": (lt_crit, 2.0), "a_hat": (a_crit, 0.03)}, runs["angle_limit_deg"])
+    files = cm.save_figure(fig, Path(out) / f"{NAME}.png", cfg, ctx,
+                           extra={"claims": [c.to_dict() for c in claims], "data_file": csv.name,
+                                  "critical_exact": {"lt0": lt_crit, "a_hat": a_crit}})
+    return {"name": NAME, "files": [*files, csv], "claims": claims, "config": cfg, "data": data,
+            "seconds": time.perf_counter() - t0}
+
+
+def _plot(cfg, p, data, crit, limit):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(12.5, 3.9), squeeze=False)
+    for ax, name in zip(axes[0], PARAMS, strict=True):
+        d = data[name]
+        x = d["x"]
+        ax.plot(x, d["amp_deg"][:, 0], "-", marker=".", ms=3, label=r"$|\alpha_1|_{max}$")
+        ax.plot(x, d["amp_deg"][:, 1], "--", marker=".", ms=3, label=r"$|\alpha_2|_{max}$")
+        bad = ~d["stable_exact"]
+        if np.any(bad):
+            ax.plot(x[bad], d["amp_deg"][bad, :2].max(axis=1), "rx", ms=5,
+                    label="unstable (eigenvalues)" + (f"; runs stop at {limit:g} deg" if limit else ""))
+        if name in crit:
+            exact, paper = crit[name]
+            ax.axvline(exact, color="r", lw=0.8, label=f"exact critical {exact:.4g}")
+            ax.axvline(paper, color="k", lw=0.8, ls=":", label=f"paper critical {paper:g}")
+            ax.set_yscale("log")
+        if name == "a_hat":
+            ax.set_xscale("log")
+        ax.set_xlabel(LABELS[name])
+        ax.grid(True, which="both", alpha=0.3)
+        others = [k for k in ("C", "Ir1", "lt0", "a_hat") if not (k == name or (name == "Ir" and k == "Ir1"))]
+        ax.set_title(cm.params_title(p, tuple(others)), fontsize=8.5)
+        ax.legend(fontsize=6.5)
+    axes[0, 0].set_ylabel("max amplitude, deg")
+    fig.suptitle(cfg["title"] + r";  $\alpha_1'=0.01$", fontsize=10)
+    fig.tight_layout(rect=(0, 0.03, 1, 1))
+    return fig

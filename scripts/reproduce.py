@@ -1,0 +1,234 @@
+"""``twinsat reproduce [--quick] --out DIR``: the paper's Figs. 2-7, Table 1 and stability maps,
+and ``report.md`` with every checkable claim (paper's value, ours, agree or not).
+
+Each step is a module of ``scripts/`` with ``run(out_dir, quick) -> dict`` and its parameters in
+``configs/paper/<name>.yaml``; the agree/disagree column comes from ``scripts/claims.py``, the
+same functions ``tests/test_reproduce.py`` asserts on.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import shlex
+import shutil
+import time
+from pathlib import Path
+
+from . import _common as cm
+from . import claims as cl
+
+DESCRIPTION = (
+    "Reproduce Kumar & Kumar's Figs. 2-7, Table 1 and stability criteria from the simulator, and write report.md: "
+    "every checkable claim of the paper with our number and whether it agrees (criteria in scripts/claims.py). "
+    "--quick (coarser sweeps, shorter runs) takes well under a minute; the full run a few minutes."
+)
+STEPS = ("fig2", "fig3", "fig4", "fig5", "table1", "fig6", "fig7", "stability_maps")
+FIGURE_TEXT = {
+    "fig2": "Fig. 2: influence of the nature of the initial pitching rates (classes 1 and 2).",
+    "fig3": "Fig. 3: the mass-distribution parameter Ir = Ir1 = Ir2 = 1, 0, -1 (class 1).",
+    "fig4": "Fig. 4: tether length l_t0 = 2, 2.5, 5 for classes 1 and 2 (class 1 at l_t0 = 2 is unstable).",
+    "fig5": "Fig. 5: rigidity parameter C = 700 (unstable), 1e4, 1e5, 1e6 (the angles merge as C grows).",
+    "fig6": "Fig. 6: maximum amplitudes against the initial pitch rate, per disturbed rate.",
+    "fig7": "Fig. 7: maximum amplitudes against Ir, l_t0 and a_hat; red crosses are exactly unstable points.",
+    "stability_maps": "Stability maps: exact stable region (green) and Eq. 13's boundaries (lines).",
+}
+
+
+def add_arguments(parser) -> None:
+    """Options of ``twinsat reproduce``."""
+    parser.add_argument("--out", default="out/reproduce", metavar="DIR",
+                        help="output directory (created): figN.png, table1.csv, stability_maps.png, report.md, ...")
+    parser.add_argument("--quick", action="store_true",
+                        help="coarser sweeps and shorter runs (the same claims, checked on less data)")
+    parser.add_argument("--only", nargs="+", choices=STEPS, default=None, metavar="STEP",
+                        help=f"run only these steps (of {', '.join(STEPS)}); the report covers just them")
+    parser.add_argument("--config-dir", default=str(cm.CONFIG_DIR), metavar="DIR",
+                        help="directory of the per-figure YAML configs")
+    parser.add_argument("--docs", default=None, metavar="DIR",
+                        help="also copy fig2.png and the report (as reproduction.md) into DIR, e.g. docs")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+
+def command_line(args) -> str:
+    """The exact ``twinsat reproduce`` command equivalent to ``args``."""
+    parts = ["twinsat", "reproduce"]
+    if args.quick:
+        parts.append("--quick")
+    parts += ["--out", str(args.out)]
+    if args.only:
+        parts += ["--only", *args.only]
+    if Path(args.config_dir).resolve() != cm.CONFIG_DIR.resolve():
+        parts += ["--config-dir", str(args.config_dir)]
+    if args.docs:
+        parts += ["--docs", str(args.docs)]
+    return shlex.join(parts)
+
+
+def run_all(out_dir, quick: bool, steps=STEPS, context: cm.Context | None = None) -> dict:
+    """Run ``steps`` into ``out_dir`` and write ``report.md`` (+ ``claims.json``); returns
+    ``{"results": {step: result}, "claims": [...], "report": path, "seconds": s}``."""
+    ctx = context or cm.Context(command=f"python -c \"import scripts.reproduce as r; r.run_all({str(out_dir)!r}, "
+                                         f"quick={quick}, steps={tuple(steps)!r})\"")
+    out = cm.ensure_dir(out_dir)
+    bad = [s for s in steps if s not in STEPS]
+    if bad:
+        raise ValueError(f"steps={bad!r}: allowed steps are {STEPS}")
+    t0 = time.perf_counter()
+    results = {}
+    it = steps
+    bar = None
+    if ctx.progress:
+        from tqdm import tqdm
+
+        bar = tqdm(steps, desc="reproduce", unit="step")
+        it = bar
+    for s in it:
+        if bar is not None:
+            bar.set_postfix_str(s)
+        mod = importlib.import_module(f"scripts.{s}")
+        results[s] = mod.run(out, quick, context=ctx)
+    claims = [c for s in steps for c in results[s]["claims"]]
+    extra = {}
+    if "fig5" in steps or "fig7" in steps or "fig4" in steps:
+        from twinsat_gym.presets import CLASS1, CLASS2
+
+        extra["critical"] = cl.critical_table(CLASS1, CLASS2)
+    seconds = time.perf_counter() - t0
+    report = write_report(out, results, claims, ctx, quick, seconds, extra)
+    cm.write_json(out / "claims.json", {"provenance": cm.provenance(ctx), "quick": quick, "summary": cl.summary(claims),
+                                        "claims": [c.to_dict() for c in claims]})
+    return {"results": results, "claims": claims, "report": report, "seconds": seconds, "extra": extra}
+
+
+def _esc(s: str) -> str:
+    return str(s).replace("|", "\\|").replace("\n", " ")
+
+
+def write_report(out: Path, results: dict, claims: list, ctx: cm.Context, quick: bool, seconds: float,
+                 extra: dict) -> Path:
+    """``report.md``: provenance, summary, the claims table, critical values, figures, Table 1."""
+    prov = cm.provenance(ctx)
+    summ = cl.summary(claims)
+    v = prov["versions"]
+    commit = prov["commit"] or "unknown (not a git checkout)"
+    if prov["dirty"]:
+        commit += " (with uncommitted changes)"
+    L = ["# Reproduction of Kumar & Kumar, *Auto-Attitude Stabilization of a Twin-Satellite System Through Very "
+         "Short Tethers*", "",
+         f"Made by `{ctx.command}` ({'quick: coarser sweeps, shorter runs' if quick else 'full run'}) on "
+         f"{prov['utc']} in {seconds:.1f} s.", "",
+         f"twinsat_gym {v['twinsat_gym']}, git commit {commit}; Python {v['python']}, numpy {v['numpy']}, scipy "
+         f"{v['scipy']}, numba {v['numba']}, matplotlib {v['matplotlib']}; {prov['platform']}, "
+         f"{prov['cpu_count']} CPUs.", "",
+         "Every figure is simulated with the full nonlinear model (`twinsat_gym.simulate`, DOP853, rtol 1e-10, "
+         "atol 1e-12, from the exact equilibrium); stability verdicts are the eigenvalues of the full model's "
+         "Jacobian at its exact equilibrium (`twinsat_gym.analysis`). Each figure's parameters are in "
+         "`configs/paper/<figure>.yaml`; its PNG carries the command, config hash and commit at its foot, and "
+         "`<figure>.json` beside it the full configuration, per-run numbers and claims.", "",
+         "## Summary", "",
+         f"**{summ['agree']} of {summ['n']} checkable claims agree; {summ['disagree']} do not.**", ""]
+    bad = [c for c in claims if not c.agree]
+    if bad:
+        L += ["Where we disagree, and why:", ""]
+        for c in bad:
+            L.append(f"- **{c.id}** ({c.source}): *{c.statement}*. Paper: {c.paper}; ours: {c.ours}. {c.note}")
+        L.append("")
+    L += ["## Claims", "",
+          "Criteria are fixed in `scripts/claims.py` before any run; the tests (`tests/test_reproduce.py`) assert "
+          "the same verdicts.", "",
+          "| # | source | the paper's claim | paper | ours | agree? | criterion |", "|---|---|---|---|---|---|---|"]
+    for i, c in enumerate(claims, 1):
+        L.append(f"| {i} | {_esc(c.source)} | {_esc(c.statement)} | {_esc(c.paper)} | {_esc(c.ours)} | "
+                 f"{'yes' if c.agree else '**no**'} | {_esc(c.criterion)} |")
+    L.append("")
+    notes = [c for c in claims if c.note and c.agree]
+    if notes:
+        L += ["Notes on agreeing claims:", ""] + [f"- {c.id}: {c.note}" for c in notes] + [""]
+    if "critical" in extra:
+        L += ["## Critical values: the paper, its Eq. 13, and the exact boundary", "",
+              "The paper's approximate criteria (Eq. 13) are four inequalities; its quoted numbers each come from one "
+              "of them. Taken together they are much closer to the exact eigenvalue boundary; where they differ, "
+              "both numbers are given here rather than hidden.", "",
+              "| quantity | paper | Eq. 13, the inequality the paper used | Eq. 13, all four | exact (eigenvalues) |",
+              "|---|---|---|---|---|"]
+        for r in extra["critical"]:
+            L.append(f"| {r['quantity']} | {r['paper']} | {r['eq13_paper']:.5g} (`{_esc(r['inequality'])}`) | "
+                     f"{r['eq13_all']:.5g} | {r['exact']:.5g} |")
+        L.append("")
+    if "table1" in results:
+        L += ["## Table 1: minimum tether lengths (C = 1e4, a_hat = 0.1)", "",
+              "(L_0)_min = L_ref sqrt(l_t0,cr^2 - a_hat^2), m. `Eq. 13 sqrt(2k)` is the paper's criterion; `exact` "
+              "uses each pair's own f, g, Ir1, Ir2: Eq. 13 assumes Ir = 1 and g = 1, which is conservative for "
+              "the heavy and shuttle pairs (Ir < 1) and the class-2 pairs (g = 5). Full columns and the physical "
+              "data: `table1.csv`.", "",
+              (out / "table1.md").read_text()]
+    figs = [s for s in results if s != "table1"]
+    if figs:
+        L += ["## Figures", ""]
+        for s in figs:
+            r = results[s]
+            L += [f"### {s}", "", FIGURE_TEXT.get(s, ""), "", f"![{s}]({s}.png)", "",
+                  f"Config: `{os.path.relpath(r['config']['_path'], cm.ROOT)}` "
+                  f"(sha256 `{r['config']['_sha256'][:12]}`); "
+                  f"{r['seconds']:.1f} s.", ""]
+    if "stability_maps" in results:
+        L += ["### Eq. 13 against the exact region, point by point", "",
+              "| system | map | points | Eq. 13 matches | Eq. 13 stable but exactly unstable | "
+              "Eq. 13 unstable but exactly stable |", "|---|---|---|---|---|---|"]
+        for f in results["stability_maps"]["findings"]:
+            L.append(f"| {f['system']} | {f['map']} | {f['points']} | {100 * f['eq13_match']:.2f} % | "
+                     f"{100 * f['eq13_says_stable_but_unstable']:.2f} % | "
+                     f"{100 * f['eq13_says_unstable_but_stable']:.2f} % |")
+        L.append("")
+    L += ["## Files", ""]
+    for s, r in results.items():
+        L.append(f"- {s}: " + ", ".join(f"`{Path(f).name}`" for f in r["files"]))
+    L += ["- `claims.json`: every claim with its raw numbers", "",
+          "Known reading choices (EQUATIONS.md): garbled caption symbols are decoded (`I_t0`, `I_r0` = l_t0; `u`, "
+          "`a-dot` = a_hat); Table 1's light-medium inertias are corrected so that Ir = 1 as printed; the shuttle's "
+          "satellite-2 inertias give Ir2 = 0.405 (printed 0.3) and are used as given (`twinsat_gym.presets`). "
+          "The paper integrated with a variable-step Adams method (NAG D02CBF) and its figures are not in the text, "
+          "so only their stated trends and numbers are checked.", ""]
+    path = out / "report.md"
+    path.write_text("\n".join(L))
+    return path
+
+
+def copy_docs(out: Path, docs: Path) -> list:
+    """Copy ``fig2.png`` and the report (as ``reproduction.md``, with figure links rewritten to
+    the generated files) into ``docs``."""
+    docs = cm.ensure_dir(docs)
+    files = []
+    if (out / "fig2.png").exists():
+        shutil.copyfile(out / "fig2.png", docs / "fig2.png")
+        files.append(docs / "fig2.png")
+    text = (out / "report.md").read_text()
+    for s in STEPS:
+        if s == "fig2":
+            continue
+        text = text.replace(f"![{s}]({s}.png)", f"*(`{s}.png` is written to the output directory by the command "
+                                                f"above; not committed.)*")
+    head = ("<!-- Generated by scripts/reproduce.py; do not edit by hand. Regenerate with the command below. -->\n\n")
+    (docs / "reproduction.md").write_text(head + text)
+    files.append(docs / "reproduction.md")
+    return files
+
+
+def run(args) -> int:
+    """Entry point of ``twinsat reproduce``."""
+    ctx = cm.Context(command=command_line(args), config_dir=Path(args.config_dir), progress=not args.no_progress)
+    steps = tuple(args.only) if args.only else STEPS
+    res = run_all(args.out, args.quick, steps, ctx)
+    out = Path(args.out)
+    summ = cl.summary(res["claims"])
+    print(f"wrote {res['report']} ({res['seconds']:.1f} s): {summ['agree']} of {summ['n']} claims agree")
+    for c in res["claims"]:
+        if not c.agree:
+            print(f"  disagrees: {c.id}: paper {c.paper}; ours {c.ours}")
+    if args.docs:
+        for f in copy_docs(out, Path(args.docs)):
+            print(f"wrote {f}")
+    print(json.dumps({"report": str(res["report"]), "files": sorted(str(p.name) for p in out.iterdir())}))
+    return 0

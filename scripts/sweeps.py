@@ -1,0 +1,216 @@
+"""The two sweeps behind the paper's system plots and the stability maps, each a function of its
+grid so that a sweep engine can later run the same grid elsewhere:
+
+* :func:`amplitude_sweep` -- maximum pitch amplitudes of many systems and initial rates, run in
+  one compiled, parallel DOP853 call per chunk (``dynamics.integrators.dop853_grid_batch``).
+* :func:`stability_grid` -- exact linear stability (eigenvalues of the full model's Jacobian at its
+  exact equilibrium) over a 2-D grid of scalar parameters. It gives the same answer as
+  :func:`twinsat_gym.analysis.stability_map` (tested point by point) but skips building a
+  validated ``SystemParams`` per point, which is 50-100x faster on the paper's grids.
+
+Units: angles in degrees in the outputs, rates per rad of orbit, everything else dimensionless.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from twinsat_gym.analysis import SCALAR_FIELDS, STABILITY_TOL, analyze_stability
+from twinsat_gym.dynamics import integrators, kernel
+from twinsat_gym.params import P_A, P_C, P_G, P_IR1, P_IR2, P_K, P_L0, SystemParams
+from twinsat_gym.simulate import initial_state
+
+
+def _progress(it, enabled: bool, **kw):
+    if not enabled:
+        return it
+    from tqdm import tqdm
+
+    return tqdm(it, leave=False, **kw)
+
+
+def amplitude_sweep(systems: Sequence[SystemParams], rates0, orbits: float = 5.0, samples_per_orbit: int = 200,
+                    rtol: float = 1e-10, atol: float = 1e-12, angle_limit_deg: float | None = None,
+                    chunk: int = 64, progress: bool = False, desc: str = "amplitude sweep") -> dict:
+    """Maximum |alpha1|, |alpha2|, |beta| (deg) of the full nonlinear model for each system.
+
+    Parameters
+    ----------
+    systems : n :class:`SystemParams` (or one, used for every row of ``rates0``).
+    rates0 : (n, 4) or (4,) initial rates (alpha1', alpha2', beta', l'), per rad of orbit; the
+        angles start at the exact equilibrium and l at l_e, as in the paper.
+    orbits, samples_per_orbit : span and output sampling (the maximum is taken over the samples).
+    rtol, atol : DOP853 tolerances. angle_limit_deg : stop a run once a pitch angle exceeds it
+        (``status`` 1, tumbling); None runs every system to the end.
+    chunk : systems per compiled batch call (bounds memory at chunk * samples * 8 doubles).
+
+    Returns ``{"amp_deg": (n, 3), "status": (n,) int, "orbits_done": (n,), "nfev": (n,)}``.
+    """
+    if isinstance(systems, SystemParams):
+        systems = [systems]
+    systems = list(systems)
+    R = np.asarray(rates0, dtype=float)
+    if R.ndim == 1:
+        R = np.tile(R, (len(systems), 1))
+    if len(systems) == 1 and R.shape[0] > 1:
+        systems = systems * R.shape[0]
+    if R.shape != (len(systems), 4):
+        raise ValueError(f"rates0 must have shape ({len(systems)}, 4) or (4,), got {R.shape}")
+    if not np.all(np.isfinite(R)):
+        raise ValueError("rates0 must be finite")
+    if not (isinstance(chunk, int) and chunk >= 1):
+        raise ValueError(f"chunk={chunk!r} must be an integer in [1, inf)")
+    if not (math.isfinite(orbits) and orbits > 0):
+        raise ValueError(f"orbits={orbits!r} is outside the allowed range (0, inf)")
+    if isinstance(samples_per_orbit, bool) or not isinstance(samples_per_orbit, (int, np.integer)) \
+            or samples_per_orbit < 1:
+        raise ValueError(f"samples_per_orbit={samples_per_orbit!r} must be an integer in [1, inf)")
+    for nm, v, lo in (("rtol", rtol, 1e-15), ("atol", atol, 0.0)):
+        if not (math.isfinite(v) and lo <= v < 1.0):
+            raise ValueError(f"{nm}={v!r} is outside the allowed range [{lo:g}, 1)")
+    if angle_limit_deg is not None and not (math.isfinite(angle_limit_deg) and 0.0 < angle_limit_deg <= 180.0):
+        raise ValueError(f"angle_limit_deg={angle_limit_deg!r} is outside the allowed range (0, 180]")
+    n = len(systems)
+    n_t = int(round(orbits * samples_per_orbit)) + 1
+    if n_t < 2:
+        raise ValueError(f"orbits={orbits!r} with samples_per_orbit={samples_per_orbit!r} gives no output interval")
+    t_eval = np.linspace(0.0, 2.0 * math.pi * orbits, n_t)
+    lim = math.inf if angle_limit_deg is None else math.radians(angle_limit_deg)
+    stop = np.array([lim, math.inf, 0.0])
+    P = np.empty((n, 13))
+    Y0 = np.empty((n, 8))
+    for m, (p, r) in enumerate(zip(systems, R, strict=True)):
+        P[m] = p.as_array()
+        Y0[m], _ = initial_state(p, rates0=r)
+    amp = np.empty((n, 3))
+    status = np.empty(n, dtype=np.int64)
+    done = np.empty(n)
+    nfev = np.empty(n, dtype=np.int64)
+    starts = range(0, n, chunk)
+    for s in _progress(starts, progress, desc=desc, unit="chunk", total=len(starts)):
+        e = min(n, s + chunk)
+        Yout = np.empty((e - s, n_t, 8))
+        info = np.zeros((e - s, 5), dtype=np.int64)
+        integrators.dop853_grid_batch(np.ascontiguousarray(Y0[s:e]), np.ascontiguousarray(P[s:e]), t_eval, rtol,
+                                      atol, 50_000_000, stop, Yout, info)
+        for m in range(e - s):
+            k = int(info[m, 0])
+            st = int(info[m, 1])
+            if st == integrators.NONFINITE:
+                k -= 1  # never report NaN: the last finite sample ends the run
+            seg = Yout[m, :max(k, 1), :3]
+            amp[s + m] = np.degrees(np.max(np.abs(seg), axis=0))
+            status[s + m] = st
+            done[s + m] = t_eval[max(k, 1) - 1] / (2.0 * math.pi)
+            nfev[s + m] = info[m, 2]
+    return {"amp_deg": amp, "status": status, "orbits_done": done, "nfev": nfev}
+
+
+def exact_stability(systems: Sequence[SystemParams]) -> dict:
+    """Exact linear stability of each system (``analysis.analyze_stability``):
+    ``{"stable": (n,) bool, "growth": (n,) max Re(eig) per rad}``."""
+    reps = [analyze_stability(p) for p in systems]
+    return {"stable": np.array([r.stable for r in reps]), "growth": np.array([r.growth_rate for r in reps])}
+
+
+def _set(P: np.ndarray, name: str, value: np.ndarray) -> None:
+    if name == "C":
+        P[:, P_C] = value
+    elif name == "f":
+        P[:, P_K] = 1.0 + 1.0 / value
+    elif name == "g":
+        P[:, P_G] = value
+    elif name == "Ir1":
+        P[:, P_IR1] = value
+    elif name == "Ir2":
+        P[:, P_IR2] = value
+    elif name == "Ir":
+        P[:, P_IR1] = value
+        P[:, P_IR2] = value
+    elif name == "a_hat":
+        P[:, P_A:P_A + 4] = value[:, None]
+    elif name == "lt0":
+        P[:, P_L0:P_L0 + 4] = value[:, None]
+
+
+def _valid_ranges(name: str, v: np.ndarray) -> np.ndarray:
+    if name in ("Ir1", "Ir2", "Ir"):
+        return np.isfinite(v) & (v >= -1.0) & (v <= 1.0)
+    return np.isfinite(v) & (v > 0.0)
+
+
+def stability_rows(base: SystemParams, values: dict, tol: float = STABILITY_TOL) -> dict:
+    """Exact stability of ``base`` with some scalar fields replaced, row by row.
+
+    ``values`` maps field names (``C, f, g, Ir1, Ir2, Ir, a_hat, lt0``) to equal-length 1-D arrays.
+    Returns ``{"stable", "growth", "valid"}`` (n,) arrays; ``valid`` is False where the parameters
+    are not a valid system (out of range, l_t0 <= a_hat, or no taut equilibrium) -- the same
+    points :class:`SystemParams` rejects; there ``stable`` is False and ``growth`` NaN.
+    """
+    if base.offsets is not None or base.lengths is not None:
+        raise ValueError("base: stability_rows needs the paper's common geometry (offsets=None, lengths=None)")
+    bad = sorted(set(values) - set(SCALAR_FIELDS))
+    if bad:
+        raise ValueError(f"values: unknown field(s) {bad}; allowed are {SCALAR_FIELDS}")
+    arrs = {k: np.asarray(v, dtype=float).ravel() for k, v in values.items()}
+    sizes = {a.size for a in arrs.values()}
+    if len(sizes) != 1:
+        raise ValueError(f"values: arrays must have equal lengths, got sizes {sorted(sizes)}")
+    n = sizes.pop()
+    P = np.tile(base.as_array(), (n, 1))
+    valid = np.ones(n, dtype=bool)
+    for k, v in arrs.items():
+        valid &= _valid_ranges(k, v)
+        _set(P, k, np.where(np.isfinite(v), v, 1.0))
+    C, kk = P[:, P_C], P[:, P_K]
+    a, lt = P[:, P_A], P[:, P_L0]
+    valid &= lt > a
+    # symmetric geometry: 3 = 4 k C (1/lt0 - 1/r) at equilibrium, r = sqrt(a^2 + l_e^2), so a taut
+    # equilibrium exists iff 3 lt0 < 4 k C; then r is closed-form and Newton starts at the root
+    with np.errstate(divide="ignore", invalid="ignore"):
+        den = 1.0 - 3.0 * lt / (4.0 * kk * C)
+        valid &= den > 0.0
+        r = lt / np.where(den > 0.0, den, 1.0)
+        guess = np.sqrt(np.maximum(r * r - a * a, 1e-300))
+    J = np.zeros((n, 8, 8))
+    y = np.zeros(8)
+    for m in np.flatnonzero(valid):
+        q, ok = kernel.equilibrium(P[m], guess[m])
+        if not ok:
+            valid[m] = False
+            continue
+        y[:4] = q
+        kernel.jacobian(y, P[m], J[m])
+    stable = np.zeros(n, dtype=bool)
+    growth = np.full(n, np.nan)
+    idx = np.flatnonzero(valid)
+    if idx.size:
+        ev = np.linalg.eigvals(J[idx])
+        g = ev.real.max(axis=1)
+        margin = g / np.abs(ev).max(axis=1)
+        growth[idx] = g
+        stable[idx] = margin <= tol
+    return {"stable": stable, "growth": growth, "valid": valid}
+
+
+def stability_grid(base: SystemParams, x_name: str, xs, y_name: str, ys, tol: float = STABILITY_TOL,
+                   progress: bool = False) -> dict:
+    """Exact stable region over ``xs`` x ``ys``; the same dict as
+    :func:`twinsat_gym.analysis.stability_map`: ``x, y, x_name, y_name, stable, growth, valid``
+    with (ny, nx) arrays."""
+    xs = np.asarray(xs, dtype=float).ravel()
+    ys = np.asarray(ys, dtype=float).ravel()
+    if x_name == y_name:
+        raise ValueError(f"x_name={x_name!r} and y_name={y_name!r} must differ")
+    stable = np.zeros((ys.size, xs.size), dtype=bool)
+    growth = np.full((ys.size, xs.size), np.nan)
+    valid = np.zeros((ys.size, xs.size), dtype=bool)
+    rows = _progress(range(ys.size), progress, desc=f"stability {x_name} x {y_name}", unit="row")
+    for iy in rows:
+        r = stability_rows(base, {x_name: xs, y_name: np.full(xs.size, ys[iy])}, tol)
+        stable[iy], growth[iy], valid[iy] = r["stable"], r["growth"], r["valid"]
+    return {"x": xs, "y": ys, "x_name": x_name, "y_name": y_name, "stable": stable, "growth": growth,
+            "valid": valid}
