@@ -1,0 +1,392 @@
+"""TwinSat-v0 single environment: API checks, zero action = simulate(), seeding, terminations,
+bad inputs, scenarios, rendering, pickling."""
+
+from __future__ import annotations
+
+import copy
+import math
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import twinsat_gym  # noqa: F401  (registers TwinSat-v0)
+from twinsat_gym import SystemParams, analyze_stability, simulate
+from twinsat_gym.envs import SCENARIOS, get_scenario, observation_layout, save_episode_gif
+from twinsat_gym.envs.core import TERMINATION_REASONS
+from twinsat_gym.envs.scenarios import load_scenario, scenario_to_dict
+from twinsat_gym.envs.twinsat_env import TwinSatEnv
+
+MODES = ("length", "offset", "length+offset")
+CONFIG_DIR = __import__("pathlib").Path(__file__).resolve().parents[1] / "configs" / "env"
+# the one warning a headless machine must give: check_env makes a render_mode="human" copy
+HEADLESS_HUMAN = "needs an interactive matplotlib backend"
+
+
+def rollout(env, actions, seed, options=None):
+    obs, _ = env.reset(seed=seed, options=options)
+    O, R, S = [obs], [], []
+    for a in actions:
+        obs, r, te, tr, info = env.step(a)
+        O.append(obs)
+        R.append(r)
+        S.append(info["state"].copy())
+        if te or tr:
+            break
+    return np.array(O), np.array(R), np.array(S)
+
+
+# --------------------------------------------------------------------------- API checkers
+@pytest.mark.parametrize("mode", MODES)
+def test_gymnasium_check_env_no_warnings(mode):
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make("TwinSat-v0", action_mode=mode, render_mode="rgb_array")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped)
+    bad = [str(w.message) for w in caught if HEADLESS_HUMAN not in str(w.message)]
+    assert bad == []
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_sb3_check_env(mode):
+    from stable_baselines3.common.env_checker import check_env
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(TwinSatEnv(action_mode=mode), warn=True)
+
+
+def test_registered_and_spaces():
+    env = gym.make("TwinSat-v0", action_mode="length+offset")
+    u = env.unwrapped
+    assert isinstance(u, TwinSatEnv)
+    assert env.action_space.shape == (8,) and env.action_space.dtype == np.float32
+    assert env.observation_space.shape == (16,) and env.observation_space.dtype == np.float32
+    assert u.action_dim == 8 and u.dt == pytest.approx(2 * math.pi / 100)
+    assert [r[0] for r in observation_layout("length+offset")][8:] == [
+        "l110_frac", "l120_frac", "l210_frac", "l220_frac", "a11_frac", "a12_frac", "a21_frac", "a22_frac"]
+    np.testing.assert_allclose(u.obs_scale, [r[1] for r in observation_layout("length+offset")])
+    np.testing.assert_allclose(u.action_scale, [0.5, 0.5, 0.5, 0.5, 0.05, 0.05, 0.05, 0.05])
+
+
+# --------------------------------------------------------------------------- physics
+@pytest.mark.parametrize("scenario,mode,r", [("nominal", "length", 0.01), ("class2", "offset", 0.01),
+                                             ("short-tether", "length+offset", 1e-5)])
+def test_zero_action_equals_simulate(scenario, mode, r):
+    env = TwinSatEnv(scenario=scenario, action_mode=mode)
+    rates = (2 * r, -r, r, 0.0)  # unstable short-tether: small rates, so it has not tumbled in 2 orbits
+    _, _, S = rollout(env, np.zeros((200, env.action_dim)), seed=0, options={"rates0": rates})
+    tr = simulate(get_scenario(scenario).params, rates0=rates, orbits=2, samples_per_orbit=100)
+    assert tr.completed and S.shape == (200, 8)
+    amp = np.max(np.abs(tr.state[:, :3]))
+    err = np.max(np.abs(S[:, :3] - tr.state[1:, :3]))
+    assert err < 1e-3 * amp, (err, amp)
+    # l carries the tether-stretch mode, whose RK4 phase error (omega_h = 0.5) is far larger than
+    # the pitch modes'; its deviation from l_e is ~1e-5 of l_e
+    assert np.max(np.abs(S[:, 3] - tr.state[1:, 3])) < 1e-5 * tr.l_e
+    # zero action keeps the nominal geometry exactly
+    np.testing.assert_array_equal(env.unwrapped.actuator["lengths"], np.full((2, 2), env.params.lt0))
+
+
+def test_zero_action_conserves_jacobi_and_actuated_does_not():
+    env = TwinSatEnv(action_mode="offset", slew_orbits=0.5)
+    env.reset(seed=1)
+    J = [env.step(np.zeros(4))[4]["jacobi"] for _ in range(100)]
+    assert np.ptp(J) < 1e-6 * abs(J[0])
+    J2 = [env.step(np.full(4, 0.5) * (-1) ** (k // 10))[4]["jacobi"] for k in range(100)]
+    assert np.ptp(J2) > 1e-4 * abs(J[0])  # work done by the actuators
+
+
+def test_actuator_slew_limit_and_clipping():
+    env = TwinSatEnv(action_mode="offset", slew_orbits=0.1)  # full range (2) in 10 steps
+    env.reset(seed=0)
+    fr = [env.step(np.array([1.0, -1.0, 0.5, 5.0]))[0][8:] for _ in range(6)]
+    np.testing.assert_allclose(fr[0], [0.2, -0.2, 0.2, 0.2], atol=1e-6)
+    np.testing.assert_allclose(fr[2], [0.6, -0.6, 0.5, 0.6], atol=1e-6)
+    np.testing.assert_allclose(fr[5], [1.0, -1.0, 0.5, 1.0], atol=1e-6)  # 5.0 clipped to 1
+    np.testing.assert_allclose(env.unwrapped.actuator["offsets"], [[0.15, 0.05], [0.125, 0.15]], atol=1e-12)
+
+
+def test_small_offset_command_crosses_zero():
+    env = TwinSatEnv(scenario="small-offset", action_mode="offset")
+    env.reset(seed=0)
+    for _ in range(3):
+        obs, r, te, tr, info = env.step(-np.ones(4))
+    np.testing.assert_allclose(info["actuator"]["offsets"], np.full((2, 2), 0.02 - 0.05), atol=1e-12)
+    assert np.all(np.isfinite(obs))
+
+
+def test_reward_bounded_and_termination_penalty():
+    env = TwinSatEnv(scenario="short-tether", action_mode="length+offset")
+    env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    rewards = []
+    while True:
+        obs, r, te, tr, info = env.step(rng.uniform(-1, 1, 8))
+        if te or tr:
+            break
+        rewards.append(r)
+        terms = info["cost_terms"]
+        assert np.all((terms >= 0) & (terms <= 1))
+        assert r == pytest.approx(-(0.8 * terms[0] + 0.1 * terms[1] + 0.1 * terms[2]))
+    assert all(-1.0 <= x <= 0.0 for x in rewards)
+    k = len(rewards) + 1
+    assert te and r < -(env.unwrapped.max_steps - k) + 1e-9  # penalty: one per remaining step
+    # passive nominal: the angle cost alone, small but not zero
+    env = TwinSatEnv(reward_weights={"effort": 0.0, "slew": 0.0})
+    env.reset(seed=0)
+    r = [env.step(np.zeros(4))[1] for _ in range(50)]
+    assert -0.6 < min(r) < max(r) < 0.0  # amplitudes ~2 deg against the 3 deg angle scale
+
+
+def test_obs_to_state_inverts_the_scaling():
+    env = TwinSatEnv(action_mode="length+offset", slew_orbits=0.5)
+    env.reset(seed=2)
+    for _ in range(5):
+        obs, _, _, _, info = env.step(np.full(8, 0.3))
+    state, frac = env.unwrapped.obs_to_state(obs)
+    np.testing.assert_allclose(state, info["state"], rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(frac, obs[8:])
+    st2, _ = env.unwrapped.obs_to_state(np.stack([obs, obs]))
+    assert st2.shape == (2, 8)
+    # order one for passive motion from the default rate range
+    env = TwinSatEnv()
+    O, _, _ = rollout(env, np.zeros((500, 4)), seed=5)
+    assert 0.1 < np.max(np.abs(O[:, :8])) < 10
+
+
+# --------------------------------------------------------------------------- seeding
+def test_seeding_determinism_and_difference():
+    env = TwinSatEnv(scenario="nominal-dr", action_mode="offset")
+    acts = np.random.default_rng(0).uniform(-1, 1, (60, 4))
+    a = rollout(env, acts, seed=7)
+    b = rollout(copy.deepcopy(env), acts, seed=7)
+    c = rollout(env, acts, seed=8)
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)
+    assert not np.allclose(a[0][0], c[0][0])
+    # the episode's parameters come from np_random too
+    env.reset(seed=7)
+    p7 = env.unwrapped.params
+    env.reset(seed=8)
+    assert env.unwrapped.params != p7
+    env.reset(seed=7)
+    assert env.unwrapped.params == p7
+
+
+def test_reset_options():
+    env = TwinSatEnv()
+    obs, info = env.reset(seed=0, options={"rates0": [0.01, 0.02, 0.03, 0.0], "angles0": [0.01, 0, 0]})
+    np.testing.assert_allclose(info["state"][4:], [0.01, 0.02, 0.03, 0.0])
+    assert info["state"][0] == pytest.approx(0.01) and info["theta"] == 0.0
+    env.reset(seed=0, options={"params": {"C": 2e4, "lt0": 4.0}})
+    assert env.unwrapped.params.C == 2e4 and env.unwrapped.l_e == pytest.approx(4.0, rel=1e-3)
+    env.reset(seed=0)
+    assert env.unwrapped.params == env.unwrapped.nominal_params
+    # the random stream does not depend on the options
+    env.reset(seed=4, options={"rates0": [0, 0, 0, 0]})
+    _, i1 = env.reset()
+    env.reset(seed=4)
+    _, i2 = env.reset()
+    np.testing.assert_array_equal(i1["state"], i2["state"])
+
+
+# --------------------------------------------------------------------------- episode end
+def _run_to_end(env, action, n=2000):
+    for _ in range(n):
+        obs, r, te, tr, info = env.step(action)
+        if te or tr:
+            return obs, r, te, tr, info
+    raise AssertionError("episode did not end")
+
+
+def test_truncation_exactly_at_max_orbits():
+    env = TwinSatEnv(max_orbits=1.5, steps_per_orbit=40)
+    env.reset(seed=0)
+    n = 0
+    while True:
+        n += 1
+        obs, r, te, tr, info = env.step(np.zeros(4))
+        if te or tr:
+            break
+    assert tr and not te and n == 60
+    assert info["theta"] == pytest.approx(2 * math.pi * 1.5, abs=1e-12)
+    assert "termination_reason" not in info
+    with pytest.raises(RuntimeError):
+        env.step(np.zeros(4))
+
+
+def test_termination_tumbling_unstable_scenario():
+    env = TwinSatEnv(scenario="short-tether")
+    env.reset(seed=0)
+    _, _, te, _, info = _run_to_end(env, np.zeros(4))
+    assert te and info["termination_reason"] == "tumbling"
+    assert np.max(np.abs(info["state"][:3])) > math.radians(45)
+    assert np.all(np.isfinite(info["state"]))
+
+
+def test_termination_tether_break():
+    env = TwinSatEnv(max_strain=0.002)
+    env.reset(seed=0, options={"rates0": [0, 0, 0, 2.0]})
+    _, _, te, _, info = _run_to_end(env, np.zeros(4))
+    assert te and info["termination_reason"] == "tether_break" and info["strain"].max() > 0.002
+
+
+def test_termination_collision():
+    env = TwinSatEnv(min_separation=4.9)
+    env.reset(seed=0, options={"rates0": [0, 0, 0, -5.0]})
+    _, _, te, _, info = _run_to_end(env, np.zeros(4))
+    assert te and info["termination_reason"] == "collision" and info["state"][3] <= 4.9
+    assert info["slack"].all()
+
+
+def test_termination_nonfinite_is_caught_and_undone():
+    # only reachable by breaking the substep rule on purpose: RK4 far beyond its stability limit
+    env = TwinSatEnv(params=SystemParams(C=1e8), steps_per_orbit=4, angle_limit_deg=180, max_strain=10)
+    env.reset(seed=0, options={"rates0": [0, 0, 0, 1e-3]})
+    env.unwrapped._nsub = 60
+    obs, r, te, _, info = _run_to_end(env, np.zeros(4), n=10)
+    assert te and info["termination_reason"] == "nonfinite"
+    assert np.all(np.isfinite(obs)) and np.all(np.isfinite(info["state"])) and math.isfinite(r)
+    assert set(TERMINATION_REASONS.values()) == {"tumbling", "tether_break", "collision", "nonfinite"}
+
+
+# --------------------------------------------------------------------------- bad input
+@pytest.mark.parametrize("kwargs,match", [
+    (dict(action_mode="torque"), "action_mode"),
+    (dict(steps_per_orbit=0), "steps_per_orbit"),
+    (dict(steps_per_orbit=50.5), "steps_per_orbit"),
+    (dict(max_orbits=-1), "max_orbits"),
+    (dict(max_orbits=0.015), "max_orbits"),
+    (dict(max_orbits=float("nan")), "max_orbits"),
+    (dict(rate_range=-0.1), "rate_range"),
+    (dict(length_range=0.6), "length_range"),
+    (dict(offset_range=0.0), "offset_range"),
+    (dict(slew_orbits=0.0), "slew_orbits"),
+    (dict(reward_weights={"torque": 1.0}), "reward_weights"),
+    (dict(reward_weights={"angle": -1.0}), "reward_weights"),
+    (dict(reward_weights={"angle": 0.0, "effort": 0.0, "slew": 0.0}), "reward_weights"),
+    (dict(reward_weights=[1, 2]), "reward_weights"),
+    (dict(angle_limit_deg=0.0), "angle_limit_deg"),
+    (dict(angle_limit_deg=200.0), "angle_limit_deg"),
+    (dict(max_strain=0.0), "max_strain"),
+    (dict(max_strain=1e-5), "max_strain"),  # below the equilibrium strain
+    (dict(min_separation=-1.0), "min_separation"),
+    (dict(min_separation=6.0), "min_separation"),  # above l_e
+    (dict(omega_h=3.0), "omega_h"),
+    (dict(render_mode="ascii"), "render_mode"),
+    (dict(params="nominal"), "params"),
+    (dict(params={"C": 1e4, "stiffness": 2}), "params"),
+    (dict(params={"C": -1.0}), "C"),
+    (dict(params={"C": 1e4}, scenario="nominal"), "exclusive"),
+    (dict(scenario="no-such"), "scenario"),
+])
+def test_bad_constructor_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        TwinSatEnv(**kwargs)
+
+
+@pytest.mark.parametrize("options,match", [
+    ({"rate0": [0, 0, 0, 0]}, "unknown"),
+    ({"reset_mask": [True]}, "unknown"),  # vector env only
+    ({"rates0": [0, 0, 0]}, "rates0"),
+    ({"rates0": [0, 0, float("nan"), 0]}, "rates0"),
+    ({"rates0": [0, 0, 0, 20]}, "rates0"),
+    ({"angles0": [0, 0]}, "angles0"),
+    ({"angles0": [1.0, 0, 0]}, "angles0"),  # beyond the 45 deg limit
+    ({"params": 3}, "params"),
+    ({"params": {"lt0": -1}}, "lt0"),
+    ("rates0", "options"),
+])
+def test_bad_reset_options(options, match):
+    env = TwinSatEnv()
+    with pytest.raises(ValueError, match=match):
+        env.reset(seed=0, options=options)
+
+
+@pytest.mark.parametrize("action", [np.full(4, np.nan), np.array([0, np.inf, 0, 0]), np.zeros(3), np.zeros((1, 4)),
+                                    ["a", "b", "c", "d"], None])
+def test_bad_actions(action):
+    env = TwinSatEnv()
+    env.reset(seed=0)
+    y = env.unwrapped.state
+    with pytest.raises(ValueError, match="action"):
+        env.step(action)
+    np.testing.assert_array_equal(env.unwrapped.state, y)  # nothing changed
+
+
+# --------------------------------------------------------------------------- scenarios
+EXPECTED_STABLE = {"nominal": True, "short-tether": False, "soft-tether": False, "small-offset": False,
+                   "class2": True, "shuttle": True}
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED_STABLE))
+def test_scenario_passive_stability_as_documented(name):
+    s = SCENARIOS[name]
+    rep = analyze_stability(s.params)
+    assert rep.stable == EXPECTED_STABLE[name]
+    assert (rep.growth_rate > 0.1) == (not EXPECTED_STABLE[name])
+    assert s.name + "-dr" in SCENARIOS and SCENARIOS[s.name + "-dr"].randomized
+
+
+def test_scenario_values_and_yaml_files_agree():
+    assert SCENARIOS["short-tether"].params.lt0 == 1.8 and SCENARIOS["soft-tether"].params.C == 600.0
+    assert SCENARIOS["small-offset"].params.a_hat == 0.02
+    assert (SCENARIOS["class2"].params.f, SCENARIOS["class2"].params.g) == (2.0, 5.0)
+    files = sorted(p.stem for p in CONFIG_DIR.glob("*.yaml"))
+    assert files == sorted(SCENARIOS)
+    for name, s in SCENARIOS.items():
+        loaded = load_scenario(CONFIG_DIR / f"{name}.yaml")
+        assert scenario_to_dict(loaded) == scenario_to_dict(s)
+    env = TwinSatEnv(scenario=str(CONFIG_DIR / "soft-tether.yaml"))
+    assert env.unwrapped.params.C == 600.0
+
+
+def test_domain_randomization_within_ranges():
+    env = TwinSatEnv(scenario="class2-dr")
+    rng = SCENARIOS["class2-dr"].randomize
+    seen = []
+    for seed in range(8):
+        env.reset(seed=seed)
+        p = env.unwrapped.params
+        for k, (lo, hi, _) in rng.items():
+            assert lo <= getattr(p, k) <= hi
+        seen.append(p.C)
+    assert len(set(seen)) == 8
+    assert env.unwrapped.nominal_params == SCENARIOS["class2"].params
+
+
+# --------------------------------------------------------------------------- rendering, pickling
+def test_rgb_array_render_and_gif(tmp_path):
+    env = gym.make("TwinSat-v0", render_mode="rgb_array", action_mode="offset")
+    env.reset(seed=0, options={"angles0": [0.3, -0.2, 0.1]})
+    f0 = env.render()
+    assert f0.shape == (480, 480, 3) and f0.dtype == np.uint8
+    frames = [f0]
+    for _ in range(10):
+        env.step(np.ones(4))
+        frames.append(env.render())
+    assert np.mean(frames[-1] != f0) > 0.005
+    path = save_episode_gif(frames, tmp_path / "ep.gif", fps=10)
+    from PIL import Image
+
+    with Image.open(path) as im:
+        assert im.n_frames == len(frames) and im.size == (480, 480)
+    with pytest.raises(ValueError, match="frames"):
+        save_episode_gif([], tmp_path / "x.gif")
+
+
+def test_pickle_and_deepcopy_continue_identically():
+    env = gym.make("TwinSat-v0", scenario="soft-tether-dr", action_mode="offset")
+    env.reset(seed=11)
+    for _ in range(5):
+        env.step(np.full(4, 0.2))
+    clones = [pickle.loads(pickle.dumps(env)), copy.deepcopy(env)]
+    acts = np.random.default_rng(1).uniform(-1, 1, (10, 4))
+    ref = [env.step(a)[0] for a in acts]
+    for c in clones:
+        np.testing.assert_array_equal([c.step(a)[0] for a in acts], ref)

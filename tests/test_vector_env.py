@@ -1,0 +1,195 @@
+"""Batched TwinSat-v0: equality with the single env for seeds s + i, autoreset modes, info layout,
+bad input, and the stable-baselines3 adapter."""
+
+from __future__ import annotations
+
+import time
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import twinsat_gym  # noqa: F401
+from twinsat_gym.envs.twinsat_env import TwinSatEnv
+from twinsat_gym.envs.vector_env import TwinSatVectorEnv
+
+N = 4
+
+
+def single_rollouts(kwargs, seed, actions):
+    """What sub-env i of a NEXT_STEP vector env must give: single env seeded seed + i, reset the
+    step after an episode ends (action ignored, reward 0)."""
+    outs = []
+    for i in range(actions.shape[1]):
+        env = TwinSatEnv(**kwargs)
+        o, _ = env.reset(seed=seed + i)
+        O, R, T, U = [o], [], [], []
+        pending = False
+        for t in range(actions.shape[0]):
+            if pending:
+                o, _ = env.reset()
+                r, te, tr = 0.0, False, False
+                pending = False
+            else:
+                o, r, te, tr, _ = env.step(actions[t, i])
+                pending = te or tr
+            O.append(o)
+            R.append(r)
+            T.append(te)
+            U.append(tr)
+        outs.append((np.array(O), np.array(R), np.array(T), np.array(U)))
+    return outs
+
+
+@pytest.mark.parametrize("kwargs", [dict(scenario="short-tether", action_mode="offset", max_orbits=0.5),
+                                    dict(scenario="nominal-dr", action_mode="length+offset", max_orbits=0.3)])
+def test_batched_equals_single_with_next_step_autoreset(kwargs):
+    steps = 140
+    acts = np.random.default_rng(0).uniform(-1, 1, (steps, N, 8 if "+" in kwargs["action_mode"] else 4))
+    if kwargs["action_mode"] == "length+offset":
+        acts[..., :4] *= 0.01  # gentle length commands: the episodes still end by truncation or tumbling
+    venv = gym.make_vec("TwinSat-v0", num_envs=N, vectorization_mode="vector_entry_point", **kwargs)
+    assert venv.metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP
+    o, _ = venv.reset(seed=100)
+    O, R, T, U = [o], [], [], []
+    for t in range(steps):
+        o, r, te, tr, info = venv.step(acts[t])
+        O.append(o)
+        R.append(r)
+        T.append(te)
+        U.append(tr)
+    O, R, T, U = map(np.array, (O, R, T, U))
+    ref = single_rollouts(kwargs, 100, acts)
+    n_ends = 0
+    for i, (o1, r1, t1, u1) in enumerate(ref):
+        np.testing.assert_allclose(O[:, i], o1, rtol=0, atol=1e-6)
+        np.testing.assert_allclose(R[:, i], r1, rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(T[:, i], t1)
+        np.testing.assert_array_equal(U[:, i], u1)
+        n_ends += int(t1.sum() + u1.sum())
+    assert n_ends >= N  # autoreset was exercised
+
+
+def test_same_step_autoreset_and_final_obs():
+    kw = dict(scenario="short-tether", max_orbits=0.2)  # 20 steps
+    venv = TwinSatVectorEnv(2, autoreset_mode="SameStep", **kw)
+    assert venv.metadata["autoreset_mode"] is AutoresetMode.SAME_STEP
+    venv.reset(seed=5)
+    for _ in range(19):
+        _, _, te, tr, info = venv.step(np.zeros((2, 4)))
+        assert not (te.any() or tr.any()) and "final_obs" not in info
+    obs, r, te, tr, info = venv.step(np.zeros((2, 4)))
+    assert tr.all() and info["_final_obs"].all()
+    for i in range(2):
+        env = TwinSatEnv(**kw)
+        env.reset(seed=5 + i)
+        for _ in range(20):
+            o_final, *_ = env.step(np.zeros(4))
+        o_next, _ = env.reset()
+        np.testing.assert_allclose(info["final_obs"][i], o_final, atol=1e-6)
+        np.testing.assert_allclose(obs[i], o_next, atol=1e-6)
+        assert info["theta"][i] == 0.0 and info["final_info"]["theta"][i] == pytest.approx(0.4 * np.pi)
+
+
+def test_disabled_autoreset_needs_reset_mask():
+    venv = TwinSatVectorEnv(3, max_orbits=0.04, autoreset_mode=AutoresetMode.DISABLED)  # 4 steps
+    venv.reset(seed=0)
+    for _ in range(4):
+        _, _, _, tr, _ = venv.step(np.zeros((3, 4)))
+    assert tr.all()
+    with pytest.raises(RuntimeError, match="reset_mask"):
+        venv.step(np.zeros((3, 4)))
+    obs, info = venv.reset(options={"reset_mask": np.array([True, False, True])})
+    assert info["_state"].tolist() == [True, False, True]
+    assert venv.theta.tolist() == [0.0, pytest.approx(0.08 * np.pi), 0.0]
+
+
+def test_info_layout_and_termination_reason():
+    venv = TwinSatVectorEnv(3, min_separation=4.9)
+    venv.reset(seed=0, options={"rates0": [0, 0, 0, -5.0]})
+    for _ in range(100):
+        _, _, te, _, info = venv.step(np.zeros((3, 4)))
+        if te.any():
+            break
+    assert te.all()
+    assert info["termination_reason"].tolist() == ["collision"] * 3 and info["_termination_reason"].all()
+    assert info["state"].shape == (3, 8) and info["strain"].shape == (3, 2, 2)
+    assert info["slack"].dtype == bool and info["actuator"]["lengths"].shape == (3, 2, 2)
+    assert info["jacobi"].shape == (3,) and info["_jacobi"].all()
+
+
+@pytest.mark.parametrize("kwargs,match", [(dict(num_envs=0), "num_envs"), (dict(num_envs=2.0), "num_envs"),
+                                          (dict(num_envs=2, autoreset_mode="later"), "autoreset_mode"),
+                                          (dict(num_envs=2, steps_per_orbit=-3), "steps_per_orbit")])
+def test_bad_vector_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        TwinSatVectorEnv(**kwargs)
+
+
+def test_bad_vector_actions_and_reset():
+    venv = TwinSatVectorEnv(2)
+    with pytest.raises(RuntimeError):
+        venv.step(np.zeros((2, 4)))
+    venv.reset(seed=0)
+    Y = venv.state
+    for a in (np.zeros((3, 4)), np.zeros(4), np.array([[0, 0, 0, 0], [0, np.nan, 0, 0]])):
+        with pytest.raises(ValueError, match="actions"):
+            venv.step(a)
+    np.testing.assert_array_equal(venv.state, Y)
+    with pytest.raises(ValueError, match="seed"):
+        venv.reset(seed=[1, 2, 3])
+    with pytest.raises(ValueError, match="reset_mask"):
+        venv.reset(options={"reset_mask": [1, 0]})
+
+
+def test_vector_obs_to_state_and_render():
+    venv = TwinSatVectorEnv(2, scenario="class2-dr", render_mode="rgb_array")
+    obs, info = venv.reset(seed=3)
+    state, frac = venv.obs_to_state(obs)
+    np.testing.assert_allclose(state, info["state"], rtol=1e-6, atol=1e-9)
+    assert frac.shape == (2, 4)
+    frames = venv.render()
+    assert len(frames) == 2 and frames[0].shape == (480, 480, 3)
+
+
+# --------------------------------------------------------------------------- SB3 adapter
+def test_sb3_adapter_seeding_matches_vector_env():
+    from twinsat_gym.envs.sb3 import TwinSatSB3VecEnv
+
+    sb = TwinSatSB3VecEnv(3, scenario="nominal-dr")
+    sb.seed(21)
+    o1 = sb.reset()
+    o2, _ = TwinSatVectorEnv(3, scenario="nominal-dr").reset(seed=21)
+    np.testing.assert_array_equal(o1, o2)
+    assert sb.get_attr("render_mode") == [None] * 3 and sb.env_is_wrapped(object) == [False] * 3
+
+
+def test_sb3_adapter_episode_infos():
+    from twinsat_gym.envs.sb3 import TwinSatSB3VecEnv
+
+    sb = TwinSatSB3VecEnv(2, max_orbits=0.05)  # 5 steps
+    sb.seed(0)
+    sb.reset()
+    for _ in range(5):
+        obs, rew, dones, infos = sb.step(np.zeros((2, 4), np.float32))
+    assert dones.all() and rew.dtype == np.float32
+    for d in infos:
+        assert d["TimeLimit.truncated"] and d["episode"]["l"] == 5 and d["terminal_observation"].shape == (12,)
+    np.testing.assert_allclose(obs[:, :3], 0.0)  # reset observation: angles at equilibrium
+
+
+def test_sb3_ppo_smoke():
+    from stable_baselines3 import PPO
+
+    from twinsat_gym.envs.sb3 import TwinSatSB3VecEnv
+
+    t0 = time.perf_counter()
+    env = TwinSatSB3VecEnv(8, scenario="nominal", action_mode="offset", max_orbits=0.2)
+    model = PPO("MlpPolicy", env, n_steps=32, batch_size=64, n_epochs=1, seed=0, device="cpu", verbose=0)
+    model.learn(total_timesteps=512)
+    assert model.num_timesteps >= 512 and len(model.ep_info_buffer) > 0
+    assert np.isfinite(np.mean([e["r"] for e in model.ep_info_buffer]))
+    a, _ = model.predict(env.reset(), deterministic=True)
+    assert a.shape == (8, 4)
+    assert time.perf_counter() - t0 < 20.0

@@ -1,0 +1,360 @@
+"""Configuration, validation, observation layout and per-episode setup shared by the single
+environment (:mod:`.twinsat_env`) and the batched one (:mod:`.vector_env`).
+
+Nothing here integrates; the compiled step lives in :mod:`._kernels`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..dynamics import equilibrium, fastest_mode, rk4_substeps
+from ..dynamics.integrators import COLLISION, NONFINITE, OK, TETHER_BREAK, TUMBLING, check_state
+from ..params import SystemParams
+from ._kernels import CFG_SIZE
+from .scenarios import Scenario, get_scenario
+
+ACTION_MODES = ("length", "offset", "length+offset")
+#: columns of the kernel geometry ``[a11, a12, a21, a22, l110, l120, l210, l220]`` each action entry drives
+ACTION_INDEX = {"length": (4, 5, 6, 7), "offset": (0, 1, 2, 3), "length+offset": (4, 5, 6, 7, 0, 1, 2, 3)}
+GEOMETRY_NAMES = ("a11", "a12", "a21", "a22", "l110", "l120", "l210", "l220")
+
+#: observation scales (state unit per observation unit), chosen from passive runs with initial
+#: rates up to 0.05 (amplitudes up to ~0.05 rad, rates ~0.15, |l - l_e|/l_e ~ 3e-4, |l'|/l_e ~ 0.016)
+OBS_ANGLE_SCALE = 0.05  # rad
+OBS_LENGTH_SCALE = 1e-4  # relative length deviation (l - l_e)/l_e
+OBS_RATE_SCALE = 0.1  # rad per rad of theta
+OBS_LENGTH_RATE_SCALE = 5e-3  # l'/l_e per rad of theta
+
+#: reward defaults: per-step cost weights (normalised to sum 1), the termination penalty per remaining
+#: step and the angle scale of the saturating angle cost
+DEFAULT_REWARD_WEIGHTS = {"angle": 0.8, "effort": 0.1, "slew": 0.1, "termination": 1.0, "angle_scale_deg": 3.0}
+
+#: status code -> ``info["termination_reason"]``
+TERMINATION_REASONS = {TUMBLING: "tumbling", TETHER_BREAK: "tether_break", COLLISION: "collision",
+                       NONFINITE: "nonfinite"}
+#: default minimum separation l (units of L_ref) below which the satellites count as collided
+DEFAULT_MIN_SEPARATION = 0.5
+#: parameter ranges the environment is tested over (property tests draw from them; C log-uniform):
+#: any SystemParams inside them with the default stops gives finite episodes
+SUPPORTED_PARAM_RANGES = {"C": (500.0, 1e6), "f": (0.25, 4.0), "g": (0.2, 10.0), "Ir1": (-1.0, 1.0),
+                          "Ir2": (-1.0, 1.0), "a_hat": (0.01, 0.5), "lt0": (1.5, 10.0)}
+#: largest |initial rate| accepted in ``options["rates0"]`` (per rad of theta)
+MAX_INITIAL_RATE = 10.0
+
+
+def observation_layout(action_mode: str = "length") -> list:
+    """Rows ``(name, scale, description)`` of the observation vector for ``action_mode``.
+
+    Entry = quantity / scale, with the quantity as described; the actuator entries are the
+    deviations from nominal as fractions of their ranges, in [-1, 1] (scale 1).
+    """
+    _check_choice("action_mode", action_mode, ACTION_MODES)
+    rows = [
+        ("alpha1", OBS_ANGLE_SCALE, "pitch angle of satellite 1, rad"),
+        ("alpha2", OBS_ANGLE_SCALE, "pitch angle of satellite 2, rad"),
+        ("beta", OBS_ANGLE_SCALE, "swing angle of the line S1-S2 from the local vertical, rad"),
+        ("dl_rel", OBS_LENGTH_SCALE, "(l - l_e)/l_e, relative separation deviation from equilibrium"),
+        ("dalpha1", OBS_RATE_SCALE, "alpha1' = d alpha1/d theta, rad per rad of orbit"),
+        ("dalpha2", OBS_RATE_SCALE, "alpha2', rad per rad of orbit"),
+        ("dbeta", OBS_RATE_SCALE, "beta', rad per rad of orbit"),
+        ("dl_rate_rel", OBS_LENGTH_RATE_SCALE, "l'/l_e, relative separation rate per rad of orbit"),
+    ]
+    for j in ACTION_INDEX[action_mode]:
+        nm = GEOMETRY_NAMES[j]
+        what = "unstretched length" if nm.startswith("l") else "offset"
+        rows.append((f"{nm}_frac", 1.0, f"{what} {nm} deviation from nominal / its range, in [-1, 1]"))
+    return rows
+
+
+# --------------------------------------------------------------------------- validation helpers
+def _check_choice(name, value, choices):
+    if not isinstance(value, str) or value not in choices:
+        raise ValueError(f"{name}={value!r} is not one of {choices}")
+    return value
+
+
+def _check_real(name, value, lo=None, hi=None, lo_open=True, hi_open=False):
+    if isinstance(value, bool):
+        raise ValueError(f"{name} must be a real number, got {value!r}")
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number, got {value!r}") from None
+    bad = not math.isfinite(x)
+    if lo is not None and (x <= lo if lo_open else x < lo):
+        bad = True
+    if hi is not None and (x >= hi if hi_open else x > hi):
+        bad = True
+    if bad:
+        rng = f"{'(' if lo_open else '['}{'-inf' if lo is None else f'{lo:g}'}, " \
+              f"{'inf' if hi is None else f'{hi:g}'}{')' if hi_open or hi is None else ']'}"
+        raise ValueError(f"{name}={value!r} is outside the allowed range {rng}")
+    return x
+
+
+def _check_int(name, value, lo, hi):
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not lo <= value <= hi:
+        raise ValueError(f"{name}={value!r} must be an integer in [{lo}, {hi}]")
+    return int(value)
+
+
+def check_vector(name, value, n, bound=None):
+    """``value`` as a float64 (n,) array of finite numbers (|x| <= bound if given), else ValueError."""
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be {n} real numbers, got {value!r}") from None
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must have shape ({n},), got shape {arr.shape}")
+    for i in range(n):
+        if not math.isfinite(arr[i]) or (bound is not None and abs(arr[i]) > bound):
+            rng = "finite" if bound is None else f"[-{bound:g}, {bound:g}]"
+            raise ValueError(f"{name}[{i}]={value[i]!r} is outside the allowed range {rng}")
+    return arr
+
+
+def as_params(value, name="params") -> SystemParams:
+    """A :class:`SystemParams` from itself or a dict of its fields (``ValueError`` otherwise)."""
+    if isinstance(value, SystemParams):
+        return value
+    if isinstance(value, dict):
+        return SystemParams.from_dict(value)
+    raise ValueError(f"{name} must be a SystemParams or a dict of its fields, got {type(value).__name__}")
+
+
+def check_reward_weights(weights) -> dict:
+    """Validated reward weights: keys of :data:`DEFAULT_REWARD_WEIGHTS`, missing ones take their default."""
+    out = dict(DEFAULT_REWARD_WEIGHTS)
+    if weights is None:
+        return out
+    if not isinstance(weights, dict):
+        raise ValueError(f"reward_weights must be a dict with keys {sorted(out)}, got {type(weights).__name__}")
+    for k, v in weights.items():
+        if k not in out:
+            raise ValueError(f"reward_weights: unknown key {k!r}; allowed keys are {sorted(out)}")
+        if k == "angle_scale_deg":
+            out[k] = _check_real(f"reward_weights[{k!r}]", v, lo=0.0, hi=180.0)
+        else:
+            out[k] = _check_real(f"reward_weights[{k!r}]", v, lo=0.0, hi=1e6, lo_open=False)
+    if out["angle"] + out["effort"] + out["slew"] <= 0.0:
+        raise ValueError(f"reward_weights: angle + effort + slew must be > 0, got {weights!r}")
+    return out
+
+
+# --------------------------------------------------------------------------- configuration
+@dataclass(frozen=True)
+class EnvConfig:
+    """Validated environment arguments (see :class:`~twinsat_gym.envs.twinsat_env.TwinSatEnv`)."""
+
+    params: SystemParams
+    scenario: Scenario | None
+    action_mode: str
+    steps_per_orbit: int
+    max_orbits: float
+    rate_range: float
+    length_range: float
+    offset_range: float
+    slew_orbits: float
+    reward_weights: dict
+    angle_limit_deg: float
+    max_strain: float
+    min_separation: float
+    omega_h: float
+    render_mode: str | None
+
+    @property
+    def dt(self) -> float:
+        """Control step, rad of theta."""
+        return 2.0 * math.pi / self.steps_per_orbit
+
+    @property
+    def max_steps(self) -> int:
+        """Steps per episode: the episode is truncated when theta reaches 2 pi max_orbits."""
+        return int(round(self.max_orbits * self.steps_per_orbit))
+
+    @property
+    def action_index(self) -> np.ndarray:
+        return np.array(ACTION_INDEX[self.action_mode], dtype=np.int64)
+
+    @property
+    def action_dim(self) -> int:
+        return len(ACTION_INDEX[self.action_mode])
+
+    def stop_array(self) -> np.ndarray:
+        return np.array([math.radians(self.angle_limit_deg), self.max_strain, self.min_separation])
+
+    def cfg_array(self) -> np.ndarray:
+        w = self.reward_weights
+        tot = w["angle"] + w["effort"] + w["slew"]
+        cfg = np.zeros(CFG_SIZE)
+        cfg[0:3] = self.stop_array()
+        cfg[3] = self.dt
+        cfg[4] = w["angle"] / tot
+        cfg[5] = w["effort"] / tot
+        cfg[6] = w["slew"] / tot
+        cfg[7] = math.radians(w["angle_scale_deg"])
+        cfg[8:16] = [r[1] for r in observation_layout(self.action_mode)[:8]]
+        return cfg
+
+    def obs_scale(self) -> np.ndarray:
+        return np.array([r[1] for r in observation_layout(self.action_mode)])
+
+
+_SIGNATURE_DEFAULTS = dict(action_mode="length", steps_per_orbit=100, max_orbits=5, rate_range=0.05,
+                           length_range=0.1, offset_range=0.05, slew_orbits=0.02, angle_limit_deg=45.0,
+                           max_strain=0.03, min_separation=DEFAULT_MIN_SEPARATION, omega_h=0.5)
+
+
+def make_config(params=None, scenario=None, action_mode="length", steps_per_orbit=100, max_orbits=5,
+                rate_range=0.05, length_range=0.1, offset_range=0.05, slew_orbits=0.02, reward_weights=None,
+                angle_limit_deg=45.0, max_strain=0.03, min_separation=DEFAULT_MIN_SEPARATION, omega_h=0.5,
+                render_mode=None, render_modes=("human", "rgb_array")) -> EnvConfig:
+    """Validate the environment arguments (``ValueError`` naming the argument, its value and the
+    allowed range). A scenario's ``env_kwargs`` apply to arguments left at their signature default."""
+    if params is not None and scenario is not None:
+        raise ValueError("params and scenario are exclusive: give one (a scenario carries its own params)")
+    sc = None
+    if scenario is not None:
+        sc = get_scenario(scenario)
+        given = dict(action_mode=action_mode, steps_per_orbit=steps_per_orbit, max_orbits=max_orbits,
+                     rate_range=rate_range, length_range=length_range, offset_range=offset_range,
+                     slew_orbits=slew_orbits, angle_limit_deg=angle_limit_deg, max_strain=max_strain,
+                     min_separation=min_separation, omega_h=omega_h)
+        for k, v in sc.env_kwargs.items():
+            if given[k] == _SIGNATURE_DEFAULTS[k]:
+                given[k] = v
+        (action_mode, steps_per_orbit, max_orbits, rate_range, length_range, offset_range, slew_orbits,
+         angle_limit_deg, max_strain, min_separation, omega_h) = given.values()
+        base = sc.params
+    else:
+        base = SystemParams() if params is None else as_params(params)
+    _check_choice("action_mode", action_mode, ACTION_MODES)
+    steps_per_orbit = _check_int("steps_per_orbit", steps_per_orbit, 4, 100_000)
+    max_orbits = _check_real("max_orbits", max_orbits, lo=0.0, hi=1e4)
+    n = max_orbits * steps_per_orbit
+    if abs(n - round(n)) > 1e-9 * max(1.0, n) or round(n) < 1:
+        raise ValueError(f"max_orbits={max_orbits!r} times steps_per_orbit={steps_per_orbit} must be a whole "
+                         "number of steps >= 1 (the episode ends exactly at theta = 2 pi max_orbits)")
+    rate_range = _check_real("rate_range", rate_range, lo=0.0, hi=MAX_INITIAL_RATE, lo_open=False)
+    length_range = _check_real("length_range", length_range, lo=0.0, hi=0.5, hi_open=True)
+    offset_range = _check_real("offset_range", offset_range, lo=0.0, hi=1.0)
+    slew_orbits = _check_real("slew_orbits", slew_orbits, lo=0.0, hi=100.0)
+    weights = check_reward_weights(reward_weights)
+    angle_limit_deg = _check_real("angle_limit_deg", angle_limit_deg, lo=0.0, hi=180.0)
+    max_strain = _check_real("max_strain", max_strain, lo=0.0, hi=10.0)
+    min_separation = _check_real("min_separation", min_separation, lo=0.0, lo_open=False, hi=1e6)
+    omega_h = _check_real("omega_h", omega_h, lo=0.0, hi=2.8, hi_open=True)
+    if render_mode is not None and render_mode not in render_modes:
+        raise ValueError(f"render_mode={render_mode!r} is not one of {tuple(render_modes)} or None")
+    return EnvConfig(params=base, scenario=sc, action_mode=action_mode, steps_per_orbit=steps_per_orbit,
+                     max_orbits=max_orbits, rate_range=rate_range, length_range=length_range,
+                     offset_range=offset_range, slew_orbits=slew_orbits, reward_weights=weights,
+                     angle_limit_deg=angle_limit_deg, max_strain=max_strain, min_separation=min_separation,
+                     omega_h=omega_h, render_mode=render_mode)
+
+
+# --------------------------------------------------------------------------- episode setup
+@dataclass(frozen=True)
+class EpisodeSetup:
+    """Everything the compiled step needs that depends on the episode's parameters."""
+
+    params: SystemParams
+    p: np.ndarray  #: (13,) kernel parameter vector (nominal geometry)
+    q_eq: np.ndarray  #: (4,) exact equilibrium alpha1, alpha2, beta, l
+    l_e: float
+    omega_max: float  #: fastest linear mode, rad/rad
+    nsub: int  #: RK4 substeps per control step
+    gnom: np.ndarray  #: (8,) nominal geometry [a11..a22, l110..l220]
+    scale: np.ndarray  #: (m,) physical deviation per unit action
+    rate: np.ndarray  #: (8,) slew limit per rad of theta (0 for entries not actuated)
+
+
+def episode_setup(params: SystemParams, cfg: EnvConfig, name="params") -> EpisodeSetup:
+    """Equilibrium, substeps and actuator scales for one parameter set (``ValueError`` when the
+    parameters are unusable with this configuration)."""
+    p = params.as_array()
+    q = equilibrium(params)
+    l_e = float(q[3])
+    if l_e <= cfg.min_separation:
+        raise ValueError(f"min_separation={cfg.min_separation!r} must be below the equilibrium separation "
+                         f"l_e={l_e:.6g} of {name} (allowed range [0, {l_e:.6g}))")
+    y = np.zeros(8)
+    y[:4] = q
+    st = check_state(y, p, cfg.stop_array())
+    if st != OK:
+        raise ValueError(f"{name}: the equilibrium already violates a stop ({TERMINATION_REASONS[st]}); "
+                         f"check max_strain={cfg.max_strain!r} (equilibrium strains must be below it) and "
+                         f"angle_limit_deg={cfg.angle_limit_deg!r}")
+    w = fastest_mode(params)
+    # commanded shorter tethers are stiffer: substep for the shortest commanded length
+    w_sub = w / math.sqrt(1.0 - cfg.length_range) if "length" in cfg.action_mode else w
+    nsub = rk4_substeps(w_sub, cfg.dt, cfg.omega_h)
+    gnom = p[5:13].copy()
+    idx = ACTION_INDEX[cfg.action_mode]
+    scale = np.empty(len(idx))
+    for k, j in enumerate(idx):
+        scale[k] = cfg.length_range * gnom[j] if j >= 4 else cfg.offset_range
+    for k, j in enumerate(idx):
+        if j >= 4 and gnom[j] - scale[k] <= abs(gnom[j - 4]) + cfg.offset_range * ("offset" in cfg.action_mode):
+            raise ValueError(f"length_range={cfg.length_range!r}: the shortest commanded length of tether "
+                             f"{GEOMETRY_NAMES[j]} ({gnom[j] - scale[k]:.4g}) would not exceed its largest offset; "
+                             f"allowed range (0, {1.0 - (abs(gnom[j - 4]) + cfg.offset_range) / gnom[j]:.4g})")
+    rate = np.zeros(8)
+    for k, j in enumerate(idx):
+        rate[j] = 2.0 * scale[k] / (cfg.slew_orbits * 2.0 * math.pi)
+    return EpisodeSetup(params=params, p=p, q_eq=q, l_e=l_e, omega_max=w, nsub=nsub, gnom=gnom, scale=scale,
+                        rate=rate)
+
+
+def parse_reset_options(options, allow_reset_mask: bool = False):
+    """Validate reset options; returns (rates0 or None, angles0 or None, params or None).
+    ``reset_mask`` is accepted (and checked by the caller) only for the vector env."""
+    if options is None:
+        return None, None, None
+    if not isinstance(options, dict):
+        raise ValueError(f"options must be a dict with keys rates0, angles0, params; got {type(options).__name__}")
+    allowed = ["angles0", "params", "rates0"] + (["reset_mask"] if allow_reset_mask else [])
+    unknown = sorted(set(options) - set(allowed))
+    if unknown:
+        raise ValueError(f"options: unknown key(s) {unknown}; allowed keys are {allowed}")
+    rates0 = options.get("rates0")
+    angles0 = options.get("angles0")
+    params = options.get("params")
+    if rates0 is not None:
+        rates0 = check_vector("options['rates0']", rates0, 4, MAX_INITIAL_RATE)
+    if angles0 is not None:
+        angles0 = check_vector("options['angles0']", angles0, 3, math.pi)
+    if params is not None:
+        params = as_params(params, "options['params']")
+    return rates0, angles0, params
+
+
+def draw_episode(rng: np.random.Generator, cfg: EnvConfig):
+    """Random part of a reset, in a fixed order: the scenario's randomized parameters (sorted
+    fields, one draw each), then the three initial pitch rates U(-rate_range, rate_range)."""
+    params = cfg.scenario.sample_params(rng) if cfg.scenario is not None else cfg.params
+    rates = rng.uniform(-cfg.rate_range, cfg.rate_range, size=3)
+    return params, rates
+
+
+def initial_state(setup: EpisodeSetup, rates3, rates0, angles0) -> np.ndarray:
+    """The (8,) initial state: equilibrium angles (+ angles0), l = l_e, rates from ``rates0``
+    (4 numbers) if given else (rates3, l' = 0)."""
+    y = np.zeros(8)
+    y[:4] = setup.q_eq
+    if angles0 is not None:
+        y[:3] += angles0
+    if rates0 is not None:
+        y[4:] = rates0
+    else:
+        y[4:7] = rates3
+    return y
+
+
+__all__ = ["ACTION_INDEX", "ACTION_MODES", "DEFAULT_MIN_SEPARATION", "DEFAULT_REWARD_WEIGHTS", "EnvConfig",
+           "EpisodeSetup", "GEOMETRY_NAMES", "SUPPORTED_PARAM_RANGES", "TERMINATION_REASONS", "episode_setup",
+           "make_config", "observation_layout"]

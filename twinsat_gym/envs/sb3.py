@@ -1,0 +1,117 @@
+"""stable-baselines3 adapter: the batched ``TwinSat-v0`` as an SB3 ``VecEnv`` (the only module of
+the package that imports stable-baselines3).
+
+    from stable_baselines3 import PPO
+    from twinsat_gym.envs.sb3 import TwinSatSB3VecEnv
+    model = PPO("MlpPolicy", TwinSatSB3VecEnv(8, scenario="nominal"), seed=0).learn(10_000)
+
+It wraps :class:`~twinsat_gym.envs.vector_env.TwinSatVectorEnv` in ``SAME_STEP`` autoreset mode,
+which is SB3's convention: when a sub-env ends, ``step_wait`` returns its reset observation and
+puts the last one in ``infos[i]["terminal_observation"]``, with ``infos[i]["TimeLimit.truncated"]``
+(True for truncation at ``max_orbits``, so SB3 bootstraps the value there) and an
+``infos[i]["episode"] = {"r": return, "l": length, "t": wall seconds}`` record (what
+``VecMonitor`` would add, so PPO logs ``ep_rew_mean`` without another wrapper), plus
+``termination_reason`` when terminated. Other steps return empty info dicts (cheap at large N).
+``seed(s)`` then ``reset()`` seeds sub-env i with s + i, like Gymnasium.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from gymnasium.vector import AutoresetMode
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+from .vector_env import TwinSatVectorEnv
+
+__all__ = ["TwinSatSB3VecEnv"]
+
+
+class TwinSatSB3VecEnv(VecEnv):
+    """SB3 ``VecEnv`` over ``num_envs`` batched TwinSat systems; ``**kwargs`` as for ``TwinSatEnv``."""
+
+    def __init__(self, num_envs: int = 8, **kwargs):
+        if "autoreset_mode" in kwargs:
+            raise ValueError("autoreset_mode: the SB3 adapter always uses AutoresetMode.SAME_STEP")
+        self.venv = TwinSatVectorEnv(num_envs, autoreset_mode=AutoresetMode.SAME_STEP, **kwargs)
+        self._actions = None
+        self._ep_ret = np.zeros(num_envs)
+        self._ep_len = np.zeros(num_envs, dtype=np.int64)
+        self._t0 = time.perf_counter()
+        super().__init__(num_envs, self.venv.single_observation_space, self.venv.single_action_space)
+
+    # ------------------------------------------------------------------ VecEnv API
+    def reset(self):
+        seeds = list(self._seeds)
+        opts = self._options
+        if any(o for o in opts):
+            if any(o != opts[0] for o in opts):
+                raise ValueError("options: the SB3 adapter needs the same reset options for every sub-environment")
+            options = dict(opts[0])
+        else:
+            options = None
+        obs, info = self.venv.reset(seed=None if all(s is None for s in seeds) else seeds, options=options)
+        self._reset_seeds()
+        self._reset_options()
+        self._ep_ret[:] = 0.0
+        self._ep_len[:] = 0
+        self.reset_infos = [{"theta": 0.0, "state": info["state"][i]} for i in range(self.num_envs)]
+        return obs
+
+    def step_async(self, actions) -> None:
+        self._actions = actions
+
+    def step_wait(self):
+        obs, rew, term, trunc, info = self.venv.step(self._actions)
+        self._ep_ret += rew
+        self._ep_len += 1
+        dones = term | trunc
+        infos = [{} for _ in range(self.num_envs)]
+        if dones.any():
+            t = round(time.perf_counter() - self._t0, 6)
+            final_obs = info["final_obs"]
+            reasons = info["final_info"].get("termination_reason")
+            for i in np.flatnonzero(dones):
+                d = infos[i]
+                d["terminal_observation"] = final_obs[i]
+                d["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
+                d["episode"] = {"r": float(self._ep_ret[i]), "l": int(self._ep_len[i]), "t": t}
+                if term[i] and reasons is not None:
+                    d["termination_reason"] = reasons[i]
+                self._ep_ret[i] = 0.0
+                self._ep_len[i] = 0
+        return obs, rew.astype(np.float32), dones, infos
+
+    def close(self) -> None:
+        self.venv.close()
+
+    def _indices(self, indices):
+        if indices is None:
+            return range(self.num_envs)
+        if isinstance(indices, int):
+            return [indices]
+        return indices
+
+    def get_attr(self, attr_name, indices=None):
+        """The vector env's attribute for each requested index (per-env arrays are indexed)."""
+        val = getattr(self.venv, attr_name)
+        idx = self._indices(indices)
+        if isinstance(val, (list, np.ndarray)) and len(val) == self.num_envs:
+            return [val[i] for i in idx]
+        return [val for _ in idx]
+
+    def set_attr(self, attr_name, value, indices=None) -> None:
+        raise AttributeError(f"set_attr({attr_name!r}): attributes of the batched TwinSat env are read-only")
+
+    def env_method(self, method_name, *method_args, indices=None, **method_kwargs):
+        raise AttributeError(f"env_method({method_name!r}): the batched TwinSat env has no per-env methods; "
+                             "use the .venv attribute")
+
+    def env_is_wrapped(self, wrapper_class, indices=None):
+        return [False for _ in self._indices(indices)]
+
+    def get_images(self):
+        if self.venv.render_mode != "rgb_array":
+            return [None for _ in range(self.num_envs)]
+        return list(self.venv.render())

@@ -1,0 +1,390 @@
+"""Batched ``TwinSat-v0``: N systems stepped in one compiled call.
+
+``gym.make_vec("TwinSat-v0", num_envs=N, vectorization_mode="vector_entry_point", **kwargs)`` or
+``TwinSatVectorEnv(N, **kwargs)`` with the keyword arguments of
+:class:`~twinsat_gym.envs.twinsat_env.TwinSatEnv`. One ``step`` is three compiled calls over all
+rows (no Python loop over environments or substeps): the action-to-command kernel,
+:func:`twinsat_gym.dynamics.integrators.rk4_control_step_batch` (``prange`` over rows, both cores;
+this is where the time goes), and the post-processing kernel (actuators, stops, strains, reward,
+observation; serial, since it costs less than a parallel launch) -- the same numba functions the
+single environment runs, so sub-environment i behaves like the single env step for step (the
+tests find them bitwise equal).
+
+Seeding follows Gymnasium: ``reset(seed=s)`` seeds sub-environment i with ``s + i`` (each has its
+own ``np.random.Generator`` from :func:`gymnasium.utils.seeding.np_random`), so sub-env i equals
+``TwinSatEnv(**kwargs).reset(seed=s + i)`` and its later episodes, under the same actions.
+
+Autoreset: ``metadata["autoreset_mode"]`` is ``AutoresetMode.NEXT_STEP`` by default (Gymnasium's
+default): the step after a sub-env ends resets it, ignores its action and returns its reset
+observation with reward 0 and terminated = truncated = False. With
+``autoreset_mode=AutoresetMode.SAME_STEP`` (what the SB3 adapter uses) an ending sub-env is reset
+within the same step: the returned observation is the reset one, and ``info["final_obs"]`` /
+``info["final_info"]`` (masks ``_final_obs`` / ``_final_info``) hold the last ones.
+``AutoresetMode.DISABLED``: ended sub-envs must be reset with ``reset(options={"reset_mask": mask})``.
+
+``info`` is a dict of arrays over sub-envs (with ``_key`` masks): ``theta`` (n,), ``state`` (n, 8),
+``strain``/``tension``/``slack`` (n, 2, 2), ``actuator`` {offsets, lengths} (n, 2, 2), ``jacobi``
+(n,), ``cost_terms`` (n, 3) and, where terminated, ``termination_reason`` (object array of strings).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from ..dynamics.integrators import OK, check_state, rk4_control_step_batch
+from . import _kernels as kern
+from .core import (
+    DEFAULT_MIN_SEPARATION,
+    TERMINATION_REASONS,
+    EpisodeSetup,
+    draw_episode,
+    episode_setup,
+    initial_state,
+    make_config,
+    parse_reset_options,
+)
+from .rendering import FRAME_SIZE, render_frame
+from .twinsat_env import _obs_space, _obs_to_state
+
+__all__ = ["TwinSatVectorEnv"]
+
+_REASONS = np.array([""] + [TERMINATION_REASONS[k] for k in sorted(TERMINATION_REASONS)], dtype=object)
+_REASON_INDEX = {0: 0, **{k: i + 1 for i, k in enumerate(sorted(TERMINATION_REASONS))}}
+
+
+class TwinSatVectorEnv(VectorEnv):
+    """``num_envs`` copies of :class:`~twinsat_gym.envs.twinsat_env.TwinSatEnv` stepped in one compiled call.
+
+    Parameters
+    ----------
+    num_envs : number of sub-environments, integer in [1, 1_000_000].
+    autoreset_mode : ``AutoresetMode`` (or its string value): NEXT_STEP (default), SAME_STEP or DISABLED.
+    **kwargs : the keyword arguments of ``TwinSatEnv`` (params, scenario, action_mode, ...). With a
+        domain-randomized scenario each sub-env draws its own parameters at every reset.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 25, "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 1, params=None, scenario=None, action_mode: str = "length",
+                 steps_per_orbit: int = 100, max_orbits: float = 5, rate_range: float = 0.05,
+                 length_range: float = 0.1, offset_range: float = 0.05, slew_orbits: float = 0.02,
+                 reward_weights: dict | None = None, angle_limit_deg: float = 45.0, max_strain: float = 0.03,
+                 min_separation: float = DEFAULT_MIN_SEPARATION, omega_h: float = 0.5,
+                 render_mode: str | None = None, autoreset_mode=AutoresetMode.NEXT_STEP):
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or not 1 <= num_envs <= 10**6:
+            raise ValueError(f"num_envs={num_envs!r} must be an integer in [1, 1000000]")
+        try:
+            mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            raise ValueError(f"autoreset_mode={autoreset_mode!r} is not one of "
+                             f"{[m.value for m in AutoresetMode]}") from None
+        self._config = c = make_config(
+            params=params, scenario=scenario, action_mode=action_mode, steps_per_orbit=steps_per_orbit,
+            max_orbits=max_orbits, rate_range=rate_range, length_range=length_range, offset_range=offset_range,
+            slew_orbits=slew_orbits, reward_weights=reward_weights, angle_limit_deg=angle_limit_deg,
+            max_strain=max_strain, min_separation=min_separation, omega_h=omega_h, render_mode=render_mode,
+            render_modes=self.metadata["render_modes"])
+        n = int(num_envs)
+        self.num_envs = n
+        self.render_mode = c.render_mode
+        self.metadata = dict(self.metadata, autoreset_mode=mode)
+        self.autoreset_mode = mode
+        self.action_mode = c.action_mode
+        self.action_dim = m = c.action_dim
+        self.dt = c.dt
+        self.max_steps = c.max_steps
+        self.single_action_space = spaces.Box(-1.0, 1.0, (m,), np.float32)
+        self.single_observation_space = _obs_space(c.action_mode)
+        self.action_space = batch_space(self.single_action_space, n)
+        self.observation_space = batch_space(self.single_observation_space, n)
+        self.obs_scale = c.obs_scale()
+        self._idx = c.action_index
+        self._stop = c.stop_array()
+        self._cfg = c.cfg_array()
+        self._w_term = c.reward_weights["termination"]
+        self._nominal_setup = episode_setup(c.params, c, "params")
+        self._setups: list[EpisodeSetup] = [self._nominal_setup] * n
+        s = self._nominal_setup
+        self._Y = np.tile(initial_state(s, np.zeros(3), None, None), (n, 1))
+        self._P = np.tile(s.p, (n, 1))
+        self._Gnom = np.tile(s.gnom, (n, 1))
+        self._G = self._Gnom.copy()
+        self._Scale = np.tile(s.scale, (n, 1))
+        self._Rate = np.tile(s.rate, (n, 1))
+        self._Nsub = np.full(n, s.nsub, dtype=np.int64)
+        self._L_e = np.full(n, s.l_e)
+        self._K = np.zeros(n, dtype=np.int64)
+        self._G0 = np.empty((n, 8))
+        self._Gcmd = np.empty((n, 8))
+        self._Aclip = np.empty((n, m))
+        self._Yprev = np.empty((n, 8))
+        self._status = np.zeros(n, dtype=np.int64)
+        self._autoreset = np.zeros(n, dtype=bool)
+        self._ended = np.zeros(n, dtype=bool)
+        self._rngs = [None] * n
+        self._started = False
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def config(self):
+        return self._config
+
+    @property
+    def nominal_params(self):
+        return self._config.params
+
+    @property
+    def params(self) -> list:
+        """Each sub-env's current episode parameters."""
+        return [s.params for s in self._setups]
+
+    @property
+    def l_e(self) -> np.ndarray:
+        return self._L_e.copy()
+
+    @property
+    def state(self) -> np.ndarray:
+        """(n, 8) copy of the states."""
+        return self._Y.copy()
+
+    @property
+    def theta(self) -> np.ndarray:
+        return 2.0 * math.pi * self._K / self._config.steps_per_orbit
+
+    @property
+    def actuator(self) -> dict:
+        return {"offsets": self._G[:, :4].reshape(-1, 2, 2).copy(), "lengths": self._G[:, 4:].reshape(-1, 2, 2).copy()}
+
+    @property
+    def action_scale(self) -> np.ndarray:
+        """(n, m) physical deviation per unit action."""
+        return self._Scale.copy()
+
+    @property
+    def nsub(self) -> np.ndarray:
+        return self._Nsub.copy()
+
+    @property
+    def np_random_generators(self) -> list:
+        """The sub-environments' generators (sub-env i seeded with seed + i)."""
+        return list(self._rngs)
+
+    def obs_to_state(self, obs):
+        """Invert the observation scaling of a batch (n, obs_dim) with each sub-env's l_e."""
+        return _obs_to_state(obs, self.obs_scale, self._L_e, self.action_dim)
+
+    # ------------------------------------------------------------------ internals
+    def _setup_for(self, params, name):
+        if params == self._config.params:
+            return self._nominal_setup
+        return episode_setup(params, self._config, name)
+
+    def _reset_row(self, i, rates0, angles0, params_opt):
+        rng = self._rngs[i]
+        if rng is None:
+            rng, _ = seeding.np_random(None)
+            self._rngs[i] = rng
+        params, rates3 = draw_episode(rng, self._config)
+        name = "params"
+        if params_opt is not None:
+            params, name = params_opt, "options['params']"
+        s = self._setup_for(params, name)
+        y0 = initial_state(s, rates3, rates0, angles0)
+        st = check_state(y0, s.p, self._stop)
+        if st != OK:
+            raise ValueError(f"options: the initial state already violates a stop ({TERMINATION_REASONS[st]}); "
+                             f"options['angles0']={angles0!r} must be inside angle_limit_deg="
+                             f"{self._config.angle_limit_deg!r}")
+        self._setups[i] = s
+        self._Y[i] = y0
+        self._P[i] = s.p
+        self._Gnom[i] = s.gnom
+        self._G[i] = s.gnom
+        self._Scale[i] = s.scale
+        self._Rate[i] = s.rate
+        self._Nsub[i] = s.nsub
+        self._L_e[i] = s.l_e
+        self._K[i] = 0
+        self._autoreset[i] = False
+        self._ended[i] = False
+
+    def _observe_rows(self, rows, obs):
+        for i in rows:
+            kern.observe(self._Y[i], self._G[i], self._Gnom[i], self._idx, self._Scale[i], self._cfg, self._L_e[i],
+                      obs[i])
+
+    # ------------------------------------------------------------------ Gymnasium VectorEnv API
+    def reset(self, *, seed=None, options=None):
+        """Reset sub-envs: all, or those in ``options["reset_mask"]`` (bool (n,)). ``seed``: int s
+        (sub-env i gets s + i), a list of n ints/None, or None (continue each generator). Other
+        options (rates0, angles0, params) as for ``TwinSatEnv`` and apply to every reset sub-env."""
+        n = self.num_envs
+        rates0, angles0, params_opt = parse_reset_options(options, allow_reset_mask=True)
+        mask = np.ones(n, dtype=bool)
+        if options is not None and options.get("reset_mask") is not None:
+            mask = np.asarray(options["reset_mask"])
+            if mask.shape != (n,) or mask.dtype != bool:
+                raise ValueError(f"options['reset_mask'] must be a bool array of shape ({n},), got "
+                                 f"{getattr(mask, 'dtype', type(mask))} shape {getattr(mask, 'shape', None)}")
+            if not self._started and not mask.all():
+                raise ValueError("options['reset_mask']: the first reset must reset every sub-environment")
+        if seed is None:
+            seeds = [None] * n
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            if seed < 0:
+                raise ValueError(f"seed={seed!r} must be a non-negative integer")
+            seeds = [int(seed) + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"seed must be an int, None or a list of {n} ints/None, got length {len(seeds)}")
+        rows = np.flatnonzero(mask)
+        for i in rows:
+            if seeds[i] is not None:
+                self._rngs[i], _ = seeding.np_random(int(seeds[i]))
+            self._reset_row(i, rates0, angles0, params_opt)
+        self._started = True
+        obs = np.empty((n, 8 + self.action_dim), dtype=np.float32)
+        self._observe_rows(range(n), obs)
+        info = {"theta": self.theta, "_theta": mask.copy(), "state": self._Y.copy(), "_state": mask.copy()}
+        return obs, info
+
+    def step(self, actions):
+        """Step every sub-env by one control step. ``actions`` (n, m), finite; clipped to [-1, 1]."""
+        if not self._started:
+            raise RuntimeError("step() called before reset()")
+        n, m = self.num_envs, self.action_dim
+        try:
+            A = np.asarray(actions, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"actions must be an array of shape ({n}, {m}) of real numbers") from None
+        if A.shape != (n, m):
+            if n == 1 and A.shape == (m,):
+                A = A[None, :]
+            else:
+                raise ValueError(f"actions must have shape ({n}, {m}), got shape {A.shape}")
+        if self.autoreset_mode is AutoresetMode.DISABLED and self._ended.any():
+            raise RuntimeError("step() with ended sub-environments and autoreset disabled; reset them with "
+                               "reset(options={'reset_mask': mask})")
+        A = np.ascontiguousarray(A)
+        bad = kern.command_batch(A, self._G, self._Gnom, self._idx, self._Scale, self._G0, self._Gcmd, self._Aclip,
+                              self._Y, self._Yprev)
+        if bad:
+            r = int(np.flatnonzero(~np.isfinite(A).all(axis=1))[0])
+            raise ValueError(f"actions[{r}]={A[r]!r} holds NaN or inf; allowed are finite values (clipped to [-1, 1])")
+        reset_rows = np.flatnonzero(self._autoreset) if self.autoreset_mode is AutoresetMode.NEXT_STEP else ()
+        for i in reset_rows:
+            self._reset_row(i, None, None, None)
+        if len(reset_rows):
+            y_saved = self._Y[reset_rows].copy()
+        rk4_control_step_batch(self._Y, self._P, self._G0, self._Gcmd, self._Rate, self.dt, self._Nsub, self._status)
+        out = np.empty((n, kern.OUT_SIZE))
+        obs = np.empty((n, 8 + m), dtype=np.float32)
+        kern.post_batch(self._Y, self._Yprev, self._P, self._G, self._G0, self._Gcmd, self._Rate, self._Gnom, self._idx,
+                     self._Scale, self._Aclip, self._status, self._stop, self._cfg, self._L_e, out, obs)
+        self._K += 1
+        status = out[:, kern.O_STATUS].astype(np.int64)
+        terminated = status != OK
+        rewards = out[:, kern.O_REWARD].copy()
+        if terminated.any():
+            rewards[terminated] -= self._w_term * (self.max_steps - self._K[terminated])
+        truncated = (~terminated) & (self._K >= self.max_steps)
+        if len(reset_rows):  # NEXT_STEP: these rows were reset instead of stepped
+            self._Y[reset_rows] = y_saved
+            self._G[reset_rows] = self._Gnom[reset_rows]
+            self._K[reset_rows] = 0
+            self._observe_rows(reset_rows, obs)
+            rewards[reset_rows] = 0.0
+            terminated[reset_rows] = False
+            truncated[reset_rows] = False
+            status[reset_rows] = OK
+            out[reset_rows, kern.O_STATE:kern.O_STATE + 8] = y_saved
+            out[reset_rows, kern.O_ACT:kern.O_ACT + 8] = self._Gnom[reset_rows]
+            self._refresh_rows(reset_rows, out)
+        done = terminated | truncated
+        self._ended = done.copy()
+        final = None
+        if self.autoreset_mode is AutoresetMode.NEXT_STEP:
+            self._autoreset = done
+        elif self.autoreset_mode is AutoresetMode.SAME_STEP and done.any():
+            rows = np.flatnonzero(done)
+            final_obs = np.empty(n, dtype=object)
+            final_obs[rows] = list(obs[rows])
+            final = (final_obs, self._info(out.copy(), status, terminated))
+            for i in rows:
+                self._reset_row(i, None, None, None)
+            self._observe_rows(rows, obs)
+            out[rows, kern.O_STATE:kern.O_STATE + 8] = self._Y[rows]
+            out[rows, kern.O_ACT:kern.O_ACT + 8] = self._Gnom[rows]
+            self._refresh_rows(rows, out)
+            self._ended[:] = False
+        info = self._info(out, status, terminated)
+        if final is not None:
+            info["final_obs"] = final[0]
+            info["_final_obs"] = done.copy()
+            info["final_info"] = final[1]
+            info["_final_info"] = done.copy()
+        return obs, rewards, terminated, truncated, info
+
+    def _refresh_rows(self, rows, out):
+        """Recompute strain, tension and Jacobi integral of rows whose state was replaced."""
+        from ..dynamics.kernel import jacobi, tether_geometry
+
+        lij, eps, lam = np.empty(4), np.empty(4), np.empty(4)
+        for i in rows:
+            tether_geometry(self._Y[i], self._P[i], lij, eps, lam)
+            out[i, kern.O_STRAIN:kern.O_STRAIN + 4] = eps
+            out[i, kern.O_TENSION:kern.O_TENSION + 4] = lam
+            out[i, kern.O_JACOBI] = jacobi(self._Y[i], self._P[i])
+            out[i, kern.O_TERMS:kern.O_TERMS + 3] = 0.0
+
+    def _info(self, out, status, terminated):
+        n = self.num_envs
+        strain = out[:, kern.O_STRAIN:kern.O_STRAIN + 4].reshape(n, 2, 2)
+        true = np.ones(n, dtype=bool)
+        info = {"theta": 2.0 * math.pi * self._K / self._config.steps_per_orbit, "_theta": true,
+                "state": out[:, kern.O_STATE:kern.O_STATE + 8], "_state": true,
+                "strain": strain, "_strain": true,
+                "tension": out[:, kern.O_TENSION:kern.O_TENSION + 4].reshape(n, 2, 2), "_tension": true,
+                "slack": strain <= 0.0, "_slack": true,
+                "actuator": {"offsets": out[:, kern.O_ACT:kern.O_ACT + 4].reshape(n, 2, 2),
+                             "lengths": out[:, kern.O_ACT + 4:kern.O_ACT + 8].reshape(n, 2, 2)}, "_actuator": true,
+                "jacobi": out[:, kern.O_JACOBI], "_jacobi": true,
+                "cost_terms": out[:, kern.O_TERMS:kern.O_TERMS + 3], "_cost_terms": true}
+        if terminated.any():
+            codes = np.where(terminated, status, 0)
+            info["termination_reason"] = _REASONS[[_REASON_INDEX[int(c)] for c in codes]]
+            info["_termination_reason"] = terminated.copy()
+        return info
+
+    def render(self):
+        """``rgb_array``: a tuple of (480, 480, 3) uint8 frames, one per sub-env (slow for many)."""
+        if self.render_mode is None:
+            from gymnasium import logger
+
+            logger.warn("render() called without a render_mode; use render_mode='rgb_array'")
+            return None
+        from ..dynamics.kernel import tether_geometry
+
+        frames = []
+        lij, eps, lam = np.empty(4), np.empty(4), np.empty(4)
+        for i in range(self.num_envs):
+            pw = self._P[i].copy()
+            pw[5:13] = self._G[i]
+            tether_geometry(self._Y[i], pw, lij, eps, lam)
+            yq = np.zeros(8)
+            yq[:4] = self._setups[i].q_eq
+            lam_eq = np.empty(4)
+            tether_geometry(yq, self._P[i], np.empty(4), np.empty(4), lam_eq)
+            frames.append(render_frame(self._Y[i], self._G[i], lam, eps, float(self.theta[i]),
+                                       2.0 * float(np.mean(lam_eq)), size=FRAME_SIZE))
+        return tuple(frames)
+
+    def close_extras(self, **kwargs):
+        pass
