@@ -1,0 +1,113 @@
+"""``twinsat sweep``: run a parameter sweep from a YAML config on a local process pool or Ray.
+
+Front layer: composes the sweep engine, its stores and plots; registers the ``evaluate`` task of
+the ``agents`` package by its dotted path (so the engine itself never imports ``agents``).
+"""
+
+from __future__ import annotations
+
+import os
+import shlex
+
+from .backends import BACKENDS
+from .tasks import TASKS, register_task
+
+DESCRIPTION = (
+    "Run a sweep (configs/sweeps/*.yaml) of simulate / stability / evaluate tasks over a grid or random design, "
+    "on all local cores (--backend local) or on Ray (--backend ray: a local Ray instance, or an existing cluster "
+    "with --address). Each finished task is stored at once in DIR/results.sqlite; --resume runs only what is "
+    "missing. Writes DIR/results.csv, DIR/summary.md and the config's plot DIR/<name>.png. Exit status: 0 when "
+    "every task succeeded, 1 when some task failed (each error is stored), 130 when interrupted."
+)
+
+#: tasks of higher layers, registered here (front layer) by dotted path
+register_task("evaluate", "agents.sweep_tasks:evaluate_task")
+
+
+def _positive_int(name):
+    def parse(s):
+        try:
+            v = int(s)
+        except ValueError:
+            raise ValueError(f"{name}={s!r} must be an integer in [1, inf)") from None
+        if v < 1:
+            raise ValueError(f"{name}={s!r} must be an integer in [1, inf)")
+        return v
+
+    parse.__name__ = name
+    return parse
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--config", required=True, help="sweep YAML (see configs/sweeps/ and docs/sweeps.md)")
+    parser.add_argument("--backend", choices=BACKENDS, default="local",
+                        help="local: process pool on this machine; ray: Ray tasks")
+    parser.add_argument("--address", default=None,
+                        help="Ray cluster address (e.g. auto, HOST:6379 or ray://HOST:10001); "
+                             "default: start a local Ray instance")
+    parser.add_argument("--workers", type=_positive_int("workers"), default=None,
+                        help="local backend: worker processes (default: all cores); ray without --address: CPUs "
+                             "of the local instance")
+    parser.add_argument("--num-cpus", type=_positive_int("num_cpus"), default=None,
+                        help="CPUs of a local Ray instance (default: all cores)")
+    parser.add_argument("--out", default=None, help="output directory (default: runs/sweeps/<config name>)")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue an interrupted sweep in --out: run only tasks missing from its store")
+    parser.add_argument("--retry-errors", action="store_true", help="with --resume: also rerun failed tasks")
+    parser.add_argument("--chunk-size", type=_positive_int("chunk_size"), default=None,
+                        help="tasks per worker call (default: about 8 chunks per worker, at most 64)")
+    parser.add_argument("--seed", type=int, default=None, help="override the config's sweep seed")
+    parser.add_argument("--no-plot", action="store_true", help="skip the plot")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--dry-run", action="store_true", help="print the number of tasks and the first few, run none")
+
+
+def run(args) -> int:
+    from .design import expand, load_config
+    from .engine import run_sweep
+    from .report import plot_outcome, summary_text, write_csv, write_markdown
+
+    config = load_config(args.config)
+    out = args.out or os.path.join("runs", "sweeps", config.name)
+    command = _reconstruct(args)
+    specs = expand(config)
+    if args.dry_run:
+        print(f"{config.name}: task {config.task} ({TASKS.get(config.task, config.task)}), {len(specs)} tasks, "
+              f"seed {config.seed}")
+        for s in specs[:5]:
+            print(f"  {s.idx} [{s.label}] {s.point}")
+        return 0
+    os.makedirs(out, exist_ok=True)
+    outcome = run_sweep(config, backend=args.backend, out=out, address=args.address, workers=args.workers,
+                        num_cpus=args.num_cpus, resume=args.resume, retry_errors=args.retry_errors,
+                        chunk_size=args.chunk_size, progress=not args.no_progress, command=command, seed=args.seed)
+    import yaml
+
+    with open(os.path.join(out, "config.yaml"), "w") as fh:
+        fh.write(f"# {command}\n# config hash {outcome.config_hash}\n")
+        yaml.safe_dump(config.to_dict(), fh, sort_keys=False)
+    write_csv(outcome, os.path.join(out, "results.csv"))
+    plot_file = None
+    if not args.no_plot:
+        plot_file = plot_outcome(outcome, config, os.path.join(out, f"{config.name}.png"), command)
+    write_markdown(outcome, config, os.path.join(out, "summary.md"), command, plot_file)
+    print(summary_text(outcome, title=f"sweep {config.name} -> {out}"))
+    print(f"\nwrote {out}/results.sqlite, results.csv, summary.md, config.yaml" + (f", {os.path.basename(plot_file)}"
+                                                                                  if plot_file else ""))
+    if outcome.interrupted:
+        print(f"interrupted: {len(outcome.results)}/{outcome.n_total} tasks stored; continue with "
+              f"twinsat sweep --config {args.config} --out {out} --resume")
+        return 130
+    return 1 if outcome.n_errors else 0
+
+
+def _reconstruct(args) -> str:
+    parts = ["twinsat", "sweep", "--config", args.config, "--backend", args.backend]
+    for flag, val in (("--address", args.address), ("--workers", args.workers), ("--num-cpus", args.num_cpus),
+                      ("--out", args.out), ("--chunk-size", args.chunk_size), ("--seed", args.seed)):
+        if val is not None:
+            parts += [flag, str(val)]
+    for flag, on in (("--resume", args.resume), ("--retry-errors", args.retry_errors), ("--no-plot", args.no_plot)):
+        if on:
+            parts.append(flag)
+    return " ".join(shlex.quote(p) for p in parts)

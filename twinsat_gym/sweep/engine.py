@@ -1,0 +1,228 @@
+"""The sweep driver: run a list of tasks on a backend, store every result as it arrives, resume.
+
+:func:`run_tasks` is the general entry point (also for multi-seed training: one task per seed);
+:func:`run_sweep` runs a :class:`~twinsat_gym.sweep.design.SweepConfig`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shlex
+import sys
+import time
+from dataclasses import dataclass, field
+
+from .backends import make_backend
+from .design import SweepConfig, TaskSpec, config_hash, expand, task_key, task_seed
+from .store import ResultStore, TaskResult, dumps
+from .tasks import accepts, check_arguments, resolve, task_path
+
+STORE_NAME = "results.sqlite"
+
+
+def package_version() -> str:
+    """twinsat_gym's version (read from the loaded root package, which imports nothing for it)."""
+    return str(sys.modules["twinsat_gym"].__version__)
+
+
+@dataclass
+class SweepOutcome:
+    """What a call of :func:`run_tasks` did.
+
+    ``results``: every task of the sweep found in the store after the run (index order, including
+    those computed by earlier runs); ``n_computed``: tasks computed by this run (``n_errors_run``
+    of them failed); ``n_skipped``: tasks already in the store; ``wall_time`` (s) and
+    ``throughput`` (tasks computed per second of wall time, this run).
+    """
+
+    results: list
+    n_total: int
+    n_computed: int
+    n_skipped: int
+    n_errors_run: int
+    wall_time: float
+    backend: str
+    workers: int
+    chunk_size: int
+    run_id: int | None
+    store_path: str
+    config_hash: str
+    interrupted: bool = False
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def throughput(self) -> float:
+        return self.n_computed / self.wall_time if self.wall_time > 0 else math.nan
+
+    @property
+    def n_errors(self) -> int:
+        return sum(1 for r in self.results if r.status == "error")
+
+    @property
+    def complete(self) -> bool:
+        return len(self.results) == self.n_total and not self.interrupted
+
+    def metrics(self) -> list:
+        """Metrics dicts in task order (``None`` for failed or missing tasks)."""
+        by = {r.idx: r for r in self.results}
+        return [by[i].metrics if i in by and by[i].ok else None for i in range(self.n_total)]
+
+
+def _open_store(out_store) -> ResultStore:
+    if out_store is None:
+        return ResultStore(":memory:")
+    if isinstance(out_store, ResultStore):
+        return out_store
+    path = os.fspath(out_store)
+    if os.path.isdir(path) or not path.endswith((".sqlite", ".db", ".sqlite3")):
+        path = os.path.join(path, STORE_NAME)
+    return ResultStore(path)
+
+
+def auto_chunk_size(n_tasks: int, workers: int) -> int:
+    """About 8 chunks per worker (load balance, frequent commits), at most 64 tasks per chunk."""
+    return max(1, min(64, math.ceil(n_tasks / (8 * max(1, workers)))))
+
+
+def run_tasks(fn, list_of_kwargs, backend: str = "local", address: str | None = None, out_store=None, *,
+              workers: int | None = None, num_cpus: int | None = None, task_cpus: float = 1.0, seed: int = 0,
+              chunk_size: int | None = None, resume: bool = False, retry_errors: bool = False,
+              progress: bool = True, labels=None, points=None, config: dict | None = None,
+              command: str | None = None, desc: str = "sweep") -> SweepOutcome:
+    """Run ``fn(**kwargs)`` for every ``kwargs`` in ``list_of_kwargs`` on a backend; store each result.
+
+    Parameters
+    ----------
+    fn : a registered task name (``"simulate"``, ``"stability"``, ``"echo"``, or one added with
+        :func:`~twinsat_gym.sweep.tasks.register_task`), a dotted path ``"module:function"`` or a
+        module-level function. It must return a dict of JSON-serializable metrics.
+    list_of_kwargs : keyword arguments of each task (JSON-serializable). A task whose function
+        takes ``seed`` gets ``seed = task_seed(seed, i)`` unless its kwargs set ``seed`` themselves
+        (e.g. ``[{"seed": s, ...} for s in range(10)]`` for multi-seed training).
+    backend : ``"local"`` (process pool, ``workers`` processes, default all cores) or ``"ray"``
+        (``address`` of a cluster, or a local instance with ``num_cpus``; ``task_cpus`` per task).
+    out_store : ``None`` (in memory), a directory (``results.sqlite`` inside) or a ``.sqlite``
+        path, or a :class:`ResultStore`. An existing non-empty store needs ``resume=True``; then
+        only tasks missing from it run (and failed ones too when ``retry_errors``).
+    chunk_size : tasks per worker call (default :func:`auto_chunk_size`). Does not change results.
+    labels, points : optional per-task design label and swept-axis values (stored with each row).
+    config, command : recorded in the store (the configuration and the exact command line).
+
+    Returns a :class:`SweepOutcome`. ``KeyboardInterrupt`` stops the run cleanly: finished tasks
+    are stored and the outcome has ``interrupted=True``.
+    """
+    path = task_path(fn)
+    func = resolve(path)
+    kwargs_list = list(list_of_kwargs)
+    n = len(kwargs_list)
+    if n == 0:
+        raise ValueError("list_of_kwargs is empty: nothing to run")
+    for name, seq in (("labels", labels), ("points", points)):
+        if seq is not None and len(seq) != n:
+            raise ValueError(f"{name} has {len(seq)} entries, list_of_kwargs has {n}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+        raise ValueError(f"seed={seed!r} must be an integer in [0, 2**63)")
+    if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1):
+        raise ValueError(f"chunk_size={chunk_size!r} must be an integer in [1, inf)")
+    takes_seed = accepts(func, "seed")
+    specs: list[TaskSpec] = []
+    checked = set()
+    for i, kw in enumerate(kwargs_list):
+        if not isinstance(kw, dict):
+            raise ValueError(f"list_of_kwargs[{i}]={kw!r} must be a dict of keyword arguments")
+        dumps(kw)  # JSON-serializable, or ValueError naming the value
+        keys = tuple(sorted(kw))
+        if keys not in checked:
+            check_arguments(func, kw, path)
+            checked.add(keys)
+        s = kw["seed"] if "seed" in kw else (task_seed(seed, i) if takes_seed else None)
+        spec = TaskSpec(idx=i, label=str(labels[i]) if labels is not None else "",
+                        point=dict(points[i]) if points is not None else {}, kwargs=kw, seed=s)
+        spec.key = task_key(path, kw, s)
+        specs.append(spec)
+    chash = config_hash(path, seed, specs)
+    be = make_backend(backend, workers=workers, address=address, num_cpus=num_cpus, task_cpus=task_cpus)
+    store = _open_store(out_store)
+    own_store = not isinstance(out_store, ResultStore)
+    version = package_version()
+    try:
+        existing = store.count()
+        if existing and not resume:
+            raise ValueError(f"out_store {store.path} already holds {existing} task(s); pass resume=True "
+                             "(--resume) to run only what is missing, or choose a new output")
+        store.bind_config(chash, config if config is not None else {"task": path, "seed": seed, "n_tasks": n})
+        done = store.done()
+        for idx, (key, _status) in done.items():
+            if idx >= n or specs[idx].key != key:
+                raise ValueError(f"store {store.path}: task {idx} differs from the current design; use a new output")
+        todo = [s for s in specs if s.idx not in done or (retry_errors and done[s.idx][1] == "error")]
+        if todo:
+            be.start()  # connect first: the chunking depends on the cluster's size
+        cs = chunk_size or auto_chunk_size(len(todo), be.workers)
+        call = [(s.idx, {**s.kwargs, "seed": s.seed} if takes_seed and "seed" not in s.kwargs else s.kwargs)
+                for s in todo]
+        chunks = [call[i:i + cs] for i in range(0, len(call), cs)]
+        cmd = command if command is not None else " ".join(shlex.quote(a) for a in sys.argv)
+        run_id = store.start_run(cmd, be.name, be.workers)
+        n_comp = n_err = 0
+        state = "completed"
+        t0 = time.perf_counter()
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=n, initial=n - len(todo), unit="task", desc=desc, dynamic_ncols=True, smoothing=0.05)
+        try:
+            for res in be.run(path, chunks):
+                rows = []
+                for r in res:
+                    s = specs[r["idx"]]
+                    rows.append(TaskResult(idx=s.idx, key=s.key, status=r["status"], metrics=r["metrics"],
+                                           error=r["error"], elapsed=r["elapsed"], worker=r["worker"], seed=s.seed,
+                                           label=s.label, point=s.point, params=s.kwargs, task=path))
+                store.write(rows, version, chash, run_id)
+                n_comp += len(rows)
+                n_err += sum(1 for r in rows if r.status == "error")
+                if bar is not None:
+                    bar.update(len(rows))
+                    bar.set_postfix(errors=n_err, refresh=False)
+        except KeyboardInterrupt:
+            state = "interrupted"
+        finally:
+            wall = time.perf_counter() - t0
+            if bar is not None:
+                bar.close()
+            store.finish_run(run_id, n_comp, n_err, wall, state)
+        return SweepOutcome(results=store.results(), n_total=n, n_computed=n_comp, n_skipped=n - len(todo),
+                            n_errors_run=n_err, wall_time=wall, backend=be.name, workers=be.workers, chunk_size=cs,
+                            run_id=run_id, store_path=store.path, config_hash=chash,
+                            interrupted=state == "interrupted")
+    finally:
+        be.stop()
+        if own_store:
+            store.close()
+
+
+def run_sweep(config, backend: str = "local", out=None, *, address: str | None = None, workers: int | None = None,
+              num_cpus: int | None = None, resume: bool = False, retry_errors: bool = False,
+              chunk_size: int | None = None, progress: bool = True, command: str | None = None,
+              seed: int | None = None) -> SweepOutcome:
+    """Run a sweep configuration (a :class:`SweepConfig`, a dict or a YAML path) into ``out``
+    (a directory; ``None`` keeps the results in memory). ``seed`` overrides the config's seed.
+    See :func:`run_tasks` for the other arguments."""
+    if not isinstance(config, SweepConfig):
+        if isinstance(config, dict):
+            config = SweepConfig.from_dict(config)
+        else:
+            from .design import load_config
+
+            config = load_config(config)
+    if seed is not None:
+        config = SweepConfig.from_dict({**config.to_dict(), "seed": seed}, source=config.source)
+    specs = expand(config)
+    return run_tasks(config.task, [s.kwargs for s in specs], backend=backend, address=address, out_store=out,
+                     workers=workers, num_cpus=num_cpus, seed=config.seed, chunk_size=chunk_size or config.chunk_size,
+                     resume=resume, retry_errors=retry_errors, progress=progress,
+                     labels=[s.label for s in specs], points=[s.point for s in specs], config=config.to_dict(),
+                     command=command, desc=config.name)

@@ -1,0 +1,199 @@
+"""Task registry of the sweep engine and the built-in tasks.
+
+A *task* is a module-level function ``fn(**kwargs) -> dict`` returning JSON-serializable
+metrics (numbers, booleans, strings, lists). If it accepts a ``seed`` argument (or ``**kwargs``),
+the engine passes the task's derived seed (see :func:`twinsat_gym.sweep.engine.task_seed`).
+Tasks run in worker processes (a local process pool or Ray workers), so they are referred to by
+a dotted path ``"package.module:function"`` and resolved in the worker; this is also how a
+higher layer (``agents``) registers its own task without this package importing it.
+
+Built-in tasks (physics and analysis only; no gymnasium, torch or agents):
+
+============  ================================================================================
+name          what it returns
+============  ================================================================================
+simulate      :func:`simulate_task`: max |alpha1|, |alpha2|, |beta| (deg), l range, peak strain,
+              slack fraction, Jacobi drift, stop reason of one :func:`twinsat_gym.simulate` run
+stability     :func:`stability_task`: exact stability, growth rate, margin, l_e, modal
+              frequencies, and the paper's Eq. 12 / Eq. 13 verdicts
+echo          :func:`echo_task`: a trivial task (returns its input) for engine tests and for
+              measuring the per-task overhead of a backend; can sleep or raise on request
+============  ================================================================================
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import math
+import time
+
+import numpy as np
+
+#: task name -> dotted path ``module:function``; extend with :func:`register_task`.
+TASKS: dict[str, str] = {
+    "simulate": "twinsat_gym.sweep.tasks:simulate_task",
+    "stability": "twinsat_gym.sweep.tasks:stability_task",
+    "echo": "twinsat_gym.sweep.tasks:echo_task",
+}
+
+
+def register_task(name: str, path: str) -> None:
+    """Register ``name`` for the dotted path ``"module:function"`` (resolved lazily, in the worker)."""
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"name={name!r} must be a non-empty string")
+    if not isinstance(path, str) or path.count(":") != 1:
+        raise ValueError(f"path={path!r} must be a dotted path of the form 'package.module:function'")
+    TASKS[name] = path
+
+
+def task_path(task) -> str:
+    """Normalize a task given as a registered name, a dotted path or a module-level callable to a path."""
+    if callable(task):
+        mod, qual = getattr(task, "__module__", None), getattr(task, "__qualname__", "")
+        if not mod or "<" in qual or mod == "__main__":
+            raise ValueError(f"task={task!r} must be a module-level function importable by worker processes "
+                             "(not a lambda, closure or a function defined in __main__)")
+        path = f"{mod}:{qual}"
+        if resolve(path) is not task:
+            raise ValueError(f"task={task!r}: {path} does not resolve to the same function")
+        return path
+    if not isinstance(task, str):
+        raise ValueError(f"task={task!r} must be a task name ({', '.join(sorted(TASKS))}), a dotted path "
+                         "'module:function' or a module-level function")
+    if task in TASKS:
+        return TASKS[task]
+    if task.count(":") == 1:
+        return task
+    raise ValueError(f"task={task!r} is not a registered task ({', '.join(sorted(TASKS))}) "
+                     "nor a dotted path 'module:function'")
+
+
+def resolve(path: str):
+    """Import ``module`` and return its attribute ``function`` for ``path = "module:function"``."""
+    mod_name, _, attr = path.partition(":")
+    try:
+        obj = importlib.import_module(mod_name)
+    except ImportError as exc:
+        raise ValueError(f"task path {path!r}: cannot import module {mod_name!r} ({exc})") from exc
+    for part in attr.split("."):
+        try:
+            obj = getattr(obj, part)
+        except AttributeError:
+            raise ValueError(f"task path {path!r}: module {mod_name!r} has no attribute {attr!r}") from None
+    if not callable(obj):
+        raise ValueError(f"task path {path!r} does not name a callable")
+    return obj
+
+
+def accepts(fn, name: str) -> bool:
+    """True when ``fn`` can be called with the keyword argument ``name``."""
+    try:
+        sig = inspect.signature(fn)
+    except (TypeError, ValueError):  # builtins without a signature: assume yes
+        return True
+    for prm in sig.parameters.values():
+        if prm.kind == prm.VAR_KEYWORD or (prm.name == name and prm.kind in (prm.KEYWORD_ONLY,
+                                                                            prm.POSITIONAL_OR_KEYWORD)):
+            return True
+    return False
+
+
+def check_arguments(fn, kwargs: dict, path: str = "") -> None:
+    """Raise ``ValueError`` naming any keyword the task does not accept (catches typos in a config
+    before thousands of tasks fail)."""
+    try:
+        sig = inspect.signature(fn)
+    except (TypeError, ValueError):
+        return
+    if any(p.kind == p.VAR_KEYWORD for p in sig.parameters.values()):
+        return
+    names = {p.name for p in sig.parameters.values() if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD)}
+    unknown = sorted(set(kwargs) - names)
+    if unknown:
+        raise ValueError(f"task {path or fn.__name__}: unknown argument(s) {unknown}; allowed are {sorted(names)}")
+
+
+# ---------------------------------------------------------------------------------- built-in tasks
+def simulate_task(params=None, rates0=(0.01, 0.0, 0.0, 0.0), angles0=(0.0, 0.0, 0.0), orbits=5.0,
+                  samples_per_orbit=200, method="auto", rtol=1e-10, atol=1e-12, angle_limit_deg=None,
+                  max_strain=None, min_separation=0.0) -> dict:
+    """Summary metrics of one nonlinear run (:func:`twinsat_gym.simulate`; same arguments).
+
+    ``params`` is a dict of :class:`~twinsat_gym.SystemParams` fields (dimensionless). Returns:
+    ``alpha1_max_deg, alpha2_max_deg, beta_max_deg`` (max |angle| over the run, deg),
+    ``l_min, l_max`` (L/L_ref), ``strain_max`` (largest tether strain, -), ``slack_fraction``
+    (share of samples with any tether slack), ``jacobi_drift`` (max |h - h0|, units Ix1 Omega^2),
+    ``stop_status`` (0 = completed), ``stop_reason`` (``"completed"`` or the stop's message),
+    ``orbits_completed``, ``method``, ``nfev``. Invalid parameters raise ``ValueError``
+    (recorded by the engine as the task's error).
+    """
+    from ..params import SystemParams
+    from ..simulate import simulate
+
+    p = SystemParams.from_dict(dict(params or {}))
+    tr = simulate(p, rates0=rates0, angles0=angles0, orbits=orbits, samples_per_orbit=samples_per_orbit,
+                  method=method, rtol=rtol, atol=atol, angle_limit_deg=angle_limit_deg, max_strain=max_strain,
+                  min_separation=min_separation)
+    amp = tr.max_amplitudes_deg()
+    return {
+        "alpha1_max_deg": amp["alpha1"],
+        "alpha2_max_deg": amp["alpha2"],
+        "beta_max_deg": amp["beta"],
+        "l_min": float(np.min(tr.l)),
+        "l_max": float(np.max(tr.l)),
+        "strain_max": float(np.max(tr.strain)),
+        "slack_fraction": float(np.mean(np.any(tr.slack.reshape(len(tr.theta), 4), axis=1))),
+        "jacobi_drift": float(np.max(np.abs(tr.jacobi - tr.jacobi[0]))),
+        "stop_status": int(tr.status),
+        "stop_reason": tr.message.split(":")[0],
+        "orbits_completed": float(tr.orbits[-1]),
+        "method": tr.method,
+        "nfev": int(tr.nfev),
+    }
+
+
+def stability_task(params=None) -> dict:
+    """Exact linear stability of one parameter set (:func:`twinsat_gym.analyze_stability`).
+
+    Returns ``stable`` (bool), ``growth_rate`` (max Re eig, per rad of orbit), ``margin``
+    (growth_rate / max |eig|), ``l_e`` (equilibrium length, L/L_ref), ``freq1..freq4`` (modal
+    frequencies, rad per rad of orbit, ascending), ``eq12_stable`` and ``eq13_stable`` (the
+    paper's approximate criteria) and ``eq13_c1..eq13_c4`` (each Eq. 13 inequality holds, in the
+    order of :func:`twinsat_gym.analysis.eq13_conditions`).
+    """
+    from ..analysis import analyze_stability
+    from ..params import SystemParams
+
+    rep = analyze_stability(SystemParams.from_dict(dict(params or {})))
+    out = {"stable": rep.stable, "growth_rate": rep.growth_rate, "margin": rep.margin, "l_e": rep.l_e}
+    for i, w in enumerate(rep.frequencies):
+        out[f"freq{i + 1}"] = float(w)
+    out["eq12_stable"] = rep.approx_stable
+    out["eq13_stable"] = rep.eq13_stable
+    for i, cond in enumerate(rep.approx_conditions.values()):
+        out[f"eq13_c{i + 1}"] = cond.holds
+    return out
+
+
+def echo_task(x: float = 0.0, sleep: float = 0.0, fail: bool = False, crash: bool = False,
+              seed: int | None = None) -> dict:
+    """Trivial task: returns ``x``, ``x**2``, the seed and one draw of ``numpy.random.default_rng(seed)``.
+
+    ``sleep`` (s, in [0, 3600]) waits first; ``fail=True`` raises ``RuntimeError`` (to test error
+    recording); ``crash=True`` kills the worker process outright (``os._exit``, to test recovery
+    from a dead worker; never use it in the driver). Used by the tests and to measure a backend's
+    overhead per task.
+    """
+    if not (isinstance(sleep, (int, float)) and math.isfinite(sleep) and 0.0 <= sleep <= 3600.0):
+        raise ValueError(f"sleep={sleep!r} is outside the allowed range [0, 3600] s")
+    if sleep:
+        time.sleep(sleep)
+    if crash:
+        import os
+
+        os._exit(3)
+    if fail:
+        raise RuntimeError(f"echo_task asked to fail (x={x!r})")
+    draw = float(np.random.default_rng(seed).random()) if seed is not None else None
+    return {"x": x, "x2": x * x, "seed": seed, "draw": draw}
