@@ -1,0 +1,53 @@
+"""Agents for ``TwinSat-v0`` with one interface (stable-baselines3's ``predict``), training,
+evaluation and the ``twinsat compare`` main job.
+
+    import agents
+    from twinsat_gym.envs.twinsat_env import TwinSatEnv
+    env = TwinSatEnv(scenario="short-tether")
+    policy = agents.make("lqr", env)            # or "passive", "pd", "ppo" (path=...)
+    obs, _ = env.reset(seed=0)
+    action, _ = policy.predict(obs)             # one observation or a batch
+
+* ``passive`` (:mod:`.passive`) -- the zero action.
+* ``pd`` (:mod:`.pd`) -- differential/common tether PD law on relative pitch and separation.
+* ``lqr`` (:mod:`.lqr`) -- discrete-time LQR on the ZOH model of the env's loop, from
+  :func:`twinsat_gym.linearize`, with the slew-limited actuator in the state.
+* ``ppo`` (:mod:`.ppo`) -- a trained SB3 PPO model.
+
+CLI modules: :mod:`.train` (``twinsat train``), :mod:`.evaluate` (``twinsat evaluate``),
+:mod:`.compare` (``twinsat compare``).
+"""
+
+from __future__ import annotations
+
+AGENTS = ("passive", "pd", "lqr", "ppo")
+
+__all__ = ["AGENTS", "make"]
+
+
+def make(name: str, env, **kwargs):
+    """A policy by name for ``env`` (a TwinSat env, its vector env or the SB3 adapter).
+
+    ``kwargs`` go to the agent: ``pd``: ``gains``; ``lqr``: ``q``, ``r``, ``discrete``,
+    ``actuator``, ``typical_command``, ``rate_weight``; ``ppo``: ``path`` (required) or ``model``.
+    ``"ppo:PATH"`` is accepted as a shorthand for ``make("ppo", env, path=PATH)``.
+    """
+    if isinstance(name, str) and name.startswith("ppo:"):
+        name, kwargs = "ppo", {**kwargs, "path": name[4:]}
+    if name == "passive":
+        from .passive import PassivePolicy
+
+        return PassivePolicy(env, **kwargs)
+    if name == "pd":
+        from .pd import PDPolicy
+
+        return PDPolicy(env, **kwargs)
+    if name == "lqr":
+        from .lqr import LQRPolicy
+
+        return LQRPolicy(env, **kwargs)
+    if name == "ppo":
+        from .ppo import PPOPolicy
+
+        return PPOPolicy(env, **kwargs)
+    raise ValueError(f"agent name={name!r} is not one of {AGENTS} (or 'ppo:PATH')")

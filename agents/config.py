@@ -1,0 +1,164 @@
+"""PPO training configuration files (``configs/ppo/*.yaml``), rl-baselines3-zoo style.
+
+Layout (one top-level key, the env id, as in rl-baselines3-zoo's ``hyperparams/ppo.yml``)::
+
+    TwinSat-v0:
+      env_kwargs: {scenario: nominal, action_mode: length}   # TwinSatEnv keyword arguments
+      n_envs: 16                # sub-envs of the batched env (TwinSatSB3VecEnv)
+      n_timesteps: 200000       # total environment steps
+      policy: MlpPolicy
+      normalize: false          # VecNormalize on observations (saved as vecnormalize.pkl)
+      eval_freq: 20000          # env steps between evaluations against the passive baseline
+      eval_episodes: 32
+      torch_threads: 1
+      pretrain:                 # optional: behaviour cloning of an expert before PPO (agents.train)
+        expert: lqr
+        episodes: 64
+      # everything else goes to stable_baselines3.PPO(...):
+      n_steps: 128
+      batch_size: 512
+      ...
+      policy_kwargs: {net_arch: [64, 64], log_std_init: -2.0}
+
+Differences from the zoo: ``policy_kwargs`` is a YAML mapping (never a Python string to
+``eval``); ``activation_fn`` inside it is a name (``tanh``, ``relu``, ``elu``); the env is always the
+batched TwinSat env through the SB3 adapter. Files are read with ``yaml.safe_load`` and every key
+is validated (unknown keys raise ``ValueError`` naming them).
+"""
+
+from __future__ import annotations
+
+import copy
+
+ENV_ID = "TwinSat-v0"
+#: keys handled by twinsat train itself
+TRAIN_KEYS = {"env_kwargs": dict, "n_envs": int, "n_timesteps": int, "policy": str, "normalize": bool,
+              "eval_freq": int, "eval_episodes": int, "torch_threads": int, "pretrain": dict}
+#: keys of the optional ``pretrain`` block (behaviour cloning of an expert before PPO, see agents.train)
+PRETRAIN_KEYS = {"expert": str, "episodes": int, "noisy_passes": int, "noise": float, "epochs": int,
+                 "learning_rate": float, "explore_std": float}
+#: keys passed to stable_baselines3.PPO, with their types
+PPO_KEYS = {"learning_rate": float, "n_steps": int, "batch_size": int, "n_epochs": int, "gamma": float,
+            "gae_lambda": float, "clip_range": float, "clip_range_vf": float, "normalize_advantage": bool,
+            "ent_coef": float, "vf_coef": float, "max_grad_norm": float, "use_sde": bool, "sde_sample_freq": int,
+            "target_kl": float, "policy_kwargs": dict}
+POLICY_KWARGS = {"net_arch": (list, dict), "log_std_init": float, "activation_fn": str, "ortho_init": bool,
+                 "squash_output": bool}
+ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
+DEFAULTS = {"n_envs": 16, "n_timesteps": 200_000, "policy": "MlpPolicy", "normalize": False, "eval_freq": 20_000,
+            "eval_episodes": 32, "torch_threads": 1, "env_kwargs": {}}
+
+
+def _check_type(where: str, key: str, value, typ):
+    if typ is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if typ is int and isinstance(value, bool):
+        raise ValueError(f"{where}: {key}={value!r} must be an integer")
+    if not isinstance(value, typ):
+        names = typ.__name__ if isinstance(typ, type) else " or ".join(t.__name__ for t in typ)
+        raise ValueError(f"{where}: {key}={value!r} must be of type {names}")
+    return value
+
+
+def validate_config(raw: dict, where: str = "config") -> dict:
+    """The hyperparameters under ``TwinSat-v0`` with defaults filled in, validated."""
+    if not isinstance(raw, dict) or ENV_ID not in raw:
+        raise ValueError(f"{where}: must be a mapping with the top-level key {ENV_ID!r} (rl-baselines3-zoo layout)")
+    extra = sorted(set(raw) - {ENV_ID})
+    if extra:
+        raise ValueError(f"{where}: unknown top-level key(s) {extra}; only {ENV_ID!r} is allowed")
+    hp = raw[ENV_ID]
+    if not isinstance(hp, dict):
+        raise ValueError(f"{where}: {ENV_ID} must be a mapping of hyperparameters")
+    out = copy.deepcopy(DEFAULTS)
+    for k, v in hp.items():
+        if k in TRAIN_KEYS:
+            out[k] = _check_type(where, k, v, TRAIN_KEYS[k])
+        elif k in PPO_KEYS:
+            out[k] = _check_type(where, k, v, PPO_KEYS[k])
+        else:
+            raise ValueError(f"{where}: unknown key {k!r}; allowed are {sorted(TRAIN_KEYS) + sorted(PPO_KEYS)}")
+    for k in ("n_envs", "n_timesteps", "eval_freq", "eval_episodes", "torch_threads"):
+        if out[k] < 1:
+            raise ValueError(f"{where}: {k}={out[k]!r} is outside the allowed range [1, inf)")
+    pk = out.get("policy_kwargs", {})
+    for k, v in pk.items():
+        if k not in POLICY_KWARGS:
+            raise ValueError(f"{where}: policy_kwargs key {k!r} is not one of {sorted(POLICY_KWARGS)}")
+        _check_type(where, f"policy_kwargs.{k}", v, POLICY_KWARGS[k])
+    if "activation_fn" in pk and pk["activation_fn"] not in ACTIVATIONS:
+        raise ValueError(f"{where}: policy_kwargs.activation_fn={pk['activation_fn']!r} is not one of {ACTIVATIONS}")
+    if "batch_size" in out and "n_steps" in out and (out["n_steps"] * out["n_envs"]) % out["batch_size"]:
+        raise ValueError(f"{where}: batch_size={out['batch_size']} must divide n_steps * n_envs = "
+                         f"{out['n_steps'] * out['n_envs']}")
+    pre = out.get("pretrain")
+    if pre is not None:
+        for k, v in pre.items():
+            if k not in PRETRAIN_KEYS:
+                raise ValueError(f"{where}: pretrain key {k!r} is not one of {sorted(PRETRAIN_KEYS)}")
+            pre[k] = _check_type(where, f"pretrain.{k}", v, PRETRAIN_KEYS[k])
+        if pre.get("expert", "lqr") not in ("lqr", "pd"):
+            raise ValueError(f"{where}: pretrain.expert={pre.get('expert')!r} is not one of ('lqr', 'pd')")
+        for k in ("episodes", "epochs"):
+            if k in pre and pre[k] < 1:
+                raise ValueError(f"{where}: pretrain.{k}={pre[k]!r} is outside the allowed range [1, inf)")
+        for k in ("noise", "explore_std", "learning_rate"):
+            if k in pre and not pre[k] > 0:
+                raise ValueError(f"{where}: pretrain.{k}={pre[k]!r} is outside the allowed range (0, inf)")
+    ek = out["env_kwargs"]
+    if "autoreset_mode" in ek or "render_mode" in ek:
+        raise ValueError(f"{where}: env_kwargs may not set autoreset_mode or render_mode")
+    return out
+
+
+def load_config(path) -> dict:
+    """Read and validate a ``configs/ppo`` YAML file (``yaml.safe_load``)."""
+    import yaml
+
+    try:
+        with open(path) as fh:
+            raw = yaml.safe_load(fh)
+    except OSError as e:
+        raise ValueError(f"config={str(path)!r} cannot be read: {e}") from None
+    return validate_config(raw, where=str(path))
+
+
+def ppo_kwargs(cfg: dict) -> dict:
+    """Keyword arguments for ``stable_baselines3.PPO`` (policy_kwargs with the activation resolved)."""
+    kw = {k: copy.deepcopy(v) for k, v in cfg.items() if k in PPO_KEYS}
+    pk = kw.get("policy_kwargs")
+    if pk and "activation_fn" in pk:
+        import torch.nn as nn
+
+        pk["activation_fn"] = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}[
+            pk["activation_fn"]]
+    return kw
+
+
+def equivalent_command(command: str, args) -> str:
+    """The ``twinsat <command> ...`` line equivalent to a parsed ``args`` namespace (recorded next to
+    the process command line, which differs when the CLI is called from Python)."""
+    import shlex
+
+    parts = ["twinsat", command]
+    for k, v in sorted(vars(args).items()):
+        if k.startswith("_") or v is None or v is False:
+            continue
+        flag = "--" + k.replace("_", "-")
+        parts += [flag] if v is True else [flag, str(v)]
+    return " ".join(shlex.quote(p) for p in parts)
+
+
+def limit_threads(numba_threads: int = 1, torch_threads: int | None = None) -> None:
+    """Set the numba (and torch) thread counts. The batched env's ``prange`` kernels pay a thread
+    synchronisation per step; on a busy 2-core machine 2 threads made a 100-env step ~10x slower
+    (7.8 ms vs 0.67 ms measured), so the agents' commands default to 1."""
+    if isinstance(numba_threads, bool) or not isinstance(numba_threads, int) or numba_threads < 1:
+        raise ValueError(f"numba_threads={numba_threads!r} is outside the allowed range [1, inf)")
+    import numba
+
+    numba.set_num_threads(min(numba_threads, numba.config.NUMBA_NUM_THREADS))
+    if torch_threads is not None:
+        import torch
+
+        torch.set_num_threads(int(torch_threads))

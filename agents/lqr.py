@@ -1,0 +1,225 @@
+"""Linear-quadratic regulator from the model's own linearization, designed for the sampled-data
+loop the environment actually applies.
+
+Model. :func:`twinsat_gym.linearize` gives ``x' = A x + B u`` (theta derivatives) about the exact
+equilibrium, x = [alpha1, alpha2, beta, l, alpha1', alpha2', beta', l'] deviations and u the
+geometry deviations of the action mode (lengths l_ij0 and/or offsets a_ij, dimensionless). The
+env's action a in [-1, 1]^m maps to u = action_scale * a, so the design uses
+``B_n = B diag(action_scale)`` and the gain acts directly on normalized actions.
+
+Why discrete time. The env holds the action over a control step dt (2 pi / steps_per_orbit rad,
+0.063 at 100 steps/orbit) while the tether-stretch mode oscillates at ~sqrt(4 k C / l_t0) rad per
+rad (126 at C = 1e4, l_t0 = 5; 210 for l_t0 = 1.8): omega dt ~ 8-13 rad, far beyond the Nyquist
+limit pi. A continuous-time LQR gain K_c (from the CARE) fed back once per step through a
+zero-order hold is then a different, usually unstable, loop: on the nominal scenario the
+sampled-data closed loop ``A_d - B_d K_c`` has spectral radius ~1e2 (see the tests). The default
+here is the discrete LQR on the exact zero-order-hold discretization at dt
+(:func:`scipy.signal.cont2discrete` + :func:`scipy.linalg.solve_discrete_are`), which is optimal
+for -- and stabilizes -- the loop as it is sampled.
+
+Actuator. The env's actuators slew toward the command at a finite rate (full range 2 in
+``slew_orbits`` orbits, normalized rate r = 2 / (slew_orbits 2 pi) per rad). ``actuator="ideal"``
+treats the actuator as reaching the command at the start of the step (plain ZOH).
+``actuator="augmented"`` (default) models the ramp as a transport delay d = typical_command / (2 r)
+(the ramp's centroid for a command change of ``typical_command``): within a step the geometry is
+the previous actuator position u_k for d, then the command c_k. With
+``Gamma1 = e^{A (dt-d)} int_0^d e^{As} ds B_n`` and ``Gamma0 = int_0^{dt-d} e^{As} ds B_n`` the
+discrete model on the augmented state z = [x, u_k] is::
+
+    x_{k+1} = A_d x_k + Gamma1 u_k + Gamma0 c_k,     u_{k+1} = c_k
+
+u_k is the actuator position the env reports in its observation (fractions of range), so the gain
+``c = -K [x; u]`` uses only observed quantities.
+
+Unilateral tethers. The tethers carry tension only, and the equilibrium pre-strain is tiny
+(lambda/C ~ 2e-4 at C = 1e4), so a length command beyond ~1e-4 l_t0 slackens a tether: the linear
+(bilateral) model then over-predicts the control authority, and an aggressive gain bounces the
+tethers slack and taut through the undamped stretch mode (on short-tether this loses ~35 % of
+episodes at rate_range 0.05). The remedy is to move the actuators smoothly: ``rate_weight`` (w)
+adds the cost (c_k - u_k)' S (c_k - u_k) with S = w B_acc' B_acc, B_acc the acceleration rows of
+B_n -- i.e. a penalty on the change of the commanded accelerations per step, the same for every
+action mode whatever its scale. The default w = 30 came from a sweep (w in 0, 10, 30, 100, 300;
+40 seeded episodes each, rate_range 0.05): with it the LQR survives every episode on nominal,
+short-tether, small-offset and soft-tether; w = 0 loses 17 of 40 on short-tether, w = 300 one.
+Commands are saturated at [-1, 1] (the actuator limits); saturation is not in the linear design.
+
+Weights (Bryson's rule, all overridable): state deviations 1 deg on angles, 10 deg/rad on their
+rates, 1e-3 l_e on l and 0.1 l_e/rad on l'; R = ``r`` I on normalized actions.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import solve_continuous_are, solve_discrete_are
+from scipy.signal import cont2discrete
+
+from twinsat_gym import linearize
+
+from .base import ControlSpec, ModelBasedPolicy
+
+DEG = math.pi / 180.0
+
+
+def normalized_model(spec: ControlSpec):
+    """(A (8, 8), B_n (8, m)): the linearization with inputs in normalized action units."""
+    A, B = linearize(spec.params, inputs=spec.action_mode)
+    return A, B * spec.action_scale[None, :]
+
+
+def default_state_weights(l_e: float, angle_deg: float = 1.0, rate_deg: float = 10.0,
+                          length_frac: float = 1e-3, length_rate_frac: float = 0.1) -> np.ndarray:
+    """Diagonal of Q by Bryson's rule: 1 / (acceptable deviation)^2 per state (units: rad, rad/rad, -)."""
+    for name, v in (("angle_deg", angle_deg), ("rate_deg", rate_deg), ("length_frac", length_frac),
+                    ("length_rate_frac", length_rate_frac), ("l_e", l_e)):
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{name}={v!r} is outside the allowed range (0, inf)")
+    dev = np.array([angle_deg * DEG] * 3 + [length_frac * l_e] + [rate_deg * DEG] * 3 + [length_rate_frac * l_e])
+    return 1.0 / dev**2
+
+
+def zoh_delay(A: np.ndarray, B: np.ndarray, dt: float, delay: float = 0.0):
+    """Exact discretization over ``dt`` of an input that is ``u_k`` for ``delay`` then ``c_k``.
+
+    Returns (A_d, Gamma0, Gamma1) with x_{k+1} = A_d x_k + Gamma1 u_k + Gamma0 c_k; with
+    ``delay = 0`` Gamma1 = 0 and (A_d, Gamma0) is the plain zero-order hold. Uses
+    :func:`scipy.signal.cont2discrete` (method "zoh").
+    """
+    if not (0.0 <= delay < dt):
+        raise ValueError(f"delay={delay!r} is outside the allowed range [0, dt={dt!r})")
+    n, m = B.shape
+    C, D = np.eye(n), np.zeros((n, m))
+    Ad, G0, *_ = cont2discrete((A, B, C, D), dt - delay, method="zoh")
+    if delay == 0.0:
+        return Ad, G0, np.zeros_like(G0)
+    Ad1, Gd, *_ = cont2discrete((A, B, C, D), delay, method="zoh")
+    return Ad @ Ad1, G0, Ad @ Gd
+
+
+def sampled_data_matrices(spec: ControlSpec, actuator: str = "augmented", typical_command: float = 0.25):
+    """Discrete model of the env's loop (see module doc): (Phi, Gamma, n_state, delay) with
+    z_{k+1} = Phi z_k + Gamma c_k; z = x (8) for ``"ideal"``, [x, u] (8 + m) for ``"augmented"``."""
+    if actuator not in ("ideal", "augmented"):
+        raise ValueError(f"actuator={actuator!r} is not one of ('ideal', 'augmented')")
+    A, Bn = normalized_model(spec)
+    m = Bn.shape[1]
+    if actuator == "ideal" or not math.isfinite(spec.slew_rate):
+        Ad, G0, _ = zoh_delay(A, Bn, spec.dt, 0.0)
+        if actuator == "ideal":
+            return Ad, G0, 8, 0.0
+        delay = 0.0
+        G1 = np.zeros_like(G0)
+    else:
+        if not (0.0 < typical_command <= 2.0):
+            raise ValueError(f"typical_command={typical_command!r} is outside the allowed range (0, 2]")
+        delay = min(typical_command / (2.0 * spec.slew_rate), 0.5 * spec.dt)
+        Ad, G0, G1 = zoh_delay(A, Bn, spec.dt, delay)
+    Phi = np.zeros((8 + m, 8 + m))
+    Phi[:8, :8] = Ad
+    Phi[:8, 8:] = G1
+    Gamma = np.zeros((8 + m, m))
+    Gamma[:8] = G0
+    Gamma[8:] = np.eye(m)
+    return Phi, Gamma, 8, delay
+
+
+def continuous_lqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """Continuous-time LQR gain K_c = R^-1 B' P (CARE); u = -K_c x."""
+    P = solve_continuous_are(A, B, Q, R)
+    return np.linalg.solve(R, B.T @ P)
+
+
+def discrete_lqr(Phi: np.ndarray, Gamma: np.ndarray, Q: np.ndarray, R: np.ndarray, N: np.ndarray | None = None):
+    """Discrete-time LQR gain K = (R + G'PG)^-1 (G'P Phi + N') (DARE); c = -K z."""
+    P = solve_discrete_are(Phi, Gamma, Q, R, s=N)
+    rhs = Gamma.T @ P @ Phi + (0.0 if N is None else N.T)
+    return np.linalg.solve(R + Gamma.T @ P @ Gamma, rhs)
+
+
+def spectral_radius(M: np.ndarray) -> float:
+    return float(np.max(np.abs(np.linalg.eigvals(M))))
+
+
+@dataclass(frozen=True)
+class LQRDesign:
+    """A designed gain: ``c = -K z`` with z = x (8) or [x, u] (8 + m); ``radius`` is the spectral
+    radius of the designed discrete closed loop (< 1: stable on the linear sampled-data model;
+    for ``discrete=False`` it is the continuous gain inside the sampled loop)."""
+
+    K: np.ndarray
+    discrete: bool
+    actuator: str
+    delay: float
+    radius: float
+    Q: np.ndarray
+    R: np.ndarray
+
+
+def design_lqr(spec: ControlSpec, q=None, r: float = 1.0, discrete: bool = True, actuator: str = "augmented",
+               typical_command: float = 0.25, rate_weight: float = 30.0) -> LQRDesign:
+    """Design the LQR gain for ``spec`` (see module doc).
+
+    ``q``: diagonal state weights (8,) or full (8, 8) Q (default :func:`default_state_weights`);
+    ``r`` > 0: weight on normalized actions (R = r I); ``discrete``: DARE on the ZOH model
+    (default) or the CARE gain (for comparison; it ignores sampling); ``actuator``: "ideal" or
+    "augmented"; ``rate_weight`` >= 0: weight on (c_k - u_k)^2 (augmented only).
+    """
+    from twinsat_gym.dynamics import equilibrium
+
+    if not (math.isfinite(r) and r > 0):
+        raise ValueError(f"r={r!r} is outside the allowed range (0, inf)")
+    if not (math.isfinite(rate_weight) and rate_weight >= 0):
+        raise ValueError(f"rate_weight={rate_weight!r} is outside the allowed range [0, inf)")
+    l_e = float(equilibrium(spec.params)[3])
+    if q is None:
+        Qx = np.diag(default_state_weights(l_e))
+    else:
+        q = np.asarray(q, dtype=float)
+        Qx = np.diag(q) if q.shape == (8,) else q
+        if Qx.shape != (8, 8) or not np.all(np.isfinite(Qx)) or np.any(np.linalg.eigvalsh(0.5 * (Qx + Qx.T)) < -1e-12):
+            raise ValueError(f"q must be 8 non-negative weights or an (8, 8) PSD matrix, got shape {q.shape}")
+    m = spec.action_dim
+    R = r * np.eye(m)
+    A, Bn = normalized_model(spec)
+    Phi, Gamma, _, delay = sampled_data_matrices(spec, actuator, typical_command)
+    nz = Phi.shape[0]
+    if not discrete:
+        Kc = continuous_lqr(A, Bn, Qx, R)
+        K = np.zeros((m, nz))
+        K[:, :8] = Kc
+        return LQRDesign(K, False, actuator, delay, spectral_radius(Phi - Gamma @ K), Qx, R)
+    Q = np.zeros((nz, nz))
+    Q[:8, :8] = Qx
+    N = None
+    Rt = R.copy()
+    if nz > 8 and rate_weight > 0:  # cost (c - u)' S (c - u), S = rate_weight B_acc' B_acc
+        B_acc = Bn[4:]
+        S = rate_weight * (B_acc.T @ B_acc)
+        Q[8:, 8:] += S
+        Rt = R + S
+        N = np.zeros((nz, m))
+        N[8:] = -S
+    K = discrete_lqr(Phi, Gamma, Q, Rt, N)
+    return LQRDesign(K, True, actuator, delay, spectral_radius(Phi - Gamma @ K), Q, Rt)
+
+
+class LQRPolicy(ModelBasedPolicy):
+    """LQR agent: ``action = clip(-K [x; u], -1, 1)`` with x the state deviation recovered by
+    ``obs_to_state`` and u the observed actuator fraction (augmented design). The gain comes from
+    :func:`design_lqr` on the env's nominal parameters; keyword arguments go to it
+    (``q``, ``r``, ``discrete``, ``actuator``, ``typical_command``, ``rate_weight``)."""
+
+    name = "lqr"
+
+    def __init__(self, env=None, spec: ControlSpec | None = None, obs_to_state=None, obs_dim: int | None = None,
+                 **design_kwargs):
+        super().__init__(env, spec=spec, obs_to_state=obs_to_state, obs_dim=obs_dim)
+        self.design = design_lqr(self.spec, **design_kwargs)
+        self.K = self.design.K
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        x, u = self.deviations(obs)
+        z = x if self.K.shape[1] == 8 else np.concatenate([x, u], axis=1)
+        return -z @ self.K.T

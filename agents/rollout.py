@@ -1,0 +1,108 @@
+"""Seeded episodes of many agents through the batched environment.
+
+:func:`run_episodes` plays ``n`` episodes at once on a
+:class:`~twinsat_gym.envs.vector_env.TwinSatVectorEnv` (``reset(seed=s0)`` gives sub-env i the
+seed ``s0 + i``, so episode i has the same initial condition as ``TwinSatEnv(...).reset(seed=s0 + i)``
+and every agent sees the same ones). Each sub-env's first episode is recorded until it ends; the
+automatic reset after it is ignored.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class Episodes:
+    """Recorded episodes (n of them, up to T steps). Entries past ``length[i]`` are zero-filled
+    and must be ignored (use :meth:`valid`).
+
+    theta (T+1,) rad; state (T+1, n, 8); strain (T+1, n, 4); slack (T+1, n) any tether slack;
+    actuator (T+1, n, m) actuator deviations as fractions of range; action (T, n, m) the commanded
+    actions (clipped to [-1, 1]); reward (T, n); length (n,) steps played; terminated (n,) bool;
+    reason (n,) termination reason or ""; seeds (n,).
+    """
+
+    theta: np.ndarray
+    state: np.ndarray
+    strain: np.ndarray
+    slack: np.ndarray
+    actuator: np.ndarray
+    action: np.ndarray
+    reward: np.ndarray
+    length: np.ndarray
+    terminated: np.ndarray
+    reason: np.ndarray
+    seeds: np.ndarray
+    steps_per_orbit: int
+    max_steps: int
+
+    @property
+    def n(self) -> int:
+        return int(self.length.shape[0])
+
+    def valid(self) -> np.ndarray:
+        """(T+1, n) bool: sample k of episode i was recorded (k <= length[i])."""
+        k = np.arange(self.state.shape[0])[:, None]
+        return k <= self.length[None, :]
+
+
+def run_episodes(policy, venv, seed: int, progress=None) -> Episodes:
+    """Play one episode in each sub-env of ``venv`` (NEXT_STEP autoreset) with ``policy``.
+
+    ``seed``: sub-env i starts from seed ``seed + i``. ``progress``: optional tqdm bar (updated per step).
+    """
+    n, m = venv.num_envs, venv.action_dim
+    T = int(venv.max_steps)
+    obs, info = venv.reset(seed=int(seed))
+    state = np.zeros((T + 1, n, 8))
+    strain = np.zeros((T + 1, n, 4))
+    slack = np.zeros((T + 1, n), dtype=bool)
+    actuator = np.zeros((T + 1, n, m))
+    action = np.zeros((T, n, m))
+    reward = np.zeros((T, n))
+    state[0] = info["state"]
+    from twinsat_gym.dynamics.kernel import tether_geometry
+
+    lij, eps, lam = np.empty(4), np.empty(4), np.empty(4)
+    for i in range(n):  # initial strains (the reset info does not carry them)
+        p = venv.params[i].as_array()
+        tether_geometry(state[0, i], p, lij, eps, lam)
+        strain[0, i] = eps
+        slack[0, i] = bool(np.any(eps <= 0.0))
+    actuator[0] = np.asarray(obs[:, 8:], dtype=np.float64)
+    alive = np.ones(n, dtype=bool)
+    length = np.full(n, T, dtype=np.int64)
+    terminated = np.zeros(n, dtype=bool)
+    reason = np.array([""] * n, dtype=object)
+    for k in range(T):
+        act, _ = policy.predict(obs, deterministic=True)
+        act = np.clip(np.asarray(act, dtype=np.float64).reshape(n, m), -1.0, 1.0)
+        obs, rew, term, trunc, info = venv.step(act)
+        rows = alive
+        action[k, rows] = act[rows]
+        reward[k, rows] = rew[rows]
+        state[k + 1, rows] = info["state"][rows]
+        strain[k + 1, rows] = info["strain"].reshape(n, 4)[rows]
+        slack[k + 1, rows] = info["slack"].reshape(n, 4)[rows].any(axis=1)
+        actuator[k + 1, rows] = np.asarray(obs[rows, 8:], dtype=np.float64)
+        ended = alive & (term | trunc)
+        if ended.any():
+            length[ended] = k + 1
+            terminated[ended & term] = True
+            if "termination_reason" in info:
+                for i in np.flatnonzero(ended & term):
+                    reason[i] = str(info["termination_reason"][i])
+            alive &= ~ended
+        if progress is not None:
+            progress.update(1)
+        if not alive.any():
+            if progress is not None:
+                progress.update(T - k - 1)
+            break
+    spo = int(venv.config.steps_per_orbit)
+    theta = 2.0 * np.pi * np.arange(T + 1) / spo
+    return Episodes(theta, state, strain, slack, actuator, action, reward, length, terminated, reason,
+                    np.arange(n) + int(seed), spo, T)

@@ -1,0 +1,339 @@
+"""``twinsat train``: PPO (stable-baselines3) on the batched TwinSat-v0 from a YAML config.
+
+    twinsat train --config configs/ppo/nominal.yaml [--seed 0] [--timesteps N] [--out runs/nominal-s0]
+
+Writes a run folder: ``model.zip`` (final), ``best_model.zip`` (best periodic evaluation),
+``config.yaml`` (the resolved hyperparameters), ``run.json`` (exact command, seed, wall time,
+package versions, the evaluations), ``evaluations.csv`` (periodic deterministic evaluation
+against the passive baseline on fixed seeded episodes), ``progress.csv`` and TensorBoard event
+files (SB3 logger: ``tensorboard --logdir DIR``). Training uses one torch thread by default (the
+machine is shared) and one numba thread (``--numba-threads``); the env itself is one compiled
+batched call per step (~5-15 k env steps/s with PPO updates on this machine).
+
+Warm start (``pretrain`` block of the config). Pure PPO from scratch does not learn these tasks
+within the budget: on small-offset (offset mode), 1,003,520 steps (99.7 s, configs/ppo/
+small-offset-scratch.yaml) left survival at 0/32 and the return at -459 against the passive -464.
+The length actuation is also extreme for a Gaussian policy: useful commands are ~1e-3 of the
+range (the tethers' pre-strain is ~2e-4, so a bigger differential command slackens a tether).
+So the shipped models are first behaviour-cloned from the discrete LQR
+(:func:`pretrain_policy`: DART-style noisy expert rollouts, actor mean fitted by MSE scaled by the
+expert's action RMS, critic fitted to the expert's discounted returns, observation normalization
+frozen from the expert data, exploration std set to ``explore_std`` times the expert's action RMS),
+then fine-tuned by PPO on the env's reward with a small learning rate and ``target_kl``. The
+periodic evaluation (seeds 10000 + seed.., disjoint from ``twinsat evaluate``'s default seeds)
+picks the shipped checkpoint, ``best_model.zip``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+
+import numpy as np
+
+DESCRIPTION = __doc__.split("\n\n")[0]
+#: seed offset of the fixed evaluation episodes (kept away from the training seeds)
+EVAL_SEED = 10_000
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--config", required=True, help="PPO config YAML (configs/ppo/<scenario>.yaml)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of PPO, torch and the envs")
+    parser.add_argument("--timesteps", type=int, default=None,
+                        help="total env steps (default: n_timesteps in the config)")
+    parser.add_argument("--out", default=None, help="run folder (default: runs/<config name>-s<seed>)")
+    parser.add_argument("--eval-freq", type=int, default=None, help="env steps between evaluations (default: config)")
+    parser.add_argument("--ship-as", default=None,
+                        help="also copy the best model to PATH.zip with its record PATH.json "
+                        "(e.g. models/nominal-length)")
+    parser.add_argument("--numba-threads", type=int, default=1,
+                        help="numba threads of the batched env (1 is fastest on a shared 2-core machine)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def evaluate_policy_batch(policy, env_kwargs: dict, n: int, seed: int) -> dict:
+    """Deterministic episodes of ``policy`` on ``n`` seeded sub-envs: survival, mean return, mean max angle (deg)."""
+    from twinsat_gym.envs.vector_env import TwinSatVectorEnv
+
+    from .rollout import run_episodes
+
+    venv = TwinSatVectorEnv(n, **env_kwargs)
+    if policy == "passive":
+        from .passive import PassivePolicy
+
+        policy = PassivePolicy(venv)
+    ep = run_episodes(policy, venv, seed)
+    valid = ep.valid()
+    ret = ep.reward.sum(axis=0)
+    ang = np.where(valid[..., None], np.abs(ep.state[..., :3]), 0.0).max(axis=(0, 2))
+    return {"survival": float(np.mean(~ep.terminated)), "mean_return": float(np.mean(ret)),
+            "mean_max_angle_deg": float(np.degrees(ang).mean())}
+
+
+PRETRAIN_DEFAULTS = {"expert": "lqr", "episodes": 64, "noisy_passes": 3, "noise": 0.5, "epochs": 60,
+                     "learning_rate": 1e-3, "explore_std": 0.5}
+
+
+def collect_expert(expert_name: str, env_kwargs: dict, episodes: int, noisy_passes: int, noise: float, seed: int,
+                   gamma: float):
+    """Observations, expert actions and discounted returns for behaviour cloning (DART-style).
+
+    Pass 0 runs the expert cleanly; each further pass executes expert + N(0, (noise s)^2) with s
+    the per-dimension RMS of the clean expert actions, and labels every visited observation with
+    the expert's action there (so the clone learns to recover from its own perturbations).
+    Episodes the noisy expert did not survive are dropped. Returns (obs (N, d), act (N, m),
+    returns (N,), s (m,)).
+    """
+    from twinsat_gym.envs.vector_env import TwinSatVectorEnv
+
+    from . import make
+
+    venv = TwinSatVectorEnv(episodes, **env_kwargs)
+    expert = make(expert_name, venv)
+    rng = np.random.default_rng(seed)
+    O, A, R = [], [], []
+    scale = None
+    for k in range(1 + noisy_passes):
+        obs, _ = venv.reset(seed=seed + 1000 * k)
+        alive = np.ones(episodes, dtype=bool)
+        dead = np.zeros(episodes, dtype=bool)
+        obs_l, act_l, rew_l, alive_l = [], [], [], []
+        for _ in range(venv.max_steps):
+            a, _ = expert.predict(obs)
+            a = np.asarray(a, dtype=np.float64)
+            ex = a if scale is None else np.clip(a + noise * scale * rng.standard_normal(a.shape), -1, 1)
+            obs_l.append(obs.copy())
+            act_l.append(a)
+            alive_l.append(alive.copy())
+            obs, rew, term, trunc, _ = venv.step(ex)
+            rew_l.append(np.where(alive, rew, 0.0))
+            dead |= alive & term
+            alive &= ~(term | trunc)
+            if not alive.any():
+                break
+        rew_a = np.array(rew_l)
+        ret = np.zeros_like(rew_a)
+        acc = np.zeros(episodes)
+        for t in range(len(rew_a) - 1, -1, -1):
+            acc = rew_a[t] + gamma * acc
+            ret[t] = acc
+        mask = np.array(alive_l)
+        mask &= ~dead[None, :]  # only episodes the (noisy) expert survived: no tumbling states in the data
+        O.append(np.array(obs_l)[mask])
+        A.append(np.array(act_l)[mask])
+        R.append(ret[mask])
+        if scale is None:
+            scale = np.sqrt(np.mean(A[0] ** 2, axis=0)) + 1e-6
+    return np.concatenate(O), np.concatenate(A), np.concatenate(R), scale
+
+
+def pretrain_policy(model, cfg: dict, seed: int, vecnorm=None) -> dict:
+    """Behaviour-clone the expert into ``model.policy`` (actor mean by scaled MSE, critic on the
+    expert's discounted returns), then set the exploration std to ``explore_std`` times the
+    expert's action RMS per dimension. With ``vecnorm`` (a VecNormalize), its observation
+    statistics are set from the expert data and frozen (so the clone's inputs do not drift while
+    PPO trains). Returns a record of what was done."""
+    import torch
+
+    pre = {**PRETRAIN_DEFAULTS, **cfg["pretrain"]}
+    t0 = time.perf_counter()
+    obs, act, ret, scale = collect_expert(pre["expert"], cfg["env_kwargs"], pre["episodes"], pre["noisy_passes"],
+                                          pre["noise"], seed + 20_000, cfg.get("gamma", 0.99))
+    if vecnorm is not None:
+        vecnorm.obs_rms.mean = obs.mean(axis=0).astype(np.float64)
+        vecnorm.obs_rms.var = np.maximum(obs.var(axis=0), 1e-12).astype(np.float64)
+        vecnorm.obs_rms.count = float(obs.shape[0])
+        vecnorm.training = False
+        obs = vecnorm.normalize_obs(obs)
+    pol = model.policy
+    dev = pol.device
+    o = torch.as_tensor(obs, dtype=torch.float32, device=dev)
+    a = torch.as_tensor(act, dtype=torch.float32, device=dev)
+    w = torch.as_tensor(1.0 / scale**2, dtype=torch.float32, device=dev)
+    rmean, rstd = float(ret.mean()), float(ret.std() + 1e-8)
+    r = torch.as_tensor(ret, dtype=torch.float32, device=dev)
+    opt = torch.optim.Adam(pol.parameters(), lr=pre["learning_rate"])
+    g = torch.Generator().manual_seed(seed)
+    n = o.shape[0]
+    bs = 2048
+    # exponential decay to 1 % of the learning rate: the actions of length actuation are ~1e-3 of
+    # the range, so Adam's step must shrink for the clone to become precise
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda e: 0.01 ** (e / max(pre["epochs"] - 1, 1)))
+    for _ in range(pre["epochs"]):
+        perm = torch.randperm(n, generator=g)
+        for i in range(0, n, bs):
+            idx = perm[i:i + bs]
+            feats = pol.extract_features(o[idx])
+            lat_pi, lat_vf = pol.mlp_extractor(feats)
+            mean = pol.action_net(lat_pi)
+            v = pol.value_net(lat_vf).squeeze(-1)
+            loss = ((mean - a[idx]) ** 2 * w).mean() + (((v - r[idx]) / rstd) ** 2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        sched.step()
+    with torch.no_grad():
+        feats = pol.extract_features(o)
+        lat_pi, lat_vf = pol.mlp_extractor(feats)
+        bc_err = float((((pol.action_net(lat_pi) - a) ** 2) * w).mean())
+        if hasattr(pol, "log_std"):
+            pol.log_std.copy_(torch.as_tensor(np.log(pre["explore_std"] * scale), dtype=torch.float32))
+    return {**pre, "samples": int(n), "expert_action_rms": scale.tolist(), "bc_scaled_mse": bc_err,
+            "return_mean": rmean, "wall_s": round(time.perf_counter() - t0, 1)}
+
+
+def _make_callback(cfg, run_dir, seed):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from .ppo import PPOPolicy
+
+    class PassiveBaselineEval(BaseCallback):
+        """Every ``eval_freq`` env steps: deterministic PPO vs the passive baseline on the same
+        ``eval_episodes`` seeded episodes; logs eval/* and keeps the best model."""
+
+        def __init__(self):
+            super().__init__()
+            self.freq = cfg["eval_freq"]
+            self.n = cfg["eval_episodes"]
+            self.env_kwargs = cfg["env_kwargs"]
+            self.rows = []
+            self.best = None
+            self.next_eval = self.freq
+            self.passive = evaluate_policy_batch("passive", self.env_kwargs, self.n, EVAL_SEED + seed)
+
+        def _evaluate(self):
+            from twinsat_gym.envs.vector_env import TwinSatVectorEnv
+
+            venv = TwinSatVectorEnv(self.n, **self.env_kwargs)
+            pol = PPOPolicy(venv, model=self.model, obs_rms=self._obs_rms())
+            r = evaluate_policy_batch(pol, self.env_kwargs, self.n, EVAL_SEED + seed)
+            row = {"timesteps": int(self.num_timesteps), **r,
+                   **{f"passive_{k}": v for k, v in self.passive.items()}}
+            self.rows.append(row)
+            for k, v in r.items():
+                self.logger.record(f"eval/{k}", v)
+            self.logger.record("eval/passive_survival", self.passive["survival"])
+            self.logger.record("eval/passive_mean_return", self.passive["mean_return"])
+            key = (r["survival"], r["mean_return"])
+            if self.best is None or key > self.best:
+                self.best = key
+                self.model.save(os.path.join(run_dir, "best_model.zip"))
+            with open(os.path.join(run_dir, "evaluations.csv"), "w") as fh:
+                fh.write(",".join(self.rows[0]) + "\n")
+                for rr in self.rows:
+                    fh.write(",".join(f"{v:.6g}" if isinstance(v, float) else str(v) for v in rr.values()) + "\n")
+
+        def _obs_rms(self):
+            venv = self.model.get_env()
+            return getattr(venv, "obs_rms", None)
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= self.next_eval:
+                self.next_eval += self.freq
+                self._evaluate()
+            return True
+
+        def _on_training_end(self) -> None:
+            if not self.rows or self.rows[-1]["timesteps"] != self.num_timesteps:
+                self._evaluate()
+
+    return PassiveBaselineEval()
+
+
+def train(cfg: dict, seed: int, run_dir: str, progress: bool = True, config_path: str | None = None,
+          equivalent: str | None = None) -> dict:
+    """Train PPO with the validated config ``cfg`` (see :mod:`agents.config`); returns the run record."""
+    import torch
+    import yaml
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from twinsat_gym.envs.sb3 import TwinSatSB3VecEnv
+    from twinsat_gym.provenance import record
+
+    from .config import ppo_kwargs
+
+    os.makedirs(run_dir, exist_ok=True)
+    torch.set_num_threads(int(cfg["torch_threads"]))
+    t0 = time.perf_counter()
+    venv = TwinSatSB3VecEnv(cfg["n_envs"], **cfg["env_kwargs"])
+    venv.seed(seed)
+    env = VecNormalize(venv, norm_obs=True, norm_reward=False) if cfg["normalize"] else venv
+    model = PPO(cfg["policy"], env, seed=seed, device="cpu", verbose=0, **ppo_kwargs(cfg))
+    model.set_logger(configure(run_dir, ["csv", "tensorboard"]))
+    pre_rec = None
+    if cfg.get("pretrain") is not None:
+        pre_rec = pretrain_policy(model, cfg, seed, vecnorm=env if cfg["normalize"] else None)
+    if pre_rec:
+        print(f"pretrained on {pre_rec['samples']} expert samples ({pre_rec['expert']}) in {pre_rec['wall_s']} s, "
+              f"scaled BC error {pre_rec['bc_scaled_mse']:.3g}")
+    with open(os.path.join(run_dir, "config.yaml"), "w") as fh:
+        yaml.safe_dump({"TwinSat-v0": cfg}, fh, sort_keys=False)
+    cb = _make_callback(cfg, run_dir, seed)
+    model.learn(total_timesteps=int(cfg["n_timesteps"]), callback=cb, progress_bar=progress)
+    wall = time.perf_counter() - t0
+    model.save(os.path.join(run_dir, "model.zip"))
+    if cfg["normalize"]:
+        # with pretraining the statistics are frozen, so best and final model share them; without,
+        # they keep updating and these are the final ones
+        env.save(os.path.join(run_dir, "vecnormalize.pkl"))
+    rec = record({"equivalent_command": equivalent, "config_file": config_path, "seed": int(seed),
+                  "timesteps": int(model.num_timesteps),
+                  "wall_time_s": round(wall, 1), "torch_threads": int(cfg["torch_threads"]),
+                  "env_kwargs": cfg["env_kwargs"], "hyperparameters": cfg, "pretrain": pre_rec,
+                  "evaluations": cb.rows, "eval_seed": EVAL_SEED + seed})
+    with open(os.path.join(run_dir, "run.json"), "w") as fh:
+        json.dump(rec, fh, indent=2, default=str)
+    return rec
+
+
+def ship(run_dir: str, dest: str, rec: dict) -> str:
+    """Copy the run's best model (else the final one) to ``dest``.zip with the run record as ``dest``.json."""
+    import shutil
+
+    dest = dest[:-4] if dest.endswith(".zip") else dest
+    os.makedirs(os.path.dirname(dest) or ".", exist_ok=True)
+    src = os.path.join(run_dir, "best_model.zip")
+    which = "best_model.zip (best periodic evaluation)"
+    if not os.path.isfile(src):
+        src, which = os.path.join(run_dir, "model.zip"), "model.zip (final)"
+    shutil.copyfile(src, dest + ".zip")
+    norm = os.path.join(run_dir, "vecnormalize.pkl")
+    if os.path.isfile(norm):
+        shutil.copyfile(norm, dest + ".vecnormalize.pkl")
+    with open(dest + ".json", "w") as fh:
+        json.dump({**rec, "shipped_from": os.path.join(run_dir, which)}, fh, indent=2, default=str)
+    return dest + ".zip"
+
+
+def run(args) -> int:
+    from .config import limit_threads, load_config
+
+    limit_threads(args.numba_threads)
+    cfg = load_config(args.config)
+    if args.timesteps is not None:
+        if args.timesteps < 1:
+            raise ValueError(f"--timesteps={args.timesteps!r} is outside the allowed range [1, inf)")
+        cfg["n_timesteps"] = int(args.timesteps)
+    if args.eval_freq is not None:
+        if args.eval_freq < 1:
+            raise ValueError(f"--eval-freq={args.eval_freq!r} is outside the allowed range [1, inf)")
+        cfg["eval_freq"] = int(args.eval_freq)
+    name = os.path.splitext(os.path.basename(args.config))[0]
+    out = args.out or os.path.join("runs", f"{name}-s{args.seed}")
+    from .config import equivalent_command
+
+    rec = train(cfg, args.seed, out, progress=not args.no_progress, config_path=args.config,
+                equivalent=equivalent_command("train", args))
+    if args.ship_as:
+        ship(out, args.ship_as, rec)
+    last = rec["evaluations"][-1] if rec["evaluations"] else {}
+    print(f"run folder: {out}  wall time {rec['wall_time_s']:.1f} s, {rec['timesteps']} steps")
+    if last:
+        print(f"final eval ({cfg['eval_episodes']} episodes): PPO survival {last['survival']:.2f}, "
+              f"return {last['mean_return']:.1f}, max angle {last['mean_max_angle_deg']:.3g} deg | passive survival "
+              f"{last['passive_survival']:.2f}, return {last['passive_mean_return']:.1f}")
+    return 0 if math.isfinite(rec["wall_time_s"]) else 1

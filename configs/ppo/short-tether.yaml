@@ -1,0 +1,26 @@
+# PPO for TwinSat-v0, scenario short-tether, action mode length (rl-baselines3-zoo layout, see agents/config.py).
+# twinsat train --config configs/ppo/short-tether.yaml --seed 0 --ship-as models/short-tether-length
+# The policy is first behaviour-cloned from the discrete LQR (pretrain block, DART-style noisy
+# rollouts), then fine-tuned by PPO on the env's reward. Pure PPO from scratch (no pretrain,
+# configs/ppo/small-offset-scratch.yaml) did not beat the passive baseline in 1M steps (agents/README.md).
+TwinSat-v0:
+  env_kwargs: {scenario: short-tether, action_mode: length}
+  n_envs: 32
+  n_timesteps: 600000
+  policy: MlpPolicy
+  normalize: true
+  eval_freq: 50000
+  eval_episodes: 32
+  torch_threads: 1
+  pretrain: {expert: lqr, episodes: 32, noisy_passes: 3, noise: 0.5, epochs: 100, learning_rate: 0.001, explore_std: 0.5}
+  n_steps: 128
+  batch_size: 1024
+  n_epochs: 5
+  learning_rate: 0.00001
+  gamma: 0.98
+  gae_lambda: 0.95
+  clip_range: 0.1
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  target_kl: 0.02
+  policy_kwargs: {net_arch: [64, 64], activation_fn: tanh}
