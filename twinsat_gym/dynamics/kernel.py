@@ -60,51 +60,55 @@ def tether_geometry(y, p, lij, eps, lam):
 @njit(cache=True)
 def rhs(theta, y, p, dy):
     """dy/dtheta of the full nonlinear model into ``dy`` (8,). ``theta`` (rad) is unused
-    (autonomous model) but kept for the integrator interface."""
-    a1 = y[0]
-    a2 = y[1]
-    b = y[2]
+    (autonomous model) but kept for the integrator interface.
+
+    This is the hot path (tens of evaluations per env step), so it uses six transcendental
+    calls (sin/cos of alpha1, alpha2, beta; the differences alpha_i - beta by the addition
+    theorems) and writes the tension per length as lambda/l_ij = C (1/l_ij0 - 1/l_ij)."""
     l = y[3]
     db = y[6]
     dl = y[7]
     C = p[0]
     k = p[1]
-    g = p[2]
+    sa1 = math.sin(y[0])
+    ca1 = math.cos(y[0])
+    sa2 = math.sin(y[1])
+    ca2 = math.cos(y[1])
+    sb = math.sin(y[2])
+    cb = math.cos(y[2])
+    s1 = sa1 * cb - ca1 * sb  # sin(alpha1 - beta)
+    c1 = ca1 * cb + sa1 * sb
+    s2 = sa2 * cb - ca2 * sb
+    c2 = ca2 * cb + sa2 * sb
+    ll = l * l
     M1 = 0.0
     M2 = 0.0
     N = 0.0
-    c1 = 0.0
-    c2 = 0.0
     for i in range(2):
-        phi = y[i] - b
-        s = math.sin(phi)
-        c = math.cos(phi)
-        if i == 0:
-            c1 = c
-        else:
-            c2 = c
+        s = s1 if i == 0 else s2
+        Mi = 0.0
         for j in range(2):
             sg = -1.0 if j == 0 else 1.0
             a = p[5 + 2 * i + j]
             l0 = p[9 + 2 * i + j]
-            q = a * a + l * l + 2.0 * sg * a * l * s
+            q = a * a + ll + 2.0 * sg * a * l * s
             r = math.sqrt(q) if q > 0.0 else 0.0
-            e = r / l0 - 1.0
-            if e > 0.0:
-                T = C * e / r
-                if i == 0:
-                    M1 += sg * a * T
-                else:
-                    M2 += sg * a * T
+            if r > l0:  # taut: eps = r/l0 - 1 > 0
+                T = C * (1.0 / l0 - 1.0 / r)
+                Mi += sg * a * T
                 N += T * (l + sg * a * s)
+        if i == 0:
+            M1 = Mi
+        else:
+            M2 = Mi
+    inv_l = 1.0 / l
     dy[0] = y[4]
     dy[1] = y[5]
     dy[2] = db
     dy[3] = dl
-    dy[4] = 3.0 * p[3] * math.sin(a1) * math.cos(a1) - M1 * l * c1
-    dy[5] = 3.0 * p[4] * math.sin(a2) * math.cos(a2) - g * M2 * l * c2
-    cb = math.cos(b)
-    dy[6] = -3.0 * math.sin(b) * cb - 2.0 * (1.0 + db) * dl / l + k * (M1 * c1 + M2 * c2) / l
+    dy[4] = 3.0 * p[3] * sa1 * ca1 - M1 * l * c1
+    dy[5] = 3.0 * p[4] * sa2 * ca2 - p[2] * M2 * l * c2
+    dy[6] = -3.0 * sb * cb - 2.0 * (1.0 + db) * dl * inv_l + k * (M1 * c1 + M2 * c2) * inv_l
     dy[7] = ((1.0 + db) ** 2 - (1.0 - 3.0 * cb * cb)) * l - k * N
 
 
