@@ -12,6 +12,16 @@ in ``--out``: ``table.md`` (markdown), ``summary.csv`` (mean/low/high per agent 
 configuration and versions), ``response.png`` (the episode with seed S0, all agents overlaid:
 pitch angles in degrees vs orbits as in the paper's figures) and ``metrics.png`` (bar chart with
 the intervals). Every file records the command that made it.
+
+Across training seeds (``ppo-seeds:DIR``, DIR an ``--out`` folder of ``twinsat train --seeds``):
+every seed's model (``best_model.zip``, or ``model.zip`` with ``--seed-model final``) plays the same
+seeded episodes; the agent's row reports, per metric, the mean over seeds of the per-seed means
+with a 95 % bootstrap interval *over the seeds* (:func:`agents.multiseed.aggregate_seeds`; column
+``interval_over`` = ``seeds`` in ``summary.csv``), not over episodes. The per-seed results are in
+``table.md`` (second table), ``summary.csv`` and ``episodes.csv`` (agent ``ppo-seeds/s<N>``) and
+``results.json`` (``per_seed``).
+
+    twinsat evaluate --scenario nominal --agents passive,lqr,ppo-seeds:runs/nominal-seeds --episodes 100
 """
 
 from __future__ import annotations
@@ -40,7 +50,11 @@ def add_arguments(parser) -> None:
                         help="action mode (default: the PPO model's, else length)")
     parser.add_argument("--agents", default="passive,pd,lqr",
                         help="comma-separated: passive, pd, lqr, ppo:PATH (a model .zip or a shipped model name "
-                        "such as ppo:short-tether-length)")
+                        "such as ppo:short-tether-length), ppo-seeds:DIR (every seed's model of a twinsat train "
+                        "--seeds output folder, aggregated across seeds)")
+    parser.add_argument("--seed-model", default="best", choices=("best", "final"),
+                        help="for ppo-seeds:DIR: each seed's best_model.zip (best periodic evaluation, as shipped) "
+                        "or model.zip (final)")
     parser.add_argument("--episodes", type=int, default=100, help="seeded episodes per agent")
     parser.add_argument("--seed", type=int, default=0, help="seed S0: episode i uses seed S0 + i")
     parser.add_argument("--max-orbits", type=float, default=None, help="episode length (default: the env's, 5)")
@@ -51,11 +65,34 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def parse_agents(text: str) -> list:
-    """'passive,pd,lqr,ppo:PATH' -> [(label, name, kwargs)]."""
+def parse_agents(text: str, seed_model: str = "best") -> list:
+    """'passive,pd,lqr,ppo:PATH,ppo-seeds:DIR' -> [(label, name, kwargs)].
+
+    ``ppo-seeds:DIR`` expands to one entry per finished seed run in DIR, labelled
+    ``ppo-seeds/s<N>`` (``ppo-seeds<k>/s<N>`` when several such groups are given), with each seed's
+    ``best_model.zip`` (``seed_model="best"``) or ``model.zip`` (``"final"``); notes about skipped
+    or failed seeds are printed."""
+    from .multiseed import find_seed_models
+
+    toks = [t.strip() for t in str(text).split(",") if t.strip()]
+    n_groups = sum(1 for t in toks if t.startswith("ppo-seeds:"))
     out = []
-    for tok in [t.strip() for t in str(text).split(",") if t.strip()]:
-        if tok in ("passive", "pd", "lqr"):
+    k_group = 0
+    for tok in toks:
+        if tok.startswith("ppo-seeds:"):
+            if len(tok) == len("ppo-seeds:"):
+                raise ValueError("--agents: ppo-seeds: needs a directory, e.g. ppo-seeds:runs/nominal-seeds")
+            try:
+                models, notes = find_seed_models(tok[len("ppo-seeds:"):], which=seed_model)
+            except ValueError as e:
+                raise ValueError(f"--agents: {e}") from None
+            group = "ppo-seeds" if n_groups == 1 else f"ppo-seeds{k_group}"
+            k_group += 1
+            for note in notes:
+                print(f"note: {tok}: {note}")
+            for sd, path in models:
+                out.append((f"{group}/s{sd}", "ppo", {"path": path}))
+        elif tok in ("passive", "pd", "lqr"):
             out.append((tok, tok, {}))
         elif tok.startswith("ppo:") and len(tok) > 4:
             from .ppo import resolve_model_path
@@ -66,7 +103,7 @@ def parse_agents(text: str) -> list:
                 raise ValueError(f"--agents: {e}") from None
             out.append(("ppo", "ppo", {"path": path}))
         else:
-            raise ValueError(f"--agents: {tok!r} is not one of passive, pd, lqr, ppo:PATH")
+            raise ValueError(f"--agents: {tok!r} is not one of passive, pd, lqr, ppo:PATH, ppo-seeds:DIR")
     if not out:
         raise ValueError("--agents: give at least one agent")
     labels = [a[0] for a in out]
@@ -144,31 +181,43 @@ def _fmt(s: dict, key: str) -> str:
     return f"{d['mean']:.3g} [{d['low']:.3g}, {d['high']:.3g}]"
 
 
+def _row_label(label: str, r: dict) -> str:
+    return f"{label} ({len(r['seeds'])} seeds)" if "per_seed" in r else label
+
+
 def markdown_table(results: dict, metrics=TABLE_METRICS) -> str:
-    """Markdown table: one row per agent, ``mean [95 % CI]`` per metric."""
+    """Markdown table: one row per agent, ``mean [95 % CI]`` per metric (for a seed group, the
+    mean over seeds and the interval across seeds)."""
     head = "| agent | " + " | ".join(TABLE_HEAD.get(m, m) for m in metrics) + " |"
     sep = "|---|" + "---|" * len(metrics)
     rows = [head, sep]
     for label, r in results.items():
-        rows.append(f"| {label} | " + " | ".join(_fmt(r["summary"], m) for m in metrics) + " |")
+        rows.append(f"| {_row_label(label, r)} | " + " | ".join(_fmt(r["summary"], m) for m in metrics) + " |")
     return "\n".join(rows)
+
+
+def per_seed_table(results: dict, metrics=TABLE_METRICS) -> str:
+    """Markdown table of every seed of every seed group (per-seed mean [95 % CI over episodes]); '' if none."""
+    sub = {f"{g}/s{s}": pr for g, r in results.items() for s, pr in r.get("per_seed", {}).items()}
+    return markdown_table(sub, metrics) if sub else ""
 
 
 def terminal_table(results: dict, metrics=("survived", "max_alpha1_deg", "max_beta_deg", "settling_orbits",
                                           "effort", "slack_fraction", "return")) -> str:
     """Compact fixed-width table of means (and the survival CI) for the terminal."""
     cols = ["agent"] + [TABLE_HEAD.get(m, m) for m in metrics]
-    lines = ["  ".join(f"{c:>14s}" for c in cols)]
+    w0 = max([14] + [len(_row_label(label, r)) for label, r in results.items()])
+    lines = ["  ".join(f"{c:>{w0 if i == 0 else 14}s}" for i, c in enumerate(cols))]
     for label, r in results.items():
         s = r["summary"]
-        vals = [label]
+        vals = [_row_label(label, r)]
         for m in metrics:
             d = s[m]
             if m == "survived":
                 vals.append(f"{100 * d['mean']:.0f}% [{100 * d['low']:.0f},{100 * d['high']:.0f}]")
             else:
                 vals.append(f"{d['mean']:.3g}")
-        lines.append("  ".join(f"{v:>14s}" for v in vals))
+        lines.append("  ".join(f"{v:>{w0 if i == 0 else 14}s}" for i, v in enumerate(vals)))
     return "\n".join(lines)
 
 
@@ -194,8 +243,8 @@ def plot_response(results: dict, path: str, prov: dict, index: int = 0, title: s
         orbits = ep.theta[: L + 1] / (2 * np.pi)
         for j, ax in enumerate(axes):
             ax.plot(orbits, np.degrees(ep.state[: L + 1, index, j]), lw=1.0,
-                    color=COLORS.get(r["agent"], None), label=label + ("" if not ep.terminated[index]
-                                                                       else f" ({ep.reason[index]})"))
+                    color=COLORS.get(r["agent"], None),
+                    label=r.get("plot_label", label) + ("" if not ep.terminated[index] else f" ({ep.reason[index]})"))
     for ax, nm in zip(axes, (r"$\alpha_1$ (deg)", r"$\alpha_2$ (deg)", r"$\beta$ (deg)"), strict=True):
         ax.set_ylabel(nm)
         ax.grid(alpha=0.3)
@@ -231,12 +280,14 @@ def plot_metrics(results: dict, path: str, prov: dict, title: str = "",
         hi = np.array([results[a]["summary"][m]["high"] for a in labels])
         ax.bar(range(len(labels)), mean, yerr=[mean - lo, hi - mean], capsize=3,
                color=[COLORS.get(results[a]["agent"], "0.6") for a in labels])
-        ax.set_xticks(range(len(labels)), labels, fontsize=7)
+        ax.set_xticks(range(len(labels)), [_row_label(a, results[a]) for a in labels], fontsize=7)
         ax.set_title(METRIC_INFO[m], fontsize=7)
         ax.tick_params(labelsize=7)
     for ax in axes[n:]:
         ax.axis("off")
-    fig.suptitle(title + " -- mean and 95% bootstrap CI", fontsize=9)
+    across = any("per_seed" in r for r in results.values())
+    fig.suptitle(title + " -- mean and 95% bootstrap CI" + (" (over episodes; seed groups: over seeds)" if across
+                                                             else ""), fontsize=9)
     fig.tight_layout(rect=(0, 0.07, 1, 0.96))
     _footer(fig, prov)
     fig.savefig(path, dpi=120)
@@ -247,34 +298,65 @@ def write_outputs(results: dict, out: str, prov: dict, title: str = "") -> dict:
     """table.md, summary.csv, episodes.csv, results.json, response.png, metrics.png in ``out``."""
     from twinsat_gym.provenance import header_lines
 
+    from .multiseed import interval_note
+
     os.makedirs(out, exist_ok=True)
     head = "\n".join("# " + ln for ln in header_lines(prov))
     md = markdown_table(results)
+    groups = {label: r for label, r in results.items() if "per_seed" in r}
+    seed_txt = ""
+    for label, r in groups.items():
+        note = interval_note(len(r["seeds"]))
+        seed_txt += (f"\n\n`{label}`: {len(r['seeds'])} training seeds {r['seeds']} of `{r['directory']}` "
+                     f"({r['seed_model']} model of each), all on the same episodes: mean over seeds of the per-seed "
+                     "means, 95% bootstrap CI **across seeds**" + (f" ({note})" if note else "") + ".")
+    if groups:
+        seed_txt += "\n\nPer seed (mean [95% bootstrap CI over episodes]):\n\n" + per_seed_table(results)
     with open(os.path.join(out, "table.md"), "w") as fh:
         fh.write(f"<!-- made by: {prov['command']} -->\n\n## {title}\n\n"
                  f"{next(iter(results.values()))['episodes'].n} seeded episodes per agent; mean [95% bootstrap CI]\n\n"
-                 f"{md}\n\nCommand: `{prov['command']}`  \n"
+                 f"{md}{seed_txt}\n\nCommand: `{prov['command']}`  \n"
                  f"Equivalent: `{prov.get('equivalent_command')}`  \nEnv: `{json.dumps(prov.get('env_kwargs'))}`\n")
-    with open(os.path.join(out, "summary.csv"), "w") as fh:
-        fh.write(head + "\nagent,metric,mean,low,high,method,n\n")
+
+    def _flat():
+        """(label, result, interval_over) for every agent and every seed of a group."""
         for label, r in results.items():
+            yield label, r, "seeds" if "per_seed" in r else "episodes"
+            for s, pr in r.get("per_seed", {}).items():
+                yield f"{label}/s{s}", pr, "episodes"
+
+    with open(os.path.join(out, "summary.csv"), "w") as fh:
+        fh.write(head + "\nagent,metric,mean,low,high,method,n,interval_over\n")
+        for label, r, over in _flat():
             for m in METRICS:
                 d = r["summary"][m]
-                fh.write(f"{label},{m},{d['mean']:.8g},{d['low']:.8g},{d['high']:.8g},{d['method']},{d['n']}\n")
+                fh.write(f"{label},{m},{d['mean']:.8g},{d['low']:.8g},{d['high']:.8g},{d['method']},{d['n']},"
+                         f"{over}\n")
     with open(os.path.join(out, "episodes.csv"), "w") as fh:
         fh.write(head + "\nagent,seed,termination_reason," + ",".join(METRICS) + "\n")
-        for label, r in results.items():
+        for label, r, over in _flat():
+            if over == "seeds":  # the group's episodes are those of its seeds, written per seed
+                continue
             ep = r["episodes"]
             for i in range(ep.n):
                 fh.write(f"{label},{int(ep.seeds[i])},{ep.reason[i]}," +
                          ",".join(f"{r['metrics'][m][i]:.8g}" for m in METRICS) + "\n")
-    js = {"provenance": prov, "title": title,
-          "agents": {label: {"agent": r["agent"], "kwargs": r["kwargs"], "wall_s": round(r["wall_s"], 3),
-                             "summary": r["summary"],
-                             "termination_reasons": {k: int(v) for k, v in zip(*np.unique(
-                                 r["episodes"].reason[r["episodes"].terminated].astype(str), return_counts=True),
-                                 strict=True)}}
-                     for label, r in results.items()}}
+
+    def _reasons(r):
+        eps = [pr["episodes"] for pr in r["per_seed"].values()] if "per_seed" in r else [r["episodes"]]
+        txt = np.concatenate([e.reason[e.terminated].astype(str) for e in eps])
+        return {k: int(v) for k, v in zip(*np.unique(txt, return_counts=True), strict=True)}
+
+    def _entry(r):
+        e = {"agent": r["agent"], "kwargs": r["kwargs"], "wall_s": round(r["wall_s"], 3), "summary": r["summary"],
+             "termination_reasons": _reasons(r)}
+        if "per_seed" in r:
+            e.update({"interval_over": "seeds", "directory": r["directory"], "seed_model": r["seed_model"],
+                      "seeds": r["seeds"], "note": interval_note(len(r["seeds"])),
+                      "per_seed": {int(s): _entry(pr) for s, pr in r["per_seed"].items()}})
+        return e
+
+    js = {"provenance": prov, "title": title, "agents": {label: _entry(r) for label, r in results.items()}}
     with open(os.path.join(out, "results.json"), "w") as fh:
         json.dump(js, fh, indent=2, default=str)
     plot_response(results, os.path.join(out, "response.png"), prov, title=title)
@@ -288,7 +370,7 @@ def run(args) -> int:
     from .config import limit_threads
 
     limit_threads(args.numba_threads, torch_threads=1)
-    agents = parse_agents(args.agents)
+    agents = parse_agents(args.agents, seed_model=args.seed_model)
     if args.episodes < 1:
         raise ValueError(f"--episodes={args.episodes!r} is outside the allowed range [1, inf)")
     env_kwargs = resolve_env_kwargs(args.scenario, args.action_mode, agents, args.max_orbits)
@@ -296,6 +378,9 @@ def run(args) -> int:
     t0 = time.perf_counter()
     results = evaluate_agents(env_kwargs, agents, args.episodes, args.seed, args.settle_band_deg,
                               progress=not args.no_progress, desc=args.scenario)
+    from .multiseed import combine_seed_groups
+
+    results = combine_seed_groups(results, seed=args.seed, seed_model=args.seed_model)
     from .config import equivalent_command
 
     prov = record({"equivalent_command": equivalent_command("evaluate", args), "env_kwargs": env_kwargs,

@@ -1,6 +1,13 @@
 """``twinsat train``: PPO (stable-baselines3) on the batched TwinSat-v0 from a YAML config.
 
     twinsat train --config configs/ppo/nominal.yaml [--seed 0] [--timesteps N] [--out runs/nominal-s0]
+    twinsat train --config configs/ppo/nominal.yaml --seeds 0-9 [--backend local|ray] [--address ADDR] \\
+        [--out runs/nominal-seeds] [--timesteps N] [--resume]
+
+Multi-seed (``--seeds``, see :mod:`agents.multiseed`): one run per seed as tasks of the sweep
+engine (local process pool or Ray), run folders ``<out>/seed<N>``, results in
+``<out>/seeds.sqlite`` (``--resume`` trains only the missing seeds), a per-seed and across-seed
+summary at the end (``summary.md``, ``seeds.csv``, ``multiseed.json``).
 
 Writes a run folder: ``model.zip`` (final), ``best_model.zip`` (best periodic evaluation),
 ``config.yaml`` (the resolved hyperparameters), ``run.json`` (exact command, seed, wall time,
@@ -40,10 +47,26 @@ EVAL_SEED = 10_000
 
 def add_arguments(parser) -> None:
     parser.add_argument("--config", required=True, help="PPO config YAML (configs/ppo/<scenario>.yaml)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of PPO, torch and the envs")
+    parser.add_argument("--seed", type=int, default=None, help="seed of PPO, torch and the envs (single run; "
+                        "default 0)")
+    parser.add_argument("--seeds", default=None,
+                        help="multi-seed training: one run per seed, e.g. 0-9, 0,3,5 or 0-3,7 (run folders "
+                        "OUT/seed<N>, store OUT/seeds.sqlite)")
+    parser.add_argument("--backend", default=None, choices=("local", "ray"),
+                        help="with --seeds: local process pool (the default) or Ray")
+    parser.add_argument("--address", default=None,
+                        help="with --seeds --backend ray: an existing Ray cluster (auto, HOST:6379, ray://HOST:10001); "
+                        "default a private local instance. OUT must be on a filesystem every node shares")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="with --seeds: parallel training runs (local processes / Ray CPUs of a local instance; "
+                        "default all cores)")
+    parser.add_argument("--resume", action="store_true", help="with --seeds: train only the seeds missing from "
+                        "OUT/seeds.sqlite")
+    parser.add_argument("--retry-errors", action="store_true", help="with --seeds --resume: also rerun failed seeds")
     parser.add_argument("--timesteps", type=int, default=None,
                         help="total env steps (default: n_timesteps in the config)")
-    parser.add_argument("--out", default=None, help="run folder (default: runs/<config name>-s<seed>)")
+    parser.add_argument("--out", default=None, help="run folder (default: runs/<config name>-s<seed>; with --seeds "
+                        "the output folder, default runs/<config name>-seeds)")
     parser.add_argument("--eval-freq", type=int, default=None, help="env steps between evaluations (default: config)")
     parser.add_argument("--ship-as", default=None,
                         help="also copy the best model to PATH.zip with its record PATH.json "
@@ -243,8 +266,11 @@ def _make_callback(cfg, run_dir, seed):
 
 
 def train(cfg: dict, seed: int, run_dir: str, progress: bool = True, config_path: str | None = None,
-          equivalent: str | None = None) -> dict:
-    """Train PPO with the validated config ``cfg`` (see :mod:`agents.config`); returns the run record."""
+          equivalent: str | None = None, extra: dict | None = None) -> dict:
+    """Train PPO with the validated config ``cfg`` (see :mod:`agents.config`); returns the run record.
+
+    ``extra``: further entries of the record in ``run.json`` (they override the defaults, e.g. the
+    multi-seed driver sets ``command`` to the single-seed command that reproduces the run)."""
     import torch
     import yaml
     from stable_baselines3 import PPO
@@ -284,10 +310,48 @@ def train(cfg: dict, seed: int, run_dir: str, progress: bool = True, config_path
                   "timesteps": int(model.num_timesteps),
                   "wall_time_s": round(wall, 1), "torch_threads": int(cfg["torch_threads"]),
                   "env_kwargs": cfg["env_kwargs"], "hyperparameters": cfg, "pretrain": pre_rec,
-                  "evaluations": cb.rows, "eval_seed": EVAL_SEED + seed})
+                  "evaluations": cb.rows, "eval_seed": EVAL_SEED + seed, **(extra or {})})
     with open(os.path.join(run_dir, "run.json"), "w") as fh:
         json.dump(rec, fh, indent=2, default=str)
     return rec
+
+
+def train_one(config, seed: int, out: str, timesteps: int | None = None, numba_threads: int = 1) -> dict:
+    """One training run as a sweep-engine task (the example of ``docs/sweeps.md``)::
+
+        run_tasks("agents.train:train_one", [{"config": "configs/ppo/nominal.yaml", "seed": s,
+                                              "out": f"/abs/runs/ppo/seed{s}"} for s in range(10)], ...)
+
+    ``config``: a ``configs/ppo`` YAML path (read in the worker) or a validated hyperparameter
+    mapping; ``out``: the run folder (give an absolute path: Ray workers may run elsewhere);
+    ``timesteps`` overrides ``n_timesteps`` (integer >= 1). Returns the metrics of
+    :func:`agents.multiseed.train_seed_task` (``twinsat train --seeds`` uses that task directly).
+    """
+    import shlex
+
+    from .config import load_config
+    from .multiseed import train_seed_task
+
+    path = None
+    if isinstance(config, (str, os.PathLike)):
+        path = os.path.abspath(os.fspath(config))
+        cfg = load_config(path)
+    elif isinstance(config, dict):
+        cfg = dict(config)
+    else:
+        raise ValueError(f"config={config!r} must be a configs/ppo YAML path or a hyperparameter mapping")
+    if timesteps is not None:
+        if isinstance(timesteps, bool) or not isinstance(timesteps, int) or timesteps < 1:
+            raise ValueError(f"timesteps={timesteps!r} is outside the allowed range [1, inf)")
+        cfg["n_timesteps"] = int(timesteps)
+    out = os.path.abspath(os.fspath(out))
+    equivalent = None
+    if path is not None:
+        parts = ["twinsat", "train", "--config", path, "--seed", str(seed), "--out", out]
+        parts += ["--timesteps", str(timesteps)] if timesteps is not None else []
+        parts += ["--numba-threads", str(numba_threads), "--no-progress"]
+        equivalent = " ".join(shlex.quote(p) for p in parts)
+    return train_seed_task(cfg, seed, out, config_path=path, equivalent=equivalent, numba_threads=numba_threads)
 
 
 def ship(run_dir: str, dest: str, rec: dict) -> str:
@@ -323,6 +387,14 @@ def run(args) -> int:
             raise ValueError(f"--eval-freq={args.eval_freq!r} is outside the allowed range [1, inf)")
         cfg["eval_freq"] = int(args.eval_freq)
     name = os.path.splitext(os.path.basename(args.config))[0]
+    if args.seeds is not None:
+        return run_seeds(args, cfg, name)
+    for flag, val in (("--backend", args.backend), ("--address", args.address), ("--workers", args.workers),
+                      ("--resume", args.resume or None), ("--retry-errors", args.retry_errors or None)):
+        if val is not None:
+            raise ValueError(f"{flag}={val!r} applies only to multi-seed training (--seeds)")
+    if args.seed is None:
+        args.seed = 0
     out = args.out or os.path.join("runs", f"{name}-s{args.seed}")
     from .config import equivalent_command
 
@@ -337,3 +409,64 @@ def run(args) -> int:
               f"return {last['mean_return']:.1f}, max angle {last['mean_max_angle_deg']:.3g} deg | passive survival "
               f"{last['passive_survival']:.2f}, return {last['passive_mean_return']:.1f}")
     return 0 if math.isfinite(rec["wall_time_s"]) else 1
+
+
+def run_seeds(args, cfg: dict, name: str) -> int:
+    """``twinsat train --seeds ...``: one run per seed through the sweep engine, then the summary.
+    Exit status 0 when every seed trained, 1 when some failed (recorded in the store), 130 when
+    interrupted."""
+    import shlex
+
+    from twinsat_gym.provenance import record
+
+    from .config import equivalent_command
+    from .multiseed import parse_seeds, summary_table, train_seeds, training_summary, write_training_report
+
+    seeds = parse_seeds(args.seeds, flag="--seeds")
+    if args.seed is not None:
+        raise ValueError(f"--seed={args.seed!r} and --seeds={args.seeds!r} exclude each other; give one")
+    if args.ship_as:
+        raise ValueError(f"--ship-as={args.ship_as!r} applies to a single run (--seed); ship one seed's run "
+                         "folder with a single-seed command")
+    if args.address is not None and args.backend != "ray":
+        raise ValueError(f"--address={args.address!r} applies only to --backend ray")
+    if args.retry_errors and not args.resume:
+        raise ValueError("--retry-errors applies only with --resume")
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers={args.workers!r} is outside the allowed range [1, inf)")
+    if args.workers is not None and args.address is not None:
+        raise ValueError("--workers applies to the local backend or a local Ray instance, not with --address")
+    backend = args.backend or "local"
+    out = os.path.abspath(args.out or os.path.join("runs", f"{name}-seeds"))
+    config_file = os.path.abspath(args.config)
+
+    def equivalent_for(seed: int, run_dir: str) -> str:
+        parts = ["twinsat", "train", "--config", config_file, "--seed", str(seed), "--out", run_dir]
+        if args.timesteps is not None:
+            parts += ["--timesteps", str(int(args.timesteps))]
+        if args.eval_freq is not None:
+            parts += ["--eval-freq", str(int(args.eval_freq))]
+        parts += ["--numba-threads", str(int(args.numba_threads)), "--no-progress"]
+        return " ".join(shlex.quote(p) for p in parts)
+
+    equivalent = equivalent_command("train", args)
+    prov0 = record({"equivalent_command": equivalent})
+    print(f"training {len(seeds)} seed(s) {args.seeds} of {args.config} on backend {backend} -> {out}")
+    outcome = train_seeds(cfg, seeds, out, backend=backend, address=args.address, workers=args.workers,
+                          resume=args.resume, retry_errors=args.retry_errors, progress=not args.no_progress,
+                          config_path=config_file, equivalent_for=equivalent_for, numba_threads=args.numba_threads,
+                          command=prov0["command"])
+    summary = training_summary(outcome, seeds)
+    prov = record({"equivalent_command": equivalent, "config_file": config_file, "seeds": seeds,
+                   "backend": backend, "address": args.address, "out": out})
+    write_training_report(out, outcome, summary, prov)
+    print(summary_table(summary))
+    print(f"\n{outcome.n_computed} seed(s) trained in {outcome.wall_time:.1f} s on {outcome.backend} "
+          f"({outcome.workers} workers), {outcome.n_skipped} already stored; outputs in {out}/ "
+          "(seed<N>/, seeds.sqlite, summary.md, seeds.csv, multiseed.json)")
+    print(f"evaluate across seeds: twinsat evaluate --scenario {cfg['env_kwargs'].get('scenario', 'nominal')} "
+          f"--agents passive,lqr,ppo-seeds:{out}")
+    if outcome.interrupted:
+        print(f"interrupted: continue with the same command and --resume (--out {out})")
+        return 130
+    return 0 if summary["n_ok"] == len(seeds) else 1
