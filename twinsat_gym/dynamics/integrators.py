@@ -295,6 +295,14 @@ def rk4_control_step_batch(Y, P, G0, Gcmd, Rate, dt, nsub, status):
 
 
 @njit(cache=True)
+def rk4_control_step_rows(Y, P, G0, Gcmd, Rate, dt, nsub, status):
+    """Serial twin of :func:`rk4_control_step_batch` (same arithmetic, one thread): cheaper for
+    small batches, where a parallel launch costs more than the work."""
+    for m in range(Y.shape[0]):
+        status[m] = rk4_control_step(Y[m], P[m], G0[m], Gcmd[m], Rate[m], dt, nsub[m])
+
+
+@njit(cache=True)
 def rk4_grid(y0, p, t_eval, nsub, stop, Y):
     """Fixed-step RK4 over a theta grid with ``nsub`` substeps per interval and constant
     geometry; same return convention as :func:`dop853_grid` (nfev = 4 per substep)."""

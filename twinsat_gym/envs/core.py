@@ -24,10 +24,12 @@ GEOMETRY_NAMES = ("a11", "a12", "a21", "a22", "l110", "l120", "l210", "l220")
 
 #: observation scales (state unit per observation unit), chosen from passive runs with initial
 #: rates up to 0.05 (amplitudes up to ~0.05 rad, rates ~0.15, |l - l_e|/l_e ~ 3e-4, |l'|/l_e ~ 0.016)
+#: and from actively controlled length-mode runs (|l - l_e|/l_e std ~1e-3, peaks ~8e-3), so that
+#: both stay of order one
 OBS_ANGLE_SCALE = 0.05  # rad
-OBS_LENGTH_SCALE = 1e-4  # relative length deviation (l - l_e)/l_e
+OBS_LENGTH_SCALE = 1e-3  # relative length deviation (l - l_e)/l_e
 OBS_RATE_SCALE = 0.1  # rad per rad of theta
-OBS_LENGTH_RATE_SCALE = 5e-3  # l'/l_e per rad of theta
+OBS_LENGTH_RATE_SCALE = 5e-2  # l'/l_e per rad of theta
 
 #: reward defaults: per-step cost weights (normalised to sum 1), the termination penalty per remaining
 #: step and the angle scale of the saturating angle cost

@@ -100,11 +100,11 @@ class TwinSatEnv(gym.Env):
     | 0     | alpha1      | pitch angle of satellite 1, rad            | 0.05   |
     | 1     | alpha2      | pitch angle of satellite 2, rad            | 0.05   |
     | 2     | beta        | swing of S1-S2 from the local vertical, rad| 0.05   |
-    | 3     | dl_rel      | (l - l_e)/l_e                              | 1e-4   |
+    | 3     | dl_rel      | (l - l_e)/l_e                              | 1e-3   |
     | 4     | dalpha1     | alpha1', rad per rad of orbit              | 0.1    |
     | 5     | dalpha2     | alpha2'                                    | 0.1    |
     | 6     | dbeta       | beta'                                      | 0.1    |
-    | 7     | dl_rate_rel | l'/l_e per rad of orbit                    | 5e-3   |
+    | 7     | dl_rate_rel | l'/l_e per rad of orbit                    | 5e-2   |
     | 8...  | <x>_frac    | actuator deviation from nominal / its range, in [-1, 1] | 1 |
 
     The scales make passive motion from initial rates up to 0.05 order one (amplitudes reach

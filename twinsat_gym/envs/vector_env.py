@@ -37,7 +37,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ..dynamics.integrators import OK, check_state, rk4_control_step_batch
+from ..dynamics.integrators import OK, check_state, rk4_control_step_batch, rk4_control_step_rows
 from . import _kernels as kern
 from .core import (
     DEFAULT_MIN_SEPARATION,
@@ -51,6 +51,10 @@ from .core import (
 )
 from .rendering import FRAME_SIZE, render_frame
 from .twinsat_env import _obs_space, _obs_to_state
+
+#: below this many sub-environments the integration runs on one thread: a parallel launch costs
+#: more than the work (and on a busy machine far more), with bit-identical results either way
+PARALLEL_MIN_ENVS = 64
 
 __all__ = ["TwinSatVectorEnv"]
 
@@ -283,7 +287,8 @@ class TwinSatVectorEnv(VectorEnv):
             self._reset_row(i, None, None, None)
         if len(reset_rows):
             y_saved = self._Y[reset_rows].copy()
-        rk4_control_step_batch(self._Y, self._P, self._G0, self._Gcmd, self._Rate, self.dt, self._Nsub, self._status)
+        integrate = rk4_control_step_batch if n >= PARALLEL_MIN_ENVS else rk4_control_step_rows
+        integrate(self._Y, self._P, self._G0, self._Gcmd, self._Rate, self.dt, self._Nsub, self._status)
         out = np.empty((n, kern.OUT_SIZE))
         obs = np.empty((n, 8 + m), dtype=np.float32)
         kern.post_batch(self._Y, self._Yprev, self._P, self._G, self._G0, self._Gcmd, self._Rate, self._Gnom, self._idx,
