@@ -8,9 +8,18 @@ Physics and analysis (``SystemParams``, ``simulate``, ``analyze_stability``, ``c
 
 from __future__ import annotations
 
-from . import presets
-from .params import SystemParams
-from .simulate import Trajectory, simulate
+import os
+
+# numba's OpenMP threads spin while idle by default; on a shared or oversubscribed machine (PPO
+# with torch threads, other jobs) a parallel step then costs milliseconds instead of
+# microseconds (measured: 0.3x vs 1.8x of Pendulum-v1 at N = 1024 under load). Sleeping idle
+# threads cost ~30 % on an idle machine. Set OMP_WAIT_POLICY yourself to choose otherwise; this
+# only takes effect when the OpenMP runtime is not yet loaded (import twinsat_gym first).
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+from . import presets  # noqa: E402
+from .params import SystemParams  # noqa: E402
+from .simulate import Trajectory, simulate  # noqa: E402
 
 __version__ = "0.1.0"
 

@@ -72,36 +72,52 @@ def _check_pairs(name: str, value) -> tuple[tuple[float, float], tuple[float, fl
     return ((float(arr[0, 0]), float(arr[0, 1])), (float(arr[1, 0]), float(arr[1, 1])))
 
 
-def equilibrium_length_symmetric(C: float, k: float, a: np.ndarray, l0: np.ndarray) -> float:
-    """Length l_e solving 3 = k * sum_ij lambda_ij / l_ij at alpha = beta = 0 (pure numpy).
+def equilibrium_length_symmetric(C: float, k: float, a, l0) -> float:
+    """Length l_e solving 3 = k * sum_ij lambda_ij / l_ij at alpha = beta = 0 (plain Python).
 
-    ``a`` and ``l0`` are flat arrays of the four offsets and unstretched lengths. The function
-    3 l - k N(l) is monotone in l once a tether is taut, so bisection is safe. Returns the root.
-    The full (possibly tilted) equilibrium for asymmetric geometry is solved by the compiled
-    kernel; this is its starting point and the validation check.
+    ``a`` and ``l0`` are the four offsets and unstretched lengths. F(l) = 3 l - k N(l) is
+    positive at l = 0, has a single root once the tethers are taut, and is decreasing there, so
+    a bracketed Newton iteration (bisection where Newton would leave the bracket) converges in
+    a handful of steps. The full (possibly tilted) equilibrium for asymmetric geometry is solved
+    by the compiled kernel; this is its starting point and the validation check. Raises
+    ``ValueError`` when no tension can balance the tidal force (C <= 3 l_t0 / (4 k), Eq. 13).
     """
-    a = np.asarray(a, dtype=float).ravel()
-    l0 = np.asarray(l0, dtype=float).ravel()
+    a = [float(v) for v in np.asarray(a, dtype=float).ravel()]
+    l0 = [float(v) for v in np.asarray(l0, dtype=float).ravel()]
 
-    def resid(length):
-        lij = np.sqrt(a * a + length * length)
-        eps = lij / l0 - 1.0
-        lam = np.where(eps > 0.0, C * eps, 0.0)
-        return 3.0 * length - k * np.sum(lam * length / lij)
+    def f_and_df(length):
+        f = 3.0 * length
+        df = 3.0
+        for ai, li in zip(a, l0, strict=True):
+            r = math.sqrt(ai * ai + length * length)
+            if r > li:
+                # lambda l / r = C (1/l0 - 1/r) l
+                f -= k * C * (1.0 / li - 1.0 / r) * length
+                df -= k * C * ((1.0 / li - 1.0 / r) + length * length / r**3)
+        return f, df
 
     lo = 0.0
-    hi = float(np.max(l0)) * 1.5 + 1.0
-    while resid(hi) > 0.0:  # stretched far enough, tension beats the tidal force
+    hi = max(l0) * 1.5 + 1.0
+    while f_and_df(hi)[0] > 0.0:  # stretched far enough, tension beats the tidal force
         hi *= 2.0
         if hi > 1e12:
-            raise ValueError("no equilibrium: tether tension can never balance the tidal force (C too small)")
+            raise ValueError(f"C={C!r}: no equilibrium, tether tension can never balance the tidal force "
+                             f"(allowed range ({3.0 * max(l0) / (4.0 * k):.6g}, inf), Eq. 13: C > 3 l_t0 / (4 k))")
+    x = hi
     for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if resid(mid) > 0.0:
-            lo = mid
+        f, df = f_and_df(x)
+        if f > 0.0:
+            lo = x
         else:
-            hi = mid
-    return 0.5 * (lo + hi)
+            hi = x
+        step = f / df if df != 0.0 else math.inf
+        xn = x - step
+        if not (lo < xn < hi):
+            xn = 0.5 * (lo + hi)
+        if abs(xn - x) <= 4e-16 * max(1.0, abs(x)) or hi - lo <= 4e-16 * hi:
+            return xn
+        x = xn
+    return x
 
 
 @dataclass(frozen=True)

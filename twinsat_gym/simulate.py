@@ -14,11 +14,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .dynamics import equilibrium, integrators, kernel
+from .dynamics import equilibrium, integrators, kernel, stiff
 from .dynamics.integrators import STATUS_MESSAGES
 from .params import SystemParams, _check_finite
 
-METHODS = ("auto", "dop853", "rk4")
+METHODS = ("auto", "dop853", "rk4", "etd4")
 STATE_NAMES = ("alpha1", "alpha2", "beta", "l", "dalpha1", "dalpha2", "dbeta", "dl")
 
 
@@ -35,7 +35,8 @@ class Trajectory:
     jacobi : (n,) Jacobi integral, units of Ix1 Omega^2 (constant for the passive system).
     status, message : 0 and ``"completed"`` when the whole span was integrated; otherwise the
         stop reason (tumbling, tether break, collision, ...), and the arrays end at the stop.
-    method : integrator used (``"dop853"`` or ``"rk4"``); nfev, n_steps, n_rejected: its work.
+    method : integrator used (``"dop853"``, ``"rk4"`` or ``"etd4"``); nfev, n_steps, n_rejected:
+        its work. With ``method="auto"``, ``settings["auto"]`` says why that one was chosen.
     """
 
     theta: np.ndarray
@@ -188,6 +189,7 @@ def simulate(
     max_strain: float | None = None,
     min_separation: float = 0.0,
     max_steps: int = 50_000_000,
+    etd4_steps_per_orbit: float = 200.0,
 ) -> Trajectory:
     """Integrate the full nonlinear model (EQUATIONS.md, Eqs. 4-8) over ``orbits`` orbits.
 
@@ -199,9 +201,16 @@ def simulate(
     orbits : span, orbits (> 0). samples_per_orbit : output samples per orbit (integer >= 1);
         the output grid has ``orbits * samples_per_orbit + 1`` points, both ends included.
     l0 : initial l (default: the exact equilibrium l_e).
-    method : ``"auto"`` (DOP853), ``"dop853"`` (adaptive 8th order, error controlled by
-        ``rtol``/``atol``) or ``"rk4"`` (fixed step, ``rk4_omega_h`` = fastest-mode frequency
-        times step).
+    method : ``"auto"``, ``"dop853"`` (adaptive 8th order, error controlled by ``rtol``/``atol``),
+        ``"rk4"`` (fixed step, ``rk4_omega_h`` = fastest-mode frequency times step) or ``"etd4"``
+        (the stiff-tether path, :mod:`twinsat_gym.dynamics.stiff`: exponential RK4 around the
+        equilibrium, fixed step of at most 2 pi / ``etd4_steps_per_orbit``: the output interval
+        divided by a whole number chosen off step resonances; cost per orbit independent of C,
+        error ~1e-7 of the amplitude or less; needs taut tethers, else it stops with a "tether
+        slack" status; ``rtol``/``atol`` do not apply). ``"auto"`` uses DOP853 for
+        C < ``stiff.AUTO_C_THRESHOLD`` (1e6) and ETDRK4 from there on, falling back to DOP853 when
+        the tethers go slack; ``Trajectory.method`` names the integrator that produced the result
+        and ``settings["auto"]`` the reason.
     angle_limit_deg, max_strain, min_separation : optional stops (tumbling, tether break,
         collision). A stop ends the run with ``status`` and ``message`` set, never with NaN.
     """
@@ -229,11 +238,22 @@ def simulate(
     p = params.as_array()
     stop = np.array([lim, ms, sep])
     Y = np.empty((n, 8))
-    used = "dop853" if method == "auto" else method
+    used = method
+    auto_note = None
     t0 = time.perf_counter()
+    if method == "auto":
+        used = stiff.auto_method(params.C)
+        auto_note = (f"C={params.C:g} >= {stiff.AUTO_C_THRESHOLD:g}: etd4" if used == "etd4"
+                     else f"C={params.C:g} < {stiff.AUTO_C_THRESHOLD:g}: dop853")
+    if used == "etd4":
+        nsub_e, yref, ops, mon = stiff.plan(p, theta[1] - theta[0], etd4_steps_per_orbit)
+        n_done, status, nfev, nacc, nrej = stiff.etd4_grid(y0, p, yref, ops, mon, theta, nsub_e, stop, Y)
+        if status == stiff.SLACK and method == "auto":  # outside the splitting's validity: full model
+            auto_note += f"; a tether went slack near theta={theta[max(n_done - 1, 0)]:.4g}, fell back to dop853"
+            used = "dop853"
     if used == "dop853":
         n_done, status, nfev, nacc, nrej = integrators.dop853_grid(y0, p, theta, rtol, atol, max_steps, stop, Y)
-    else:
+    elif used == "rk4":
         from .dynamics import fastest_mode, rk4_substeps
 
         nsub = rk4_substeps(fastest_mode(params), theta[1] - theta[0], rk4_omega_h)
@@ -247,12 +267,20 @@ def simulate(
     L = np.empty((n_done, 4))
     E = np.empty((n_done, 4))
     LAM = np.empty((n_done, 4))
-    kernel.geometry_batch(Y, P1, L, E, LAM)
     J = np.empty(n_done)
-    kernel.jacobi_batch(Y, P1, J)
+    # one trajectory: serial post-processing. Waking a thread pool costs ~10 ms per call on a
+    # loaded machine with numba's OpenMP layer (measured, issue 5), against ~10 us of work here.
+    kernel.geometry_rows(Y, P1, L, E, LAM)
+    kernel.jacobi_rows(Y, P1, J)
     settings = dict(rates0=list(map(float, y0[4:])), angles0=list(map(float, np.asarray(angles0, float))),
                     orbits=orbits, samples_per_orbit=int(samples_per_orbit), method=used, rtol=rtol, atol=atol,
                     angle_limit_deg=angle_limit_deg, max_strain=max_strain, min_separation=sep)
+    if used == "etd4":
+        settings["etd4_steps_per_orbit"] = float(etd4_steps_per_orbit)
+        settings["etd4_step"] = float((theta[1] - theta[0]) / nsub_e) if n_done > 1 else None
+    if auto_note is not None:
+        settings["auto"] = auto_note
+    message = STATUS_MESSAGES.get(int(status)) or stiff.STIFF_STATUS_MESSAGES[int(status)]
     return Trajectory(theta=theta, state=Y, strain=E.reshape(-1, 2, 2), tension=LAM.reshape(-1, 2, 2), jacobi=J,
-                      params=params, l_e=l_e, status=int(status), message=STATUS_MESSAGES[int(status)], method=used,
+                      params=params, l_e=l_e, status=int(status), message=message, method=used,
                       nfev=int(nfev), n_steps=int(nacc), n_rejected=int(nrej), wall_time=wall, settings=settings)

@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 from .. import provenance
-from ..simulate import simulate
+from ..simulate import METHODS, simulate
 from ._common import add_params_arguments, params_from_args
 
 DESCRIPTION = ("Simulate the tethered twin-satellite pitch dynamics from given initial rates and write "
@@ -24,7 +24,8 @@ def add_arguments(parser) -> None:
                    help="alpha1, alpha2, beta at theta = 0 relative to equilibrium (default 0 0 0)")
     s.add_argument("--orbits", type=float, default=None, help="span in orbits (default 5)")
     s.add_argument("--samples-per-orbit", type=int, default=None, help="output samples per orbit (default 200)")
-    s.add_argument("--method", choices=("auto", "dop853", "rk4"), default=None, help="integrator (default auto)")
+    s.add_argument("--method", choices=METHODS, default=None,
+                   help="integrator (default auto: DOP853, or the exponential ETDRK4 path from C = 1e6)")
     s.add_argument("--rtol", type=float, default=None, help="DOP853 relative tolerance (default 1e-10)")
     s.add_argument("--angle-limit-deg", type=float, default=None, help="stop when a pitch angle exceeds this")
     parser.add_argument("--out", type=Path, default=Path("out/simulate"), help="output folder")

@@ -367,3 +367,19 @@ def geometry_batch(Y, P, L, E, LAM):
     single = P.shape[0] == 1
     for m in prange(Y.shape[0]):
         tether_geometry(Y[m], P[0] if single else P[m], L[m], E[m], LAM[m])
+
+
+@njit(cache=True)
+def jacobi_rows(Y, P, out):
+    """Serial :func:`jacobi_batch` (one trajectory: cheaper than waking a thread pool)."""
+    single = P.shape[0] == 1
+    for m in range(Y.shape[0]):
+        out[m] = jacobi(Y[m], P[0] if single else P[m])
+
+
+@njit(cache=True)
+def geometry_rows(Y, P, L, E, LAM):
+    """Serial :func:`geometry_batch`."""
+    single = P.shape[0] == 1
+    for m in range(Y.shape[0]):
+        tether_geometry(Y[m], P[0] if single else P[m], L[m], E[m], LAM[m])

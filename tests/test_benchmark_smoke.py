@@ -1,0 +1,68 @@
+"""Smoke test of ``twinsat benchmark``: the quick benchmark on tiny sizes runs and writes its
+tables (markdown, CSV, JSON). Timings are not asserted (the machine is shared); the structure,
+the accuracy columns and the stiff-path verdicts are."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+
+import pytest
+
+from scripts import benchmark
+
+
+def _args(tmp_path, *extra):
+    ap = argparse.ArgumentParser()
+    benchmark.add_arguments(ap)
+    return ap.parse_args(["--out", str(tmp_path), "--no-progress", *extra])
+
+
+def test_quick_benchmark_writes_its_tables(tmp_path, capsys):
+    args = _args(tmp_path, "--quick", "--sections", "1,4", "--repeats", "1", "--c-values", "1e4,1e9",
+                 "--orbits4", "0.04")
+    assert benchmark.run(args) == 0
+    md = (tmp_path / "benchmark.md").read_text()
+    assert "Command: `" in md and "Machine:" in md
+    assert "### 1. simulate vs SciPy solve_ivp" in md and "### 4. cost per orbit" in md
+    with open(tmp_path / "benchmark.csv") as fh:
+        lines = [ln for ln in fh if not ln.startswith("#")]
+    rows = list(csv.DictReader(lines))
+    names = [r["name"] for r in rows]
+    assert "scipy DOP853 + plain-Python rhs (a)" in names
+    assert any(n.startswith("TARGET simulate >= 100x") for n in names)
+    data = json.loads((tmp_path / "benchmark.json").read_text())
+    assert data["config"]["sections"] == [1, 4]
+    by = {r["name"]: r for r in data["rows"]}
+    # section 1: all three SciPy variants agree with the tight reference (same equations)
+    for k in ("scipy DOP853 + plain-Python rhs (a)", "scipy DOP853 + numpy rhs (b)", "scipy DOP853 + compiled rhs"):
+        err = float(by[k]["note"].split("max rel. pitch error ")[1].split(",")[0])
+        assert err < 1e-8, (k, err)
+    # section 4: auto picks dop853 at 1e4 and etd4 at 1e9 (taut case); the cost target is evaluated
+    assert "used dop853" in by["taut C=1e+04 auto"]["note"]
+    assert "used etd4" in by["taut C=1e+09 auto"]["note"]
+    assert "fell back to dop853" in by["fig2 C=1e+09 auto"]["note"]
+    tgt = by["TARGET cost/orbit at C=1e9 within 10x of C=1e4 (auto, taut case)"]
+    assert tgt["passed"] in (True, False) and tgt["value"] > 0
+    out = capsys.readouterr().out
+    assert "== section 1 ==" in out and "targets passed" in out
+
+
+def test_missing_layers_give_not_available_rows(tmp_path, monkeypatch):
+    monkeypatch.setattr(benchmark, "_env_available", lambda: "ModuleNotFoundError: twinsat_gym.envs (test)")
+    monkeypatch.setenv("OMP_WAIT_POLICY", "PASSIVE")  # no re-run of sections 3 and 5 in a subprocess
+    args = _args(tmp_path, "--quick", "--sections", "2,3,5", "--repeats", "1")
+    assert benchmark.run(args) == 0
+    rows = json.loads((tmp_path / "benchmark.json").read_text())["rows"]
+    assert {r["section"] for r in rows} == {2, 3, 5}
+    targets = [r for r in rows if r["name"].startswith("TARGET")]
+    assert len(targets) == 3 and all(r["passed"] is None for r in targets)
+    assert all("not available" in r["note"] for r in rows)
+
+
+@pytest.mark.parametrize("bad", [["--sections", "7"], ["--sections", "x"], ["--repeats", "0"],
+                                 ["--c-values", "-5"], ["--orbits4", "0"]])
+def test_bad_arguments_raise_value_error(tmp_path, bad):
+    with pytest.raises(ValueError):
+        benchmark.run(_args(tmp_path, *bad))

@@ -1,0 +1,594 @@
+"""Stiff-tether integration path: a fourth-order exponential Runge-Kutta scheme (ETDRK4).
+
+Why a separate path
+-------------------
+At high rigidity C the model has two groups of fast, nearly linear oscillations riding on the slow
+pitch motion (rad per rad of orbit, nominal a_hat = 0.1, l_t0 = 5, f = 1):
+
+* the tether-stretch mode, omega_l ~ sqrt(4 k C / l_t0) (4e4 at C = 1e9, 4e5 at C = 1e11);
+* the two relative-pitch modes alpha_i - beta, stiffness ~ 2 C a^2 / l_t0 (omega ~ 2e3 at C = 1e9).
+
+A fixed-step explicit scheme must resolve omega_l, so its cost per orbit grows like sqrt(C). Here
+the state is split around the equilibrium state ``y_ref`` as
+
+    x = y - y_ref,      x' = A x + N(x),      A = J(y_ref),      N(x) = f(y_ref + x) - A x,
+
+with ``A`` the exact analytic Jacobian of the full model at the equilibrium
+(:func:`twinsat_gym.dynamics.kernel.jacobian`). Every C-sized force depends only on the tether
+geometry (l and alpha_i - beta), and the motion keeps that geometry close to its equilibrium, so
+``A`` carries the whole stiff block and the remainder ``N`` (gravity-gradient and centrifugal
+nonlinearity, Coriolis terms, higher-order tether terms) is smooth and O(1). ``A`` is propagated
+exactly through its matrix exponential and phi-functions, the remainder explicitly:
+
+    a     = e^{hA/2} x + (h/2) phi1(hA/2) N(x)
+    b     = e^{hA/2} x + (h/2) phi1(hA/2) N(a)
+    c     = e^{hA/2} a + (h/2) phi1(hA/2) (2 N(b) - N(x))
+    x_new = e^{hA} x + h [f1 N(x) + 2 f2 (N(a) + N(b)) + f3 N(c)]
+
+    f1 = phi1 - 3 phi2 + 4 phi3,  f2 = phi2 - 2 phi3,  f3 = -phi2 + 4 phi3   (at hA)
+
+(Cox & Matthews, J. Comput. Phys. 176, 430 (2002), "ETDRK4"; phi_k as in Hochbruck & Ostermann,
+Acta Numerica 19 (2010)). The scheme is exact for the linearized system and for constant
+forcing, so the quasi-static deflection of the fast modes by the slow forces comes out right
+whatever h * omega is (a Lawson/integrating-factor scheme does not have that property and sprays
+O(h) noise into the fast modes). Its step is set by the slow motion only, so the cost per orbit
+does not depend on C.
+
+Accuracy (measured; tests/test_stiff.py, docs/performance.md)
+---------------------------------------------------------------
+* Against DOP853 (rtol 1e-10) over one orbit at 200 steps per orbit: 1e-8 .. 3e-7 of the pitch
+  amplitude for C = 1e5 .. 1e7 (the issue's target is 1e-2).
+* Order 4 while the step resolves the stretch mode (h omega_l < 2 pi; measured 4.1 .. 4.7). Once
+  h omega_l >> 2 pi the error is not a power of h: aliasing of the fast stretch oscillation through
+  the explicit Coriolis terms (beta' l' / l, beta'^2 l) leaves a plateau of 1e-7 .. 1e-6 of the
+  amplitude, uniform in C, that falls again when the step resolves the mode.
+* Steps with h omega / 2 pi close to an integer (step resonance) raise the plateau ~30x; the step
+  is chosen off resonance (:func:`etd4_substeps`), which removes that.
+* The operators (balanced scaling and squaring) agree with a 40-digit reference to 1e-14 .. 2e-12.
+
+Limits (stated, not hidden)
+---------------------------
+* The splitting assumes all four tethers stay taut: at a slack tether the tension has a kink and
+  the remainder stops being small. After every step a linearized lower bound of the smallest
+  strain is checked, which includes the full swing of every mode the step does not resolve
+  (:func:`min_strain_bound`), and the exact strains at every output sample; a slack tether stops
+  the run with status :data:`SLACK` (``method="auto"`` then reruns with DOP853). This is not a
+  corner case: the equilibrium pre-strain is ~3 l_t0 / (4 k C) while a differential pitch rate
+  excites a relative-pitch swing whose strain falls only like C^-1/2, so the Fig. 2 initial rate
+  (alpha1' = 0.01 on satellite 1 only) makes tethers go slack from C ~ 1e6 on -- in the full model
+  too. A common pitch rate (rigid-like motion) keeps them taut at any C.
+* No error estimate and no step-size control: the step is fixed (``steps_per_orbit``). Large
+  pitch amplitudes (degrees) make the remainder larger; check with a second step size.
+* The operators are built for one step size and one tether geometry: the grid integrators need a
+  uniform output grid, and :func:`etd4_advance` holds the geometry constant. Actuator ramps
+  (time-varying a_ij, l_ij0) change the stiff block itself and are not handled here.
+
+All compiled functions are numba ``njit(cache=True)`` over float64 arrays. Units: theta (rad of
+orbit), state ``[alpha1, alpha2, beta, l, alpha1', alpha2', beta', l']`` (rad, -, per rad).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .integrators import NONFINITE, OK, STATUS_MESSAGES, check_state
+from .kernel import equilibrium, jacobian, rhs, tether_geometry
+
+#: status code of the stiff path: a tether went slack, outside the splitting's validity.
+SLACK = 7
+#: status messages of :data:`twinsat_gym.dynamics.integrators.STATUS_MESSAGES` plus :data:`SLACK`.
+STIFF_STATUS_MESSAGES = dict(STATUS_MESSAGES)
+STIFF_STATUS_MESSAGES[SLACK] = ("tether slack: the stiff (etd4) path assumes taut tethers; "
+                                "rerun with method='dop853'")
+
+#: ``method="auto"`` in :func:`twinsat_gym.simulate` switches from DOP853 to ETDRK4 at this C.
+#: Measured (docs/performance.md, section 4, common-rate case, 200 steps per orbit): at C = 1e6
+#: ETDRK4 is ~5x cheaper per orbit than DOP853 (rtol 1e-10) with a pitch error of ~1e-7 of the
+#: amplitude, and DOP853's cost grows like sqrt(C) from there. Below, DOP853 costs at most ~2x more
+#: and keeps what ETDRK4 lacks: an error estimate and step control, and no taut-tether assumption.
+AUTO_C_THRESHOLD = 1e6
+
+#: default ETDRK4 steps per orbit (the step size is set by the slow pitch motion only).
+DEFAULT_STEPS_PER_ORBIT = 200
+
+#: a step keeps h omega / 2 pi at least this far from an integer for every unresolved mode when it can
+#: (the error rises ~30x within ~0.02 of a resonance; docs/performance.md)
+RESONANCE_MARGIN = 0.1
+
+N_OPS = 7  # A, E_half, Q_half, E, F1, F2, F3
+
+
+# ----------------------------------------------------------------------------- matrix functions
+@njit(cache=True)
+def _norm1(M):
+    n = M.shape[0]
+    best = 0.0
+    for j in range(n):
+        s = 0.0
+        for i in range(n):
+            s += abs(M[i, j])
+        if s > best:
+            best = s
+    return best
+
+
+@njit(cache=True)
+def expm(M):
+    """Matrix exponential of a square float64 matrix by scaling and squaring with a degree-18
+    Taylor polynomial on ``M / 2^s``, ``||M / 2^s||_1 <= 1`` (truncation error 1/19! < 1e-17
+    relative). Returns a new array. The rounding error grows with the number of squarings, so
+    balance strongly non-normal matrices first (as :func:`etd4_operators` does)."""
+    n = M.shape[0]
+    nrm = _norm1(M)
+    s = 0
+    if nrm > 1.0:
+        s = int(math.ceil(math.log2(nrm)))
+    X = M / (2.0 ** s)
+    T = np.eye(n)
+    m = 18
+    for q in range(m, 0, -1):  # Horner: T = I + X T / q
+        T = np.eye(n) + np.dot(X, T) / q
+    for _ in range(s):
+        T = np.dot(T, T)
+    return T
+
+
+@njit(cache=True)
+def phi_functions(Z, kmax):
+    """``[e^Z, phi_1(Z), ..., phi_kmax(Z)]`` as an array (kmax+1, n, n), from the exponential of
+    the block matrix [[Z, I, 0..], [0, 0, I, ..], ..., [0 ... 0]] whose first block row holds them
+    (Saad 1992; Al-Mohy & Higham 2011). phi_k(z) = sum_j z^j / (j + k)!, no division by Z, so
+    singular or nearly singular Z (slow modes) are handled exactly."""
+    n = Z.shape[0]
+    nb = (kmax + 1) * n
+    W = np.zeros((nb, nb))
+    for i in range(n):
+        for j in range(n):
+            W[i, j] = Z[i, j]
+    for b in range(kmax):
+        for i in range(n):
+            W[b * n + i, (b + 1) * n + i] = 1.0
+    EW = expm(W)
+    out = np.empty((kmax + 1, n, n))
+    for b in range(kmax + 1):
+        for i in range(n):
+            for j in range(n):
+                out[b, i, j] = EW[i, b * n + j]
+    return out
+
+
+@njit(cache=True)
+def etd4_operators(p, yref, h, ops):
+    """Build the ETDRK4 operators for parameters ``p`` (13,), linearization point ``yref`` (8,)
+    (normally the equilibrium state) and step ``h`` (rad of theta) into ``ops`` (7, 8, 8):
+    ``A = J(yref)``, ``e^{hA/2}``, ``(h/2) phi1(hA/2)``, ``e^{hA}``, ``h f1``, ``2 h f2``, ``h f3``."""
+    A = np.empty((8, 8))
+    jacobian(yref, p, A)
+    # Balance positions against rates first: with D = diag(1, 1, 1, 1, s, s, s, s), s ~ omega_max,
+    # D^-1 A D has blocks of equal size (omega instead of omega^2 and 1), a norm smaller by ~omega and
+    # is nearly normal, so scaling and squaring needs fewer squarings and loses far less accuracy
+    # (1e-12 instead of 1e-10 against a 40-digit reference at C = 1e9). phi_k(A) = D phi_k(D^-1 A D) D^-1.
+    lo = 0.0
+    up = 0.0
+    for i in range(4):
+        for j in range(4):
+            lo = max(lo, abs(A[4 + i, j]))
+            up = max(up, abs(A[i, 4 + j]))
+    sc = math.sqrt(lo / up) if (lo > 0.0 and up > 0.0) else 1.0
+    d = np.ones(8)
+    for i in range(4, 8):
+        d[i] = sc
+    Ab = np.empty((8, 8))
+    for i in range(8):
+        for j in range(8):
+            Ab[i, j] = A[i, j] * d[j] / d[i]
+    ph = phi_functions(Ab * h, 3)
+    half = phi_functions(Ab * (0.5 * h), 1)
+    for k in range(4):
+        for i in range(8):
+            for j in range(8):
+                ph[k, i, j] *= d[i] / d[j]
+    for k in range(2):
+        for i in range(8):
+            for j in range(8):
+                half[k, i, j] *= d[i] / d[j]
+    for i in range(8):
+        for j in range(8):
+            p1 = ph[1, i, j]
+            p2 = ph[2, i, j]
+            p3 = ph[3, i, j]
+            ops[0, i, j] = A[i, j]
+            ops[1, i, j] = half[0, i, j]
+            ops[2, i, j] = 0.5 * h * half[1, i, j]
+            ops[3, i, j] = ph[0, i, j]
+            ops[4, i, j] = h * (p1 - 3.0 * p2 + 4.0 * p3)
+            ops[5, i, j] = 2.0 * h * (p2 - 2.0 * p3)
+            ops[6, i, j] = h * (-p2 + 4.0 * p3)
+
+
+@njit(cache=True)
+def reference_state(p):
+    """Equilibrium state (8,) for ``p`` by Newton's method (angles, l_e, rates zero), started at
+    the linear estimate of the stretched distance. Returns ``(yref, ok)``; ok is False when no taut equilibrium was
+    found (the stiff path is then not applicable)."""
+    # linear estimate: 3 = k sum lambda_ij / l_ij ~ 4 k C eps / l_t0  ->  eps ~ 3 l_t0 / (4 k C)
+    lt = 0.25 * (p[9] + p[10] + p[11] + p[12])
+    at = 0.25 * (p[5] + p[6] + p[7] + p[8])
+    eps = 3.0 * lt / (4.0 * p[1] * p[0])
+    lij = lt * (1.0 + eps)
+    q, ok = equilibrium(p, math.sqrt(max(lij * lij - at * at, 1e-300)))
+    y = np.zeros(8)
+    for i in range(4):
+        y[i] = q[i]
+    return y, ok
+
+
+# ----------------------------------------------------------------------------- slack monitor
+@njit(cache=True)
+def strain_gradient(y, p, G, eps):
+    """Linearized tether strains at ``y``: ``G`` (4, 8) = d eps_ij / d y and ``eps`` (4,) the strains
+    (order 11, 12, 21, 22; only the angle and l columns are non-zero)."""
+    l = y[3]
+    for r_ in range(4):
+        for c_ in range(8):
+            G[r_, c_] = 0.0
+    for i in range(2):
+        s = math.sin(y[i] - y[2])
+        c = math.cos(y[i] - y[2])
+        for j in range(2):
+            sg = -1.0 if j == 0 else 1.0
+            a = p[5 + 2 * i + j]
+            l0 = p[9 + 2 * i + j]
+            r = math.sqrt(a * a + l * l + 2.0 * sg * a * l * s)
+            eps[2 * i + j] = r / l0 - 1.0
+            dphi = sg * a * l * c / (r * l0)
+            G[2 * i + j, i] = dphi
+            G[2 * i + j, 2] = -dphi
+            G[2 * i + j, 3] = (l + sg * a * s) / (r * l0)
+
+
+@njit(cache=True)
+def slack_monitor(p, yref, A, h, mon):
+    """Fill the slack monitor ``mon`` (17, 8) complex for the operator ``A`` and step ``h``.
+
+    Between two steps a mode with |lambda| h > 0.5 turns too far to be sampled, so its strain
+    excursion is bounded analytically instead: with A = V diag(lambda) V^-1, x = sum_m z_m v_m and
+    z = V^-1 x, each such ("unresolved") mode adds a strain oscillation of amplitude
+    |(G v_m)_i z_m| to tether i, constant in time for the linear flow (|e^{lambda t}| = 1).
+    Layout: rows 0-3 G (strain gradient at yref), row 4 [eps_ref (4), n_unresolved, 0...],
+    rows 5-8 U = G V restricted to the unresolved modes, rows 9-16 their rows of V^-1.
+    """
+    G = np.empty((4, 8))
+    eps = np.empty(4)
+    strain_gradient(yref, p, G, eps)
+    lam, V = np.linalg.eig(A.astype(np.complex128))
+    Vi = np.linalg.inv(V)
+    for r_ in range(17):
+        for c_ in range(8):
+            mon[r_, c_] = 0.0
+    for r_ in range(4):
+        for c_ in range(8):
+            mon[r_, c_] = G[r_, c_]
+        mon[4, r_] = eps[r_]
+    nf = 0
+    for m in range(8):
+        if abs(lam[m]) * h > 0.5:
+            for r_ in range(4):
+                acc = 0.0 + 0.0j
+                for j in range(8):
+                    acc += G[r_, j] * V[j, m]
+                mon[5 + r_, nf] = acc
+            for j in range(8):
+                mon[9 + nf, j] = Vi[m, j]
+            nf += 1
+    mon[4, 4] = nf
+
+
+@njit(cache=True)
+def min_strain_bound(x, mon):
+    """Lower bound (linearized) of the smallest tether strain over the unresolved fast
+    oscillations, for the deviation ``x`` (8,): eps_ref + G x - (fast part now) - (fast amplitude)."""
+    nf = int(mon[4, 4].real)
+    z = np.empty(8, dtype=np.complex128)
+    for m in range(nf):
+        acc = 0.0 + 0.0j
+        for j in range(8):
+            acc += mon[9 + m, j] * x[j]
+        z[m] = acc
+    best = math.inf
+    for i in range(4):
+        e = mon[4, i].real
+        for j in range(8):
+            e += mon[i, j].real * x[j]
+        for m in range(nf):
+            u = mon[5 + i, m] * z[m]
+            e -= u.real + abs(u)
+        if e < best:
+            best = e
+    return best
+
+
+# ----------------------------------------------------------------------------- the scheme
+@njit(cache=True)
+def _matvec(M, x, out):
+    for i in range(8):
+        acc = 0.0
+        for j in range(8):
+            acc += M[i, j] * x[j]
+        out[i] = acc
+
+
+@njit(cache=True)
+def _remainder(x, yref, p, A, yw, fw, out):
+    """N(x) = f(yref + x) - A x."""
+    for i in range(8):
+        yw[i] = yref[i] + x[i]
+    rhs(0.0, yw, p, fw)
+    for i in range(8):
+        acc = 0.0
+        for j in range(8):
+            acc += A[i, j] * x[j]
+        out[i] = fw[i] - acc
+
+
+@njit(cache=True)
+def etd4_step(x, yref, p, ops, w):
+    """One ETDRK4 step in place on the deviation ``x = y - yref`` (8,). ``ops`` from
+    :func:`etd4_operators`; ``w`` (12, 8) is scratch space. Four right-hand-side evaluations."""
+    A = ops[0]
+    Eh = ops[1]
+    Qh = ops[2]
+    E = ops[3]
+    F1 = ops[4]
+    F2 = ops[5]
+    F3 = ops[6]
+    yw = w[0]
+    fw = w[1]
+    Nx = w[2]
+    Na = w[3]
+    Nb = w[4]
+    Nc = w[5]
+    a = w[6]
+    b = w[7]
+    c = w[8]
+    t1 = w[9]
+    t2 = w[10]
+    Ehx = w[11]
+    _remainder(x, yref, p, A, yw, fw, Nx)
+    _matvec(Eh, x, Ehx)
+    _matvec(Qh, Nx, t1)
+    for i in range(8):
+        a[i] = Ehx[i] + t1[i]
+    _remainder(a, yref, p, A, yw, fw, Na)
+    _matvec(Qh, Na, t1)
+    for i in range(8):
+        b[i] = Ehx[i] + t1[i]
+    _remainder(b, yref, p, A, yw, fw, Nb)
+    for i in range(8):
+        t2[i] = 2.0 * Nb[i] - Nx[i]
+    _matvec(Qh, t2, t1)
+    _matvec(Eh, a, c)
+    for i in range(8):
+        c[i] += t1[i]
+    _remainder(c, yref, p, A, yw, fw, Nc)
+    # x_new = E x + F1 Nx + F2 (Na + Nb) + F3 Nc
+    for i in range(8):
+        t2[i] = Na[i] + Nb[i]
+    for i in range(8):
+        acc = 0.0
+        for j in range(8):
+            acc += E[i, j] * x[j] + F1[i, j] * Nx[j] + F2[i, j] * t2[j] + F3[i, j] * Nc[j]
+        t1[i] = acc
+    for i in range(8):
+        x[i] = t1[i]
+
+
+@njit(cache=True)
+def _check(y, p, stop):
+    st = check_state(y, p, stop)
+    if st != OK:
+        return st
+    lij = np.empty(4)
+    eps = np.empty(4)
+    lam = np.empty(4)
+    tether_geometry(y, p, lij, eps, lam)
+    for i in range(4):
+        if eps[i] <= 0.0:
+            return SLACK
+    return OK
+
+
+@njit(cache=True)
+def etd4_grid(y0, p, yref, ops, mon, t_eval, nsub, stop, Y):
+    """Integrate with ETDRK4 from ``y0`` over the uniform grid ``t_eval`` with ``nsub`` steps per
+    interval (``ops`` and ``mon`` built for h = (t_eval[1] - t_eval[0]) / nsub) and write the
+    states into ``Y`` (len(t_eval), 8).
+
+    Same return convention as :func:`twinsat_gym.dynamics.integrators.dop853_grid`:
+    ``(n_done, status, nfev, n_steps, 0)``. The stop criteria are checked at every output sample;
+    the slack bound (:func:`min_strain_bound`) after every step. On :data:`SLACK` the run ends at
+    the last sample before the step that lost tension (``Y[:n_done]`` is valid)."""
+    if nsub < 1:
+        raise ValueError("etd4_grid: nsub must be an integer >= 1")
+    if t_eval.shape[0] < 2 or Y.shape[0] < t_eval.shape[0]:
+        raise ValueError("etd4_grid: t_eval needs >= 2 points and Y one row per point")
+    w = np.empty((12, 8))
+    x = np.empty(8)
+    y = np.empty(8)
+    for i in range(8):
+        x[i] = y0[i] - yref[i]
+        Y[0, i] = y0[i]
+    st = _check(y0, p, stop)
+    if st == OK and min_strain_bound(x, mon) <= 0.0:
+        st = SLACK
+    if st != OK:
+        return 1, st, 0, 0, 0
+    n_out = t_eval.shape[0]
+    dt = t_eval[1] - t_eval[0]
+    nfev = 0
+    for k in range(1, n_out):
+        if abs((t_eval[k] - t_eval[k - 1]) - dt) > 1e-9 * abs(dt):
+            raise ValueError("etd4_grid: t_eval must be uniformly spaced")
+        for _ in range(nsub):
+            etd4_step(x, yref, p, ops, w)
+            nfev += 4
+            if not (min_strain_bound(x, mon) > 0.0):  # also catches NaN
+                return k, SLACK, nfev, (k - 1) * nsub, 0
+        for i in range(8):
+            y[i] = yref[i] + x[i]
+            Y[k, i] = y[i]
+        st = _check(y, p, stop)
+        if st != OK:
+            return k + 1, st, nfev, k * nsub, 0
+    return n_out, OK, nfev, (n_out - 1) * nsub, 0
+
+
+@njit(cache=True)
+def etd4_setup(p, h, yref, ops, mon):
+    """Equilibrium ``yref`` (8,), operators ``ops`` (7, 8, 8) and slack monitor ``mon`` (17, 8)
+    complex for parameters ``p`` (13,) and step ``h`` (rad). Returns True when a taut equilibrium
+    was found and everything is finite (otherwise the stiff path does not apply)."""
+    yr, good = reference_state(p)
+    for i in range(8):
+        yref[i] = yr[i]
+    if not good:
+        return False
+    etd4_operators(p, yref, h, ops)
+    for v in ops.ravel():
+        if not math.isfinite(v):
+            return False
+    slack_monitor(p, yref, ops[0], h, mon)
+    return True
+
+
+@njit(cache=True, parallel=True)
+def etd4_setup_batch(P, h, YREF, OPS, MON, ok):
+    """Batched :func:`etd4_setup` over the rows of ``P`` (n, 13): ``YREF`` (n, 8), ``OPS``
+    (n, 7, 8, 8), ``MON`` (n, 17, 8) complex, ``ok`` (n,) bool."""
+    for m in prange(P.shape[0]):
+        ok[m] = etd4_setup(P[m], h, YREF[m], OPS[m], MON[m])
+
+
+@njit(cache=True, parallel=True)
+def etd4_grid_batch(Y0, P, YREF, OPS, MON, t_eval, nsub, stop, Yout, info):
+    """Batched :func:`etd4_grid`: ``Y0`` (n, 8), ``P`` (n, 13), ``YREF`` (n, 8), ``OPS``
+    (n, 7, 8, 8), ``MON`` (n, 17, 8), ``Yout`` (n, len(t_eval), 8), ``info`` (n, 5) int64."""
+    for m in prange(Y0.shape[0]):
+        r = etd4_grid(Y0[m], P[m], YREF[m], OPS[m], MON[m], t_eval, nsub, stop, Yout[m])
+        for c in range(5):
+            info[m, c] = r[c]
+
+
+@njit(cache=True)
+def etd4_advance(y, p, yref, ops, mon, nsub):
+    """Advance ``y`` (8,) in place by ``nsub`` ETDRK4 steps of the size ``ops`` was built for
+    (constant geometry, e.g. one environment step). Returns a status: OK, SLACK (the slack bound
+    failed after some step; ``y`` then holds the state after that step) or NONFINITE."""
+    w = np.empty((12, 8))
+    x = np.empty(8)
+    for i in range(8):
+        x[i] = y[i] - yref[i]
+    st = OK
+    for _ in range(nsub):
+        etd4_step(x, yref, p, ops, w)
+        if not (min_strain_bound(x, mon) > 0.0):
+            st = SLACK
+            break
+    for i in range(8):
+        y[i] = yref[i] + x[i]
+        if not math.isfinite(y[i]):
+            return NONFINITE
+    return st
+
+
+@njit(cache=True, parallel=True)
+def etd4_advance_batch(Y, P, YREF, OPS, MON, nsub, status):
+    """Batched :func:`etd4_advance`: ``Y`` (n, 8) in place, ``P`` (n, 13), ``YREF`` (n, 8),
+    ``OPS`` (n, 7, 8, 8), ``MON`` (n, 17, 8), ``nsub`` (n,) int64, ``status`` (n,) int64 out."""
+    for m in prange(Y.shape[0]):
+        status[m] = etd4_advance(Y[m], P[m], YREF[m], OPS[m], MON[m], nsub[m])
+
+
+# ----------------------------------------------------------------------------- Python helpers
+def auto_method(C: float, threshold: float = AUTO_C_THRESHOLD) -> str:
+    """Integrator ``method="auto"`` uses for rigidity ``C``: ``"etd4"`` when C >= ``threshold``
+    (default :data:`AUTO_C_THRESHOLD`), else ``"dop853"``."""
+    C = float(C)
+    if not (math.isfinite(C) and C > 0.0):
+        raise ValueError(f"C={C!r} is outside the allowed range (0, inf)")
+    return "etd4" if C >= threshold else "dop853"
+
+
+def etd4_substeps(dt: float, steps_per_orbit: float = DEFAULT_STEPS_PER_ORBIT, omegas=(), candidates: int = 4) -> int:
+    """ETDRK4 steps per output interval ``dt`` (rad): at least enough for a step of at most
+    2 pi / ``steps_per_orbit``; among that number and the next ``candidates - 1`` the one whose
+    step keeps the unresolved fast modes ``omegas`` (rad/rad) farthest from a step resonance.
+
+    Exponential integrators lose accuracy when h * omega is close to a multiple of 2 pi (the
+    fast mode then looks frozen to the step, and the nonlinear remainder's fast part aliases onto
+    the slow motion). Measured at the nominal geometry, the pitch error rises from ~3e-7 to ~1e-5
+    of the amplitude at h omega_l / 2 pi = 7.0, 10.1, 16.1, 20.0 (docs/performance.md);
+    choosing the step a little shorter moves it off the resonance at no measurable cost.
+    """
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ValueError(f"dt={dt!r} is outside the allowed range (0, inf)")
+    if not (math.isfinite(steps_per_orbit) and 1.0 <= steps_per_orbit <= 1e7):
+        raise ValueError(f"steps_per_orbit={steps_per_orbit!r} is outside the allowed range [1, 1e7]")
+    if isinstance(candidates, bool) or not isinstance(candidates, (int, np.integer)) or not 1 <= candidates <= 64:
+        raise ValueError(f"candidates={candidates!r} must be an integer in [1, 64]")
+    n0 = max(1, int(math.ceil(dt * steps_per_orbit / (2.0 * math.pi) - 1e-9)))
+    om = np.abs(np.asarray(omegas, dtype=float)).ravel()
+    if om.size == 0 or not np.all(np.isfinite(om)):
+        return n0
+    best, best_d = n0, -1.0
+    for n in range(n0, n0 + candidates):
+        r = om * dt / n / (2.0 * math.pi)
+        r = r[r > 0.5]  # resolved modes cannot resonate
+        d = 0.5 if r.size == 0 else float(np.min(np.abs(r - np.round(r))))
+        if d >= RESONANCE_MARGIN:  # the fewest steps that keep every fast mode off resonance
+            return n
+        if d > best_d:
+            best, best_d = n, d
+    return best
+
+
+def fast_frequencies(p: np.ndarray) -> np.ndarray:
+    """|eigenvalues| (rad/rad) of the Jacobian at the equilibrium for ``p`` (13,), each conjugate
+    pair once, ascending. Raises ``ValueError`` when no taut equilibrium exists."""
+    p = np.ascontiguousarray(p, dtype=float)
+    yref, ok = reference_state(p)
+    if not ok:
+        raise ValueError(f"params: no taut equilibrium for p={p.tolist()}; the stiff path does not apply")
+    J = np.empty((8, 8))
+    jacobian(yref, p, J)
+    w = np.sort(np.abs(np.linalg.eigvals(J)))
+    return w[::2]
+
+
+def plan(p: np.ndarray, dt: float, steps_per_orbit: float = DEFAULT_STEPS_PER_ORBIT):
+    """Steps per output interval ``dt`` for ``p`` (resonance-avoiding, :func:`etd4_substeps`) and
+    the ready operators: returns ``(nsub, yref, ops, mon)``."""
+    nsub = etd4_substeps(dt, steps_per_orbit, fast_frequencies(p))
+    yref, ops, mon = setup(p, dt / nsub)
+    return nsub, yref, ops, mon
+
+
+def setup(p: np.ndarray, h: float):
+    """Equilibrium state, ETDRK4 operators and slack monitor for the flat parameter vector ``p``
+    (13,) and step ``h`` (rad). Returns ``(yref (8,), ops (7, 8, 8), mon (17, 8) complex)``; raises
+    ``ValueError`` when no taut equilibrium exists (the stiff path does not apply)."""
+    if not (math.isfinite(h) and 0.0 < h <= 10.0):
+        raise ValueError(f"h={h!r} is outside the allowed range (0, 10] rad")
+    p = np.ascontiguousarray(p, dtype=float)
+    if p.shape != (13,):
+        raise ValueError(f"p must have shape (13,), got {p.shape}")
+    yref = np.empty(8)
+    ops = np.empty((N_OPS, 8, 8))
+    mon = np.empty((17, 8), dtype=np.complex128)
+    if not etd4_setup(p, float(h), yref, ops, mon):
+        raise ValueError(f"params: no taut equilibrium with finite ETDRK4 operators for p={p.tolist()}, "
+                         f"h={h!r}; the stiff path does not apply")
+    return yref, ops, mon
