@@ -29,6 +29,8 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
+from .validation import check_real
+
 #: Earth's gravitational parameter, m^3/s^2.
 MU_EARTH = 3.986004418e14
 
@@ -40,23 +42,8 @@ N_PARAMS = 13
 
 
 def _check_finite(name: str, value, lo=None, hi=None, lo_open=True, hi_open=True) -> float:
-    """Return ``value`` as float or raise a ValueError naming it, its value and the allowed range."""
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number, got {value!r}") from None
-    lo_s = "-inf" if lo is None else f"{lo:g}"
-    hi_s = "inf" if hi is None else f"{hi:g}"
-    rng = f"{'(' if lo_open else '['}{lo_s}, {hi_s}{')' if hi_open else ']'}"
-    bad = not math.isfinite(x)
-    if lo is not None and (x <= lo if lo_open else x < lo):
-        bad = True
-    if hi is not None and (x >= hi if hi_open else x > hi):
-        bad = True
-    if bad:
-        shown = value.item() if isinstance(value, np.generic) else value
-        raise ValueError(f"{name}={shown!r} is outside the allowed range {rng}")
-    return x
+    """Finite float in the range, or ValueError naming it (see :func:`.validation.check_real`)."""
+    return check_real(name, value, lo, hi, lo_open, hi_open)
 
 
 def _check_pairs(name: str, value) -> tuple[tuple[float, float], tuple[float, float]]:

@@ -14,6 +14,7 @@ import numpy as np
 from ..dynamics import equilibrium, fastest_mode, rk4_substeps
 from ..dynamics.integrators import COLLISION, NONFINITE, OK, TETHER_BREAK, TUMBLING, check_state
 from ..params import SystemParams
+from ..validation import check_real
 from ._kernels import CFG_SIZE
 from .scenarios import Scenario, get_scenario
 
@@ -80,22 +81,7 @@ def _check_choice(name, value, choices):
 
 
 def _check_real(name, value, lo=None, hi=None, lo_open=True, hi_open=False):
-    if isinstance(value, bool):
-        raise ValueError(f"{name} must be a real number, got {value!r}")
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number, got {value!r}") from None
-    bad = not math.isfinite(x)
-    if lo is not None and (x <= lo if lo_open else x < lo):
-        bad = True
-    if hi is not None and (x >= hi if hi_open else x > hi):
-        bad = True
-    if bad:
-        rng = f"{'(' if lo_open else '['}{'-inf' if lo is None else f'{lo:g}'}, " \
-              f"{'inf' if hi is None else f'{hi:g}'}{')' if hi_open or hi is None else ']'}"
-        raise ValueError(f"{name}={value!r} is outside the allowed range {rng}")
-    return x
+    return check_real(name, value, lo, hi, lo_open, hi_open)
 
 
 def _check_int(name, value, lo, hi):
