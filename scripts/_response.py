@@ -155,3 +155,13 @@ def plot(spec: dict, results: dict, cfg: dict):
     fig.suptitle(cfg["title"], fontsize=10)
     fig.tight_layout(rect=(0, 0.02, 1, 0.97))
     return fig
+
+
+def prepare(name: str, out_dir, quick: bool, context):
+    """The common start of a response figure: context, output folder, validated config, the
+    parsed spec and the simulated cases. Returns ``(ctx, out, cfg, spec, res)``."""
+    ctx = cm.default_context(context, name, out_dir, quick)
+    out = cm.ensure_dir(out_dir)
+    cfg = cm.load_config(name, quick, ctx, required=RESPONSE_KEYS)
+    spec = parse(cfg)
+    return ctx, out, cfg, spec, run_cases(spec, ctx.progress)

@@ -19,11 +19,7 @@ NAME = "fig3"
 def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict:
     """Make Fig. 3 in ``out_dir``; ``quick`` uses the config's shorter runs."""
     t0 = time.perf_counter()
-    ctx = cm.default_context(context, NAME, out_dir, quick)
-    out = cm.ensure_dir(out_dir)
-    cfg = cm.load_config(NAME, quick, ctx, required=rsp.RESPONSE_KEYS)
-    spec = rsp.parse(cfg)
-    res = rsp.run_cases(spec, ctx.progress)
+    ctx, out, cfg, spec, res = rsp.prepare(NAME, out_dir, quick, context)
     claims = [cl.fig3_ir_nearly_same({r["params"].Ir1: r["amp"] for r in res.values()})]
     summary = rsp.summary(res)
     files = cm.save_figure(rsp.plot(spec, res, cfg), Path(out) / f"{NAME}.png", cfg, ctx,

@@ -26,11 +26,7 @@ def paper_verdict(params) -> bool:
 def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict:
     """Make Fig. 4 in ``out_dir``; ``quick`` uses the config's shorter runs."""
     t0 = time.perf_counter()
-    ctx = cm.default_context(context, NAME, out_dir, quick)
-    out = cm.ensure_dir(out_dir)
-    cfg = cm.load_config(NAME, quick, ctx, required=rsp.RESPONSE_KEYS)
-    spec = rsp.parse(cfg)
-    res = rsp.run_cases(spec, ctx.progress)
+    ctx, out, cfg, spec, res = rsp.prepare(NAME, out_dir, quick, context)
     key = {k: f"{k[0].split(' (')[0]}, {k[1]}" for k in res}
     expected = {key[k]: paper_verdict(r["params"]) for k, r in res.items()}
     exact = {key[k]: r["stable_exact"] for k, r in res.items()}

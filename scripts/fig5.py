@@ -32,11 +32,7 @@ def angle_spread(state: np.ndarray) -> float:
 def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict:
     """Make Fig. 5 in ``out_dir``; ``quick`` uses the config's shorter runs."""
     t0 = time.perf_counter()
-    ctx = cm.default_context(context, NAME, out_dir, quick)
-    out = cm.ensure_dir(out_dir)
-    cfg = cm.load_config(NAME, quick, ctx, required=rsp.RESPONSE_KEYS)
-    spec = rsp.parse(cfg)
-    res = rsp.run_cases(spec, ctx.progress)
+    ctx, out, cfg, spec, res = rsp.prepare(NAME, out_dir, quick, context)
     by_c = {r["params"].C: r for r in res.values()}
     for needed in (700.0, 1e4):
         if needed not in by_c:
