@@ -17,23 +17,29 @@ from twinsat_gym.dynamics.integrators import OK
 
 from . import _common as cm
 from . import claims as cl
-from .sweeps import amplitude_sweep
+from .sweeps import amplitude_sweep, amplitude_sweep_engine, engine_options, engine_record
 
 NAME = "fig6"
 KEYS = ("system", "rates", "directions", "run")
 
 
-def sweep(params, directions: dict, rates: np.ndarray, run: dict, progress: bool = False) -> dict:
+def sweep(params, directions: dict, rates: np.ndarray, run: dict, progress: bool = False,
+          engine: dict | None = None) -> dict:
     """Max |alpha1|, |alpha2|, |beta| (deg) for initial rates ``rate * direction`` (alpha1',
     alpha2', beta'; l' = 0) over ``rates`` for each named direction. Returns
-    ``{direction: {"amp_deg": (n, 3), "status": (n,)}}``."""
+    ``{direction: {"amp_deg": (n, 3), "status": (n,)}}``. ``engine`` (``sweeps.engine_options``):
+    None runs the grid batched in this process, else one ``simulate`` task per point on the sweep
+    engine (same numbers)."""
     names = list(directions)
     R = np.zeros((len(names) * rates.size, 4))
     for i, nm in enumerate(names):
         R[i * rates.size:(i + 1) * rates.size, :3] = rates[:, None] * np.asarray(directions[nm], float)[None, :]
-    res = amplitude_sweep(params, R, orbits=run["orbits"], samples_per_orbit=run["samples_per_orbit"],
-                          rtol=run["rtol"], atol=run["atol"], angle_limit_deg=run["angle_limit_deg"],
-                          progress=progress, desc="Fig. 6 sweep")
+    kw = dict(orbits=run["orbits"], samples_per_orbit=run["samples_per_orbit"], rtol=run["rtol"], atol=run["atol"],
+              angle_limit_deg=run["angle_limit_deg"], desc="Fig. 6 sweep")
+    if engine is None:
+        res = amplitude_sweep(params, R, progress=progress, **kw)
+    else:
+        res = amplitude_sweep_engine(params, R, engine=engine, **kw)
     out = {}
     for i, nm in enumerate(names):
         sl = slice(i * rates.size, (i + 1) * rates.size)
@@ -57,17 +63,21 @@ def _directions(cfg: dict) -> dict:
     return out
 
 
-def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict:
-    """Make Fig. 6 in ``out_dir``; ``quick`` uses the config's coarser grid and shorter runs."""
+def run(out_dir, quick: bool = False, context: cm.Context | None = None, engine: str = "batched",
+        backend: str = "local", address: str | None = None) -> dict:
+    """Make Fig. 6 in ``out_dir``; ``quick`` uses the config's coarser grid and shorter runs.
+    ``engine="sweep"`` computes the amplitudes on the sweep engine (``backend`` local or ray,
+    ``address`` of a Ray cluster; stores in ``out_dir/sweep_store``) instead of in-process batches."""
     t0 = time.perf_counter()
     ctx = cm.default_context(context, NAME, out_dir, quick)
+    eng = engine_options(engine, backend, address, Path(out_dir) / "sweep_store", ctx.progress, ctx.command)
     out = cm.ensure_dir(out_dir)
     cfg = cm.load_config(NAME, quick, ctx, required=KEYS)
     p = cm.system(cfg, "system", cfg["system"])
     rates = cm.grid(cfg, "rates", cfg["rates"])
     directions = _directions(cfg)
     runs = cm.run_settings(cfg)
-    data = sweep(p, directions, rates, runs, ctx.progress)
+    data = sweep(p, directions, rates, runs, ctx.progress, engine=eng)
     if any(np.any(d["status"] != OK) for d in data.values()):
         bad = [k for k, d in data.items() if np.any(d["status"] != OK)]
         raise RuntimeError(f"Fig. 6: runs stopped early for {bad} (status {[list(data[k]['status']) for k in bad]})")
@@ -81,8 +91,9 @@ def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict
             cols[f"{k} |{ang}|max_deg"] = d["amp_deg"][:, j]
     csv = cm.write_csv(Path(out) / f"{NAME}.csv", cols, cm.header_lines(cfg, ctx))
     files = cm.save_figure(_plot(cfg, p, rates, data), Path(out) / f"{NAME}.png", cfg, ctx,
-                           extra={"claims": [c.to_dict() for c in claims], "data_file": csv.name})
-    return {"name": NAME, "files": [*files, csv], "claims": claims, "config": cfg,
+                           extra={"claims": [c.to_dict() for c in claims], "data_file": csv.name,
+                                  "engine": engine_record(eng)})
+    return {"name": NAME, "files": [*files, csv], "claims": claims, "config": cfg, "engine": engine_record(eng),
             "data": {"rates": rates, **{k: d["amp_deg"] for k, d in data.items()}},
             "seconds": time.perf_counter() - t0}
 

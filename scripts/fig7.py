@@ -19,7 +19,14 @@ from twinsat_gym.dynamics.integrators import OK
 
 from . import _common as cm
 from . import claims as cl
-from .sweeps import amplitude_sweep, stability_rows
+from .sweeps import (
+    amplitude_sweep,
+    amplitude_sweep_engine,
+    engine_options,
+    engine_record,
+    stability_rows,
+    stability_rows_engine,
+)
 
 NAME = "fig7"
 KEYS = ("system", "rates0", "sweeps", "run")
@@ -27,33 +34,44 @@ PARAMS = ("Ir", "lt0", "a_hat")
 LABELS = {"Ir": r"$I_r$ ($=I_{r1}=I_{r2}$)", "lt0": r"$l_{t0}$", "a_hat": r"$\hat a$"}
 
 
-def sweep(base, grids: dict, rates0, run: dict, progress: bool = False) -> dict:
+def sweep(base, grids: dict, rates0, run: dict, progress: bool = False, engine: dict | None = None) -> dict:
     """For each ``name -> values`` in ``grids``: the base system with that one field varied, run
     from ``rates0``. Returns ``{name: {"x", "amp_deg" (n, 3), "status", "stable_exact",
-    "stable_sim", "growth"}}``; all points of all grids go through one batched simulation."""
+    "stable_sim", "growth"}}``; all points of all grids go through one batched simulation, or, with
+    ``engine`` (``sweeps.engine_options``), one ``simulate`` and one ``stability`` task per point
+    on the sweep engine (same numbers)."""
     systems, owner = [], []
     for name, xs in grids.items():
         for x in xs:
             systems.append(with_value(base, name, float(x)))
             owner.append(name)
-    res = amplitude_sweep(systems, np.asarray(rates0, float), orbits=run["orbits"],
-                          samples_per_orbit=run["samples_per_orbit"], rtol=run["rtol"], atol=run["atol"],
-                          angle_limit_deg=run["angle_limit_deg"], progress=progress, desc="Fig. 7 sweep")
+    kw = dict(orbits=run["orbits"], samples_per_orbit=run["samples_per_orbit"], rtol=run["rtol"], atol=run["atol"],
+              angle_limit_deg=run["angle_limit_deg"], desc="Fig. 7 sweep")
+    if engine is None:
+        res = amplitude_sweep(systems, np.asarray(rates0, float), progress=progress, **kw)
+    else:
+        res = amplitude_sweep_engine(systems, np.asarray(rates0, float), engine=engine, **kw)
     out, start = {}, 0
     for name, xs in grids.items():
         sl = slice(start, start + len(xs))
         start += len(xs)
-        st = stability_rows(base, {name: np.asarray(xs, float)})
+        vals = {name: np.asarray(xs, float)}
+        st = (stability_rows(base, vals) if engine is None
+              else stability_rows_engine(base, vals, engine, desc=f"Fig. 7 stability {name}"))
         out[name] = {"x": np.asarray(xs, float), "amp_deg": res["amp_deg"][sl], "status": res["status"][sl],
                      "stable_exact": st["stable"], "growth": st["growth"],
                      "stable_sim": res["status"][sl] == OK}
     return out
 
 
-def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict:
-    """Make Fig. 7 in ``out_dir``; ``quick`` uses the config's coarser grids and shorter runs."""
+def run(out_dir, quick: bool = False, context: cm.Context | None = None, engine: str = "batched",
+        backend: str = "local", address: str | None = None) -> dict:
+    """Make Fig. 7 in ``out_dir``; ``quick`` uses the config's coarser grids and shorter runs.
+    ``engine="sweep"`` computes amplitudes and exact stability on the sweep engine (``backend``
+    local or ray, ``address`` of a Ray cluster; stores in ``out_dir/sweep_store``)."""
     t0 = time.perf_counter()
     ctx = cm.default_context(context, NAME, out_dir, quick)
+    eng = engine_options(engine, backend, address, Path(out_dir) / "sweep_store", ctx.progress, ctx.command)
     out = cm.ensure_dir(out_dir)
     cfg = cm.load_config(NAME, quick, ctx, required=KEYS)
     p = cm.system(cfg, "system", cfg["system"])
@@ -63,7 +81,7 @@ def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict
         raise ValueError(f"{cm.where(cfg, 'sweeps')} must have exactly the grids {PARAMS}, got {sw!r}")
     grids = {k: cm.grid(cfg, f"sweeps.{k}", sw[k]) for k in PARAMS}
     runs = cm.run_settings(cfg)
-    data = sweep(p, grids, rates0, runs, ctx.progress)
+    data = sweep(p, grids, rates0, runs, ctx.progress, engine=eng)
     amax = {k: d["amp_deg"][:, :2].max(axis=1) for k, d in data.items()}
     a_crit = cl.exact_critical(p, "a_hat", (0.005, 0.3))
     lt_crit = cl.exact_critical(p, "lt0", (1.2, 5.0))
@@ -88,8 +106,9 @@ def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict
     fig = _plot(cfg, p, data, {"lt0": (lt_crit, 2.0), "a_hat": (a_crit, 0.03)}, runs["angle_limit_deg"])
     files = cm.save_figure(fig, Path(out) / f"{NAME}.png", cfg, ctx,
                            extra={"claims": [c.to_dict() for c in claims], "data_file": csv.name,
-                                  "critical_exact": {"lt0": lt_crit, "a_hat": a_crit}})
+                                  "critical_exact": {"lt0": lt_crit, "a_hat": a_crit}, "engine": engine_record(eng)})
     return {"name": NAME, "files": [*files, csv], "claims": claims, "config": cfg, "data": data,
+            "engine": engine_record(eng),
             "seconds": time.perf_counter() - t0}
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from . import _common as cm
 from . import claims as cl
+from .sweeps import ENGINES, check_engine
 
 DESCRIPTION = (
     "Reproduce Kumar & Kumar's Figs. 2-7, Table 1 and stability criteria from the simulator, and write report.md: "
@@ -25,6 +26,8 @@ DESCRIPTION = (
     "--quick (coarser sweeps, shorter runs) takes well under a minute; the full run a few minutes."
 )
 STEPS = ("fig2", "fig3", "fig4", "fig5", "table1", "fig6", "fig7", "stability_maps")
+#: the steps whose grids ``--engine sweep`` sends to the sweep engine (``twinsat_gym.sweep``)
+ENGINE_STEPS = ("fig6", "fig7", "stability_maps")
 FIGURE_TEXT = {
     "fig2": "Fig. 2: influence of the nature of the initial pitching rates (classes 1 and 2).",
     "fig3": "Fig. 3: the mass-distribution parameter Ir = Ir1 = Ir2 = 1, 0, -1 (class 1).",
@@ -48,6 +51,15 @@ def add_arguments(parser) -> None:
                         help="directory of the per-figure YAML configs")
     parser.add_argument("--docs", default=None, metavar="DIR",
                         help="also copy fig2.png and the report (as reproduction.md) into DIR, e.g. docs")
+    parser.add_argument("--engine", choices=ENGINES, default="batched",
+                        help="how Figs. 6-7 and the stability maps compute their grids: 'batched' (default; compiled "
+                             "batches in this process) or 'sweep' (one task per grid point on the sweep engine, "
+                             "stored in DIR/sweep_store/*.sqlite; same grids, same numbers)")
+    parser.add_argument("--backend", choices=("local", "ray"), default=None,
+                        help="with --engine sweep: 'local' process pool on all cores (default) or 'ray'")
+    parser.add_argument("--address", default=None, metavar="ADDR",
+                        help="with --engine sweep --backend ray: address of an existing Ray cluster (e.g. 'auto'); "
+                             "default starts a local Ray instance")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
@@ -63,14 +75,38 @@ def command_line(args) -> str:
         parts += ["--config-dir", str(args.config_dir)]
     if args.docs:
         parts += ["--docs", str(args.docs)]
+    if getattr(args, "engine", "batched") != "batched":
+        parts += ["--engine", args.engine, "--backend", args.backend or "local"]
+        if args.address:
+            parts += ["--address", str(args.address)]
     return shlex.join(parts)
 
 
-def run_all(out_dir, quick: bool, steps=STEPS, context: cm.Context | None = None) -> dict:
+def engine_arguments(args) -> dict:
+    """``{"engine", "backend", "address"}`` from the parsed options; ``ValueError`` when
+    ``--backend``/``--address`` are given without ``--engine sweep`` (or ``--address`` without Ray)."""
+    engine = getattr(args, "engine", "batched")
+    backend, address = getattr(args, "backend", None), getattr(args, "address", None)
+    if engine != "sweep" and (backend is not None or address is not None):
+        raise ValueError(f"--backend={backend!r} / --address={address!r} apply only with --engine sweep "
+                         f"(got --engine {engine})")
+    backend = backend or "local"
+    check_engine(engine, backend, address)
+    return {"engine": engine, "backend": backend, "address": address}
+
+
+def run_all(out_dir, quick: bool, steps=STEPS, context: cm.Context | None = None, engine: str = "batched",
+            backend: str = "local", address: str | None = None) -> dict:
     """Run ``steps`` into ``out_dir`` and write ``report.md`` (+ ``claims.json``); returns
-    ``{"results": {step: result}, "claims": [...], "report": path, "seconds": s}``."""
+    ``{"results": {step: result}, "claims": [...], "report": path, "seconds": s}``.
+
+    ``engine="sweep"`` computes the grids of :data:`ENGINE_STEPS` (Figs. 6-7, stability maps) on
+    the sweep engine (``backend`` ``"local"`` or ``"ray"``, ``address`` of a Ray cluster) instead
+    of in-process compiled batches; the grids (``configs/paper/*.yaml``) and the numbers are the same."""
+    check_engine(engine, backend, address)
+    eng_call = "" if engine == "batched" else f", engine={engine!r}, backend={backend!r}, address={address!r}"
     ctx = context or cm.Context(command=f"python -c \"import scripts.reproduce as r; r.run_all({str(out_dir)!r}, "
-                                         f"quick={quick}, steps={tuple(steps)!r})\"")
+                                         f"quick={quick}, steps={tuple(steps)!r}{eng_call})\"")
     out = cm.ensure_dir(out_dir)
     bad = [s for s in steps if s not in STEPS]
     if bad:
@@ -88,22 +124,41 @@ def run_all(out_dir, quick: bool, steps=STEPS, context: cm.Context | None = None
         if bar is not None:
             bar.set_postfix_str(s)
         mod = importlib.import_module(f"scripts.{s}")
-        results[s] = mod.run(out, quick, context=ctx)
+        if s in ENGINE_STEPS:
+            results[s] = mod.run(out, quick, context=ctx, engine=engine, backend=backend, address=address)
+        else:
+            results[s] = mod.run(out, quick, context=ctx)
     claims = [c for s in steps for c in results[s]["claims"]]
-    extra = {}
+    extra = {"engine": {"engine": engine, "backend": backend, "address": address}}
     if "fig5" in steps or "fig7" in steps or "fig4" in steps:
         from twinsat_gym.presets import CLASS1, CLASS2
 
         extra["critical"] = cl.critical_table(CLASS1, CLASS2)
     seconds = time.perf_counter() - t0
     report = write_report(out, results, claims, ctx, quick, seconds, extra)
-    cm.write_json(out / "claims.json", {"provenance": cm.provenance(ctx), "quick": quick, "summary": cl.summary(claims),
+    cm.write_json(out / "claims.json", {"provenance": cm.provenance(ctx), "quick": quick, "engine": extra["engine"],
+                                        "summary": cl.summary(claims),
                                         "claims": [c.to_dict() for c in claims]})
     return {"results": results, "claims": claims, "report": report, "seconds": seconds, "extra": extra}
 
 
 def _esc(s: str) -> str:
     return str(s).replace("|", "\\|").replace("\n", " ")
+
+
+def _engine_line(engine: dict | None, results: dict) -> list:
+    """The report's sentence on how the swept figures were computed (empty if none ran)."""
+    steps = [s for s in ENGINE_STEPS if s in results]
+    if not steps or not engine:
+        return []
+    if engine["engine"] == "batched":
+        how = "in-process compiled batches (`scripts/sweeps.py`)"
+    else:
+        where = f"Ray at `{engine['address']}`" if engine["address"] else (
+            "a local Ray instance" if engine["backend"] == "ray" else "a local process pool")
+        how = (f"the sweep engine (`twinsat_gym.sweep`, tasks `simulate`/`stability`, one per grid point) on {where}; "
+               "each sweep's store is in `sweep_store/`")
+    return [f"Grids of {', '.join(steps)} computed by {how}.", ""]
 
 
 def write_report(out: Path, results: dict, claims: list, ctx: cm.Context, quick: bool, seconds: float,
@@ -122,6 +177,7 @@ def write_report(out: Path, results: dict, claims: list, ctx: cm.Context, quick:
          f"twinsat_gym {v['twinsat_gym']}, git commit {commit}; Python {v['python']}, numpy {v['numpy']}, scipy "
          f"{v['scipy']}, numba {v['numba']}, matplotlib {v['matplotlib']}; {prov['platform']}, "
          f"{prov['cpu_count']} CPUs.", "",
+         *_engine_line(extra.get("engine"), results),
          "Every figure is simulated with the full nonlinear model (`twinsat_gym.simulate`, DOP853, rtol 1e-10, "
          "atol 1e-12, from the exact equilibrium); stability verdicts are the eigenvalues of the full model's "
          "Jacobian at its exact equilibrium (`twinsat_gym.analysis`). Each figure's parameters are in "
@@ -220,7 +276,7 @@ def run(args) -> int:
     """Entry point of ``twinsat reproduce``."""
     ctx = cm.Context(command=command_line(args), config_dir=Path(args.config_dir), progress=not args.no_progress)
     steps = tuple(args.only) if args.only else STEPS
-    res = run_all(args.out, args.quick, steps, ctx)
+    res = run_all(args.out, args.quick, steps, ctx, **engine_arguments(args))
     out = Path(args.out)
     summ = cl.summary(res["claims"])
     print(f"wrote {res['report']} ({res['seconds']:.1f} s): {summ['agree']} of {summ['n']} claims agree")

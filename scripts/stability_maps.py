@@ -17,7 +17,7 @@ import numpy as np
 
 from . import _common as cm
 from . import claims as cl
-from .sweeps import stability_grid
+from .sweeps import engine_options, engine_record, stability_grid, stability_grid_engine
 
 NAME = "stability_maps"
 KEYS = ("systems", "maps")
@@ -60,13 +60,19 @@ def boundaries(k: float, x_name: str, y_name: str, xs: np.ndarray, fixed: dict) 
     return out
 
 
-def maps(systems: dict, grids: list, progress: bool = False) -> dict:
+def maps(systems: dict, grids: list, progress: bool = False, engine: dict | None = None) -> dict:
     """Exact stability and Eq. 13 on every (system, map): {(system label, "x-y"): dict} with the
-    ``stability_grid`` arrays plus ``eq13`` (ny, nx) bool, ``params``."""
+    ``stability_grid`` arrays plus ``eq13`` (ny, nx) bool, ``params``. ``engine``
+    (``sweeps.engine_options``): None computes in process, else one ``stability`` task per point
+    on the sweep engine (same verdicts)."""
     out = {}
     for s, p in systems.items():
         for g in grids:
-            m = stability_grid(p, g["x"], g["xs"], g["y"], g["ys"], progress=progress)
+            if engine is None:
+                m = stability_grid(p, g["x"], g["xs"], g["y"], g["ys"], progress=progress)
+            else:
+                m = stability_grid_engine(p, g["x"], g["xs"], g["y"], g["ys"], engine,
+                                          desc=f"stability {s.split(' (')[0]} {g['x']}-{g['y']}")
             X, Y = np.meshgrid(m["x"], m["y"])
             vals = {"C": p.C, "a_hat": p.a_hat, "lt0": p.lt0, g["x"]: X, g["y"]: Y}
             m["eq13"] = eq13_grid(p.k, vals["C"], vals["a_hat"], vals["lt0"])["all"]
@@ -122,10 +128,14 @@ def eq13_claim(found: list) -> cl.Claim:
                         if not f["system"].startswith("class 1")), values={"worst_match": worst})
 
 
-def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict:
-    """Make the maps in ``out_dir``; ``quick`` uses the config's coarser grids."""
+def run(out_dir, quick: bool = False, context: cm.Context | None = None, engine: str = "batched",
+        backend: str = "local", address: str | None = None) -> dict:
+    """Make the maps in ``out_dir``; ``quick`` uses the config's coarser grids. ``engine="sweep"``
+    computes the exact verdicts on the sweep engine (``backend`` local or ray, ``address`` of a
+    Ray cluster; stores in ``out_dir/sweep_store``)."""
     t0 = time.perf_counter()
     ctx = cm.default_context(context, NAME, out_dir, quick)
+    eng = engine_options(engine, backend, address, Path(out_dir) / "sweep_store", ctx.progress, ctx.command)
     out = cm.ensure_dir(out_dir)
     cfg = cm.load_config(NAME, quick, ctx, required=KEYS)
     if not isinstance(cfg["systems"], dict) or not cfg["systems"]:
@@ -133,7 +143,7 @@ def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict
     systems = {str(k): cm.system(cfg, f"systems.{k}", v) for k, v in cfg["systems"].items()}
     if not any(s.startswith("class 1") for s in systems):
         raise ValueError(f"{cm.where(cfg, 'systems')}: needs a system labelled 'class 1 ...' (Eq. 13's case)")
-    res = maps(systems, _grids(cfg), ctx.progress)
+    res = maps(systems, _grids(cfg), ctx.progress, engine=eng)
     found = findings(res)
     claims = [eq13_claim(found)]
     arrays = {}
@@ -145,8 +155,10 @@ def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict
     npz = Path(out) / f"{NAME}.npz"
     np.savez_compressed(npz, **arrays)
     files = cm.save_figure(_plot(cfg, res), Path(out) / f"{NAME}.png", cfg, ctx,
-                           extra={"claims": [c.to_dict() for c in claims], "findings": found, "data_file": npz.name})
+                           extra={"claims": [c.to_dict() for c in claims], "findings": found, "data_file": npz.name,
+                                  "engine": engine_record(eng)})
     return {"name": NAME, "files": [*files, npz], "claims": claims, "findings": found, "config": cfg,
+            "engine": engine_record(eng),
             "maps": res, "seconds": time.perf_counter() - t0}
 
 

@@ -7,6 +7,10 @@ grid so that a sweep engine can later run the same grid elsewhere:
   exact equilibrium) over a 2-D grid of scalar parameters. It gives the same answer as
   :func:`twinsat_gym.analysis.stability_map` (tested point by point) but skips building a
   validated ``SystemParams`` per point, which is 50-100x faster on the paper's grids.
+* :func:`amplitude_sweep_engine`, :func:`stability_rows_engine`, :func:`stability_grid_engine` --
+  the same grids as tasks of the sweep engine (``twinsat_gym.sweep``: ``simulate`` and
+  ``stability``, a local process pool or Ray), for ``twinsat reproduce --engine sweep``; same
+  returned dicts and numbers (``tests/test_reproduce_sweep.py``).
 
 Units: angles in degrees in the outputs, rates per rad of orbit, everything else dimensionless.
 """
@@ -214,3 +218,168 @@ def stability_grid(base: SystemParams, x_name: str, xs, y_name: str, ys, tol: fl
         stable[iy], growth[iy], valid[iy] = r["stable"], r["growth"], r["valid"]
     return {"x": xs, "y": ys, "x_name": x_name, "y_name": y_name, "stable": stable, "growth": growth,
             "valid": valid}
+
+
+# ------------------------------------------------------------------ the same grids on the sweep engine
+#: ways ``twinsat reproduce`` computes its sweeps: in-process compiled batches (default) or the
+#: sweep engine (``twinsat_gym.sweep``: a local process pool or Ray, one stored task per point)
+ENGINES = ("batched", "sweep")
+
+
+def check_engine(engine: str, backend: str = "local", address: str | None = None) -> None:
+    """Raise ``ValueError`` for an unknown ``engine``/``backend`` or an ``address`` without Ray."""
+    from twinsat_gym.sweep import BACKENDS
+
+    if engine not in ENGINES:
+        raise ValueError(f"engine={engine!r} is not one of {ENGINES}")
+    if backend not in BACKENDS:
+        raise ValueError(f"backend={backend!r} is not one of {BACKENDS}")
+    if address is not None and (engine != "sweep" or backend != "ray"):
+        raise ValueError(f"address={address!r} applies only to engine='sweep' with backend='ray'")
+
+
+def engine_options(engine: str = "batched", backend: str = "local", address: str | None = None, store_dir=None,
+                   progress: bool = False, command: str | None = None, workers: int | None = None) -> dict | None:
+    """Validated engine settings for the figure sweeps: ``None`` for ``engine="batched"`` (the
+    in-process compiled path), else the dict the ``*_engine`` functions take. ``store_dir``: where
+    each sweep's SQLite store goes (None: in memory)."""
+    check_engine(engine, backend, address)
+    if engine == "batched":
+        return None
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ValueError(f"workers={workers!r} must be None or an integer in [1, inf)")
+    return {"backend": backend, "address": address, "store_dir": None if store_dir is None else str(store_dir),
+            "progress": bool(progress), "command": command, "workers": workers}
+
+
+def engine_record(engine: dict | None) -> dict:
+    """What computed a figure's sweeps, for its JSON side file: ``{"engine": "batched"}`` or the
+    sweep engine's backend, address and store directory."""
+    if engine is None:
+        return {"engine": "batched"}
+    return {"engine": "sweep", "backend": engine["backend"], "address": engine["address"],
+            "store_dir": engine["store_dir"]}
+
+
+def _engine_tasks(task: str, kwargs_list: list, engine: dict, desc: str) -> list:
+    """Run ``task`` over ``kwargs_list`` with :func:`twinsat_gym.sweep.run_tasks`; returns the
+    :class:`~twinsat_gym.sweep.TaskResult` of every task in order (raises if the run was interrupted).
+
+    ``engine`` (see :func:`engine_options`) holds ``backend`` (``"local"``/``"ray"``), ``address``
+    (Ray cluster or None), ``store_dir`` (None: results in memory; else a directory that gets a
+    fresh ``<desc>.sqlite``, replacing an older one), ``workers`` (None: all cores), ``progress``
+    and ``command`` (recorded in the store)."""
+    import re
+    from pathlib import Path
+
+    from twinsat_gym.sweep import run_tasks
+
+    store = None
+    if engine.get("store_dir") is not None:
+        d = Path(engine["store_dir"])
+        d.mkdir(parents=True, exist_ok=True)
+        store = d / (re.sub(r"[^a-z0-9]+", "_", desc.lower()).strip("_") + ".sqlite")
+        if store.exists():
+            store.unlink()  # a fresh store per figure run: the grid may have changed since the last one
+    out = run_tasks(task, kwargs_list, backend=engine.get("backend", "local"), address=engine.get("address"),
+                    out_store=store, workers=engine.get("workers"), progress=bool(engine.get("progress", False)),
+                    command=engine.get("command"), desc=desc)
+    if not out.complete:
+        raise RuntimeError(f"{desc}: the sweep engine finished {len(out.results)} of {out.n_total} tasks "
+                           f"(interrupted={out.interrupted})")
+    res = sorted(out.results, key=lambda r: r.idx)
+    if [r.idx for r in res] != list(range(len(kwargs_list))):
+        raise RuntimeError(f"{desc}: the sweep engine's store does not hold tasks 0..{len(kwargs_list) - 1}")
+    return res
+
+
+def amplitude_sweep_engine(systems: Sequence[SystemParams], rates0, orbits: float = 5.0, samples_per_orbit: int = 200,
+                           rtol: float = 1e-10, atol: float = 1e-12, angle_limit_deg: float | None = None,
+                           engine: dict | None = None, desc: str = "amplitude sweep") -> dict:
+    """:func:`amplitude_sweep` through the sweep engine: one ``simulate`` task (DOP853, the same
+    tolerances, span, sampling and angle stop) per system. Same arguments and the same returned
+    dict (``amp_deg`` (n, 3) deg, ``status``, ``orbits_done``, ``nfev``); ``engine`` as in
+    :func:`_engine_tasks`. A failed task raises ``RuntimeError`` with its error."""
+    if isinstance(systems, SystemParams):
+        systems = [systems]
+    systems = list(systems)
+    R = np.asarray(rates0, dtype=float)
+    if R.ndim == 1:
+        R = np.tile(R, (len(systems), 1))
+    if len(systems) == 1 and R.shape[0] > 1:
+        systems = systems * R.shape[0]
+    if R.shape != (len(systems), 4):
+        raise ValueError(f"rates0 must have shape ({len(systems)}, 4) or (4,), got {R.shape}")
+    if not np.all(np.isfinite(R)):
+        raise ValueError("rates0 must be finite")
+    kw = [{"params": p.to_dict(), "rates0": [float(v) for v in r], "orbits": float(orbits),
+           "samples_per_orbit": int(samples_per_orbit), "method": "dop853", "rtol": float(rtol), "atol": float(atol),
+           "angle_limit_deg": None if angle_limit_deg is None else float(angle_limit_deg)}
+          for p, r in zip(systems, R, strict=True)]
+    res = _engine_tasks("simulate", kw, engine or {}, desc)
+    bad = [r for r in res if not r.ok]
+    if bad:
+        raise RuntimeError(f"{desc}: {len(bad)} simulate task(s) failed; first (task {bad[0].idx}, "
+                           f"params {bad[0].params}): {bad[0].error}")
+    m = [r.metrics for r in res]
+    return {"amp_deg": np.array([[d["alpha1_max_deg"], d["alpha2_max_deg"], d["beta_max_deg"]] for d in m], float),
+            "status": np.array([d["stop_status"] for d in m], dtype=np.int64),
+            "orbits_done": np.array([d["orbits_completed"] for d in m], float),
+            "nfev": np.array([d["nfev"] for d in m], dtype=np.int64)}
+
+
+def stability_rows_engine(base: SystemParams, values: dict, engine: dict | None = None,
+                          desc: str = "stability") -> dict:
+    """:func:`stability_rows` through the sweep engine: one ``stability`` task
+    (``analyze_stability``, the same tolerance) per row. Returns ``{"stable", "growth", "valid"}``;
+    a row whose parameters are rejected (the task's ``ValueError``: out of range, l_t0 <= a_hat,
+    no taut equilibrium) is ``valid = False``, ``stable = False``, ``growth = NaN``, as in
+    :func:`stability_rows`; any other failure raises ``RuntimeError``."""
+    if base.offsets is not None or base.lengths is not None:
+        raise ValueError("base: stability_rows_engine needs the paper's common geometry (offsets=None, lengths=None)")
+    bad = sorted(set(values) - set(SCALAR_FIELDS))
+    if bad:
+        raise ValueError(f"values: unknown field(s) {bad}; allowed are {SCALAR_FIELDS}")
+    arrs = {k: np.asarray(v, dtype=float).ravel() for k, v in values.items()}
+    sizes = {a.size for a in arrs.values()}
+    if len(sizes) != 1:
+        raise ValueError(f"values: arrays must have equal lengths, got sizes {sorted(sizes)}")
+    n = sizes.pop()
+    d0 = base.to_dict()
+    kw = []
+    for i in range(n):
+        d = dict(d0)
+        for k, a in arrs.items():
+            if k == "Ir":
+                d["Ir1"] = d["Ir2"] = float(a[i])
+            else:
+                d[k] = float(a[i])
+        kw.append({"params": d})
+    res = _engine_tasks("stability", kw, engine or {}, desc)
+    stable = np.zeros(n, dtype=bool)
+    growth = np.full(n, np.nan)
+    valid = np.zeros(n, dtype=bool)
+    for r in res:
+        if r.ok:
+            valid[r.idx] = True
+            stable[r.idx] = bool(r.metrics["stable"])
+            growth[r.idx] = float(r.metrics["growth_rate"])
+        elif not str(r.error).startswith("ValueError"):
+            raise RuntimeError(f"{desc}: stability task {r.idx} (params {r.params}) failed: {r.error}")
+    return {"stable": stable, "growth": growth, "valid": valid}
+
+
+def stability_grid_engine(base: SystemParams, x_name: str, xs, y_name: str, ys, engine: dict | None = None,
+                          desc: str | None = None) -> dict:
+    """:func:`stability_grid` through the sweep engine (all ny * nx points in one run of
+    :func:`stability_rows_engine`, named ``desc``); the same returned dict."""
+    xs = np.asarray(xs, dtype=float).ravel()
+    ys = np.asarray(ys, dtype=float).ravel()
+    if x_name == y_name:
+        raise ValueError(f"x_name={x_name!r} and y_name={y_name!r} must differ")
+    X, Y = np.meshgrid(xs, ys)
+    r = stability_rows_engine(base, {x_name: X.ravel(), y_name: Y.ravel()}, engine,
+                              desc=desc or f"stability {x_name} x {y_name}")
+    shape = (ys.size, xs.size)
+    return {"x": xs, "y": ys, "x_name": x_name, "y_name": y_name, "stable": r["stable"].reshape(shape),
+            "growth": r["growth"].reshape(shape), "valid": r["valid"].reshape(shape)}
