@@ -179,7 +179,14 @@ def dop853_grid(y0, p, t_eval, rtol, atol, max_steps, stop, Y):
             return k, MAX_STEPS, nfev, nacc, nrej
         remaining = target - t
         clamped = h >= remaining
-        hs = remaining if clamped else h
+        if clamped:
+            hs = remaining
+        else:
+            # spread the steps evenly over what is left of the output interval instead of
+            # ending it with a sliver of a step
+            m_steps = math.ceil(remaining / h)
+            hs = remaining / m_steps
+            clamped = m_steps == 1
         if hs <= 1e-14 * max(1.0, abs(t)):
             return k, STEP_UNDERFLOW, nfev, nacc, nrej
         _dop853_step(t, y, f0, hs, p, K, ynew, fnew, tmp)
@@ -190,7 +197,8 @@ def dop853_grid(y0, p, t_eval, rtol, atol, max_steps, stop, Y):
             nrej += 1
             continue
         if err < 1.0:
-            fac = 10.0 if err == 0.0 else min(10.0, 0.9 * err ** (-1.0 / 8.0))
+            # step-size factor bounds [0.333, 6] as in Hairer's DOP853
+            fac = 6.0 if err == 0.0 else min(6.0, 0.9 * err ** (-1.0 / 8.0))
             t = target if clamped else t + hs
             for i in range(n):
                 y[i] = ynew[i]
@@ -214,7 +222,7 @@ def dop853_grid(y0, p, t_eval, rtol, atol, max_steps, stop, Y):
                         Y[k, i] = y[i]
                     return k + 1, st, nfev, nacc, nrej
         else:
-            h = hs * max(0.2, 0.9 * err ** (-1.0 / 8.0))
+            h = hs * max(0.333, 0.9 * err ** (-1.0 / 8.0))
             nrej += 1
     return n_out, OK, nfev, nacc, nrej
 
