@@ -36,6 +36,24 @@ def _progress(it, enabled: bool, **kw):
     return tqdm(it, leave=False, **kw)
 
 
+def _systems_and_rates(systems, rates0):
+    """Pair every system with its initial rates: one system or one rate vector is broadcast.
+    Returns ``(list of SystemParams, (n, 4) array)``; ValueError on a shape mismatch or non-finite rates."""
+    if isinstance(systems, SystemParams):
+        systems = [systems]
+    systems = list(systems)
+    R = np.asarray(rates0, dtype=float)
+    if R.ndim == 1:
+        R = np.tile(R, (len(systems), 1))
+    if len(systems) == 1 and R.shape[0] > 1:
+        systems = systems * R.shape[0]
+    if R.shape != (len(systems), 4):
+        raise ValueError(f"rates0 must have shape ({len(systems)}, 4) or (4,), got {R.shape}")
+    if not np.all(np.isfinite(R)):
+        raise ValueError("rates0 must be finite")
+    return systems, R
+
+
 def amplitude_sweep(systems: Sequence[SystemParams], rates0, orbits: float = 5.0, samples_per_orbit: int = 200,
                     rtol: float = 1e-10, atol: float = 1e-12, angle_limit_deg: float | None = None,
                     chunk: int = 64, progress: bool = False, desc: str = "amplitude sweep") -> dict:
@@ -53,18 +71,7 @@ def amplitude_sweep(systems: Sequence[SystemParams], rates0, orbits: float = 5.0
 
     Returns ``{"amp_deg": (n, 3), "status": (n,) int, "orbits_done": (n,), "nfev": (n,)}``.
     """
-    if isinstance(systems, SystemParams):
-        systems = [systems]
-    systems = list(systems)
-    R = np.asarray(rates0, dtype=float)
-    if R.ndim == 1:
-        R = np.tile(R, (len(systems), 1))
-    if len(systems) == 1 and R.shape[0] > 1:
-        systems = systems * R.shape[0]
-    if R.shape != (len(systems), 4):
-        raise ValueError(f"rates0 must have shape ({len(systems)}, 4) or (4,), got {R.shape}")
-    if not np.all(np.isfinite(R)):
-        raise ValueError("rates0 must be finite")
+    systems, R = _systems_and_rates(systems, rates0)
     if not (isinstance(chunk, int) and chunk >= 1):
         raise ValueError(f"chunk={chunk!r} must be an integer in [1, inf)")
     if not (math.isfinite(orbits) and orbits > 0):
@@ -300,18 +307,7 @@ def amplitude_sweep_engine(systems: Sequence[SystemParams], rates0, orbits: floa
     tolerances, span, sampling and angle stop) per system. Same arguments and the same returned
     dict (``amp_deg`` (n, 3) deg, ``status``, ``orbits_done``, ``nfev``); ``engine`` as in
     :func:`_engine_tasks`. A failed task raises ``RuntimeError`` with its error."""
-    if isinstance(systems, SystemParams):
-        systems = [systems]
-    systems = list(systems)
-    R = np.asarray(rates0, dtype=float)
-    if R.ndim == 1:
-        R = np.tile(R, (len(systems), 1))
-    if len(systems) == 1 and R.shape[0] > 1:
-        systems = systems * R.shape[0]
-    if R.shape != (len(systems), 4):
-        raise ValueError(f"rates0 must have shape ({len(systems)}, 4) or (4,), got {R.shape}")
-    if not np.all(np.isfinite(R)):
-        raise ValueError("rates0 must be finite")
+    systems, R = _systems_and_rates(systems, rates0)
     kw = [{"params": p.to_dict(), "rates0": [float(v) for v in r], "orbits": float(orbits),
            "samples_per_orbit": int(samples_per_orbit), "method": "dop853", "rtol": float(rtol), "atol": float(atol),
            "angle_limit_deg": None if angle_limit_deg is None else float(angle_limit_deg)}

@@ -11,23 +11,14 @@ from scipy.signal import cont2discrete
 
 import agents
 from agents.base import ControlSpec
-from agents.config import limit_threads, validate_config
+from agents.config import validate_config
 from agents.lqr import design_lqr, normalized_model, sampled_data_matrices, spectral_radius, zoh_delay
 from agents.metrics import bootstrap_ci, episode_metrics, settling_index
 from agents.pd import PDPolicy
 from twinsat_gym.envs.twinsat_env import TwinSatEnv
 from twinsat_gym.envs.vector_env import TwinSatVectorEnv
 
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_numba_thread():
-    """The batched env's prange kernels are ~10x slower with 2 threads on a busy 2-core machine."""
-    import numba
-
-    before = numba.get_num_threads()
-    limit_threads(1)
-    yield
-    numba.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_numba_thread")
 
 
 MODES = ("length", "offset", "length+offset")

@@ -31,8 +31,6 @@ def test_physics_layer_imports_without_gymnasium_or_torch():
 
 
 def test_import_contracts_hold():
-    lint = pytest.importorskip("importlinter")
-    assert lint
     out = subprocess.run(["lint-imports", "--no-cache"], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stdout + out.stderr
     assert "broken" in out.stdout and "0 broken" in out.stdout

@@ -205,3 +205,18 @@ def test_rk4_control_step_batch_equals_scalar_with_actuator_ramp():
         np.testing.assert_array_equal(Y[m], y)
     assert np.all(st == 0)
     assert not np.allclose(Y[0], Y[1])  # the ramp acts
+
+
+def test_rhs_batch_equals_rhs_row_by_row():
+    rng = np.random.default_rng(7)
+    ps = [SystemParams(), presets.CLASS2, SystemParams(C=3e3, a_hat=0.15)]
+    Y = np.array([[*rng.uniform(-0.3, 0.3, 3), 5.0 + rng.uniform(-0.01, 0.01), *rng.uniform(-0.1, 0.1, 4)]
+                  for _ in ps])
+    P = np.array([p.as_array() for p in ps])
+    dY = np.empty_like(Y)
+    kernel.rhs_batch(Y, P, dY)
+    for m in range(len(ps)):
+        d = np.empty(8)
+        kernel.rhs(0.0, Y[m], P[m], d)
+        np.testing.assert_array_equal(dY[m], d)
+    assert not np.allclose(dY[0], dY[1])

@@ -16,20 +16,6 @@ from agents.metrics import bootstrap_ci
 from agents.multiseed import across_seeds, aggregate_seeds, combine_seed_groups, parse_seeds
 from twinsat_gym.cli import main
 
-TINY = """
-TwinSat-v0:
-  env_kwargs: {scenario: small-offset, action_mode: offset, max_orbits: 0.5}
-  n_envs: 4
-  n_timesteps: 512
-  eval_freq: 256
-  eval_episodes: 4
-  pretrain: {expert: lqr, episodes: 4, noisy_passes: 1, epochs: 3}
-  n_steps: 64
-  batch_size: 128
-  n_epochs: 2
-  policy_kwargs: {net_arch: [16, 16]}
-"""
-
 
 # ---------------------------------------------------------------------------------- seed lists
 @pytest.mark.parametrize("text, seeds", [("0-9", list(range(10))), ("0,3,5", [0, 3, 5]), ("0-3,7", [0, 1, 2, 3, 7]),
@@ -127,13 +113,13 @@ def test_rerun_sets_old_folder_aside(tmp_path):
 
 # ---------------------------------------------------------------------------------- training, local
 @pytest.fixture(scope="module")
-def seeds_run(tmp_path_factory):
+def seeds_run(tmp_path_factory, tiny_ppo_yaml):
     """`twinsat train --seeds 0-1` on the local backend with 2 workers."""
     from twinsat_gym.sweep import shutdown_pools
 
     d = tmp_path_factory.mktemp("ms")
     cfg = d / "tiny.yaml"
-    cfg.write_text(TINY)
+    cfg.write_text(tiny_ppo_yaml)
     out = d / "seeds"
     try:
         assert main(["train", "--config", str(cfg), "--seeds", "0-1", "--out", str(out), "--workers", "2",
@@ -241,15 +227,6 @@ def test_evaluate_rejects_bad_seed_folders(tmp_path, capsys):
 
 
 # ---------------------------------------------------------------------------------- training, Ray
-@pytest.fixture(scope="module")
-def ray_local():
-    ray = pytest.importorskip("ray")
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
-             runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}})
-    yield ray
-    ray.shutdown()
-
-
 @pytest.mark.ray
 def test_seeds_on_ray_match_local(ray_local, seeds_run, tmp_path):
     from agents.config import load_config

@@ -144,17 +144,8 @@ def test_reproduce_command_line_and_options():
 
 
 @pytest.mark.ray
-def test_fig6_on_ray_matches_batched(fig6_both, tmp_path):
-    ray = pytest.importorskip("ray")
-    mine = not ray.is_initialized()
-    if mine:
-        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
-                 runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}})
-    try:
-        r = fig6.run(tmp_path, quick=True, context=_ctx("fig6 ray"), engine="sweep", backend="ray")
-    finally:
-        if mine:
-            ray.shutdown()
+def test_fig6_on_ray_matches_batched(fig6_both, ray_local, tmp_path):
+    r = fig6.run(tmp_path, quick=True, context=_ctx("fig6 ray"), engine="sweep", backend="ray")
     a = fig6_both[0]
     for k in ("alpha1'", "alpha2'", "beta'", "all three"):
         _assert_close(a["data"][k], r["data"][k])

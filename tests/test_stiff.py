@@ -52,7 +52,7 @@ def test_expm_matches_scipy_on_a_mild_operator():
 def test_operators_against_40_digit_reference(C):
     """e^{hA} and h f1(hA) of the (balanced) set-up against mpmath at 40 digits, h = 2 pi / 200:
     measured 1e-14 .. 2e-12 relative (SciPy's expm on the unbalanced matrix: 7e-13 .. 4e-11)."""
-    mp = pytest.importorskip("mpmath")
+    import mpmath as mp  # sympy's dependency (test extra)
     mp.mp.dps = 40
     h = 2 * math.pi / 200
     _, ops, _ = stiff.setup(SystemParams(C=C).as_array(), h)

@@ -247,15 +247,6 @@ def test_resume_after_kill_loses_and_recomputes_nothing(tmp_path):
 
 
 # ---------------------------------------------------------------------------------- Ray
-@pytest.fixture(scope="module")
-def ray_local():
-    ray = pytest.importorskip("ray")
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False,
-             runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}})
-    yield ray
-    ray.shutdown()
-
-
 @pytest.mark.ray
 def test_ray_and_local_give_identical_results(ray_local, tmp_path):
     cfg = load_config(TINY)
@@ -276,9 +267,6 @@ def test_ray_and_local_give_identical_results(ray_local, tmp_path):
 
 # ---------------------------------------------------------------------------------- agents layer task
 def test_evaluate_task_through_the_cli_registration(tmp_path):
-    agents = pytest.importorskip("agents")
-    if not hasattr(agents, "make"):
-        pytest.skip("agents.make is not implemented yet")
     import twinsat_gym.sweep.cli  # noqa: F401 - registers "evaluate"
     from twinsat_gym.sweep.tasks import TASKS
 

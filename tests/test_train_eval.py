@@ -11,39 +11,17 @@ import pytest
 
 import agents
 from agents.compare import MODELS_DIR, shipped_models
-from agents.config import limit_threads
 from twinsat_gym.cli import main
 
-
-@pytest.fixture(autouse=True, scope="module")
-def _one_numba_thread():
-    """The batched env's prange kernels are ~10x slower with 2 threads on a busy 2-core machine."""
-    import numba
-
-    before = numba.get_num_threads()
-    limit_threads(1)
-    yield
-    numba.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_numba_thread")
 
 
 @pytest.fixture(scope="module")
-def smoke_run(tmp_path_factory):
+def smoke_run(tmp_path_factory, tiny_ppo_yaml):
     """A tiny PPO training (with a short LQR pretraining) through `twinsat train`."""
     d = tmp_path_factory.mktemp("train")
     cfg = d / "smoke.yaml"
-    cfg.write_text("""
-TwinSat-v0:
-  env_kwargs: {scenario: small-offset, action_mode: offset, max_orbits: 0.5}
-  n_envs: 4
-  n_timesteps: 512
-  eval_freq: 256
-  eval_episodes: 4
-  pretrain: {expert: lqr, episodes: 4, noisy_passes: 1, epochs: 3}
-  n_steps: 64
-  batch_size: 128
-  n_epochs: 2
-  policy_kwargs: {net_arch: [16, 16]}
-""")
+    cfg.write_text(tiny_ppo_yaml)
     out = d / "run"
     assert main(["train", "--config", str(cfg), "--seed", "3", "--out", str(out), "--no-progress",
                  "--ship-as", str(d / "shipped" / "small-offset-offset")]) == 0
@@ -128,10 +106,14 @@ def test_compare_quick_writes_report(tmp_path):
     assert "compare" in (out / "summary.md").read_text()
 
 
-SHIPPED = [m for m in shipped_models(MODELS_DIR)]
+SHIPPED = list(shipped_models(MODELS_DIR))
 
 
-@pytest.mark.skipif(not SHIPPED, reason="no shipped models")
+def test_the_issue_s_three_models_are_shipped():
+    assert {(s, m) for s, m, _, _ in SHIPPED} >= {("nominal", "length"), ("short-tether", "length"),
+                                                  ("small-offset", "offset")}
+
+
 @pytest.mark.parametrize("scenario,mode,path", [(s, m, p) for s, m, p, _ in SHIPPED])
 def test_shipped_models_load_and_beat_passive(scenario, mode, path):
     from agents.rollout import run_episodes

@@ -270,8 +270,8 @@ def simulate(
     J = np.empty(n_done)
     # one trajectory: serial post-processing. Waking a thread pool costs ~10 ms per call on a
     # loaded machine with numba's OpenMP layer (measured, issue 5), against ~10 us of work here.
-    kernel.geometry_rows(Y, P1, L, E, LAM)
-    kernel.jacobi_rows(Y, P1, J)
+    kernel.geometry_batch(Y, P1, L, E, LAM)
+    kernel.jacobi_batch(Y, P1, J)
     settings = dict(rates0=list(map(float, y0[4:])), angles0=list(map(float, np.asarray(angles0, float))),
                     orbits=orbits, samples_per_orbit=int(samples_per_orbit), method=used, rtol=rtol, atol=atol,
                     angle_limit_deg=angle_limit_deg, max_strain=max_strain, min_separation=sep)

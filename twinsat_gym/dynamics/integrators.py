@@ -239,7 +239,7 @@ def dop853_grid_batch(Y0, P, t_eval, rtol, atol, max_steps, stop, Yout, info):
 
 # --------------------------------------------------------------------------- fixed-step RK4
 @njit(cache=True)
-def _geometry_at(p, g0, gcmd, rate, tau, pout):
+def geometry_at(p, g0, gcmd, rate, tau, pout):
     """Geometry ramp of the actuators: each of the 8 entries (a_11..a_22, l_110..l_220) moves
     from g0 toward gcmd at most at ``rate`` (per rad of theta), reached and then held."""
     for i in range(13):
@@ -259,7 +259,7 @@ def rk4_control_step(y, p, g0, gcmd, rate, dt, nsub):
     """Advance ``y`` (8,) in place by ``dt`` (rad of theta) with ``nsub`` classical RK4 substeps.
 
     ``p`` (13,) gives C, k, g, Ir1, Ir2; the geometry (entries 5-12) follows the actuator ramp
-    from ``g0`` toward ``gcmd`` at ``rate`` (see :func:`_geometry_at`), evaluated at every stage,
+    from ``g0`` toward ``gcmd`` at ``rate`` (see :func:`geometry_at`), evaluated at every stage,
     so the kink where an actuator reaches its command is resolved to one substep. With
     ``gcmd == g0`` this is the passive system. Returns a status: 0 or NONFINITE.
     """
@@ -272,18 +272,18 @@ def rk4_control_step(y, p, g0, gcmd, rate, dt, nsub):
     pw = np.empty(13)
     tau = 0.0
     for _ in range(nsub):
-        _geometry_at(p, g0, gcmd, rate, tau, pw)
+        geometry_at(p, g0, gcmd, rate, tau, pw)
         rhs(tau, y, pw, k1)
         for i in range(8):
             tmp[i] = y[i] + 0.5 * h * k1[i]
-        _geometry_at(p, g0, gcmd, rate, tau + 0.5 * h, pw)
+        geometry_at(p, g0, gcmd, rate, tau + 0.5 * h, pw)
         rhs(tau, tmp, pw, k2)
         for i in range(8):
             tmp[i] = y[i] + 0.5 * h * k2[i]
         rhs(tau, tmp, pw, k3)
         for i in range(8):
             tmp[i] = y[i] + h * k3[i]
-        _geometry_at(p, g0, gcmd, rate, tau + h, pw)
+        geometry_at(p, g0, gcmd, rate, tau + h, pw)
         rhs(tau, tmp, pw, k4)
         for i in range(8):
             y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])

@@ -353,33 +353,18 @@ def rhs_batch(Y, P, dY):
         rhs(0.0, Y[m], P[m], dY[m])
 
 
-@njit(cache=True, parallel=True)
-def jacobi_batch(Y, P, out):
-    """Jacobi integral for each row: ``Y`` (n, 8), ``P`` (n, 13) or (1, 13) -> ``out`` (n,)."""
-    single = P.shape[0] == 1
-    for m in prange(Y.shape[0]):
-        out[m] = jacobi(Y[m], P[0] if single else P[m])
-
-
-@njit(cache=True, parallel=True)
-def geometry_batch(Y, P, L, E, LAM):
-    """Tether geometry for each row: ``Y`` (n, 8), ``P`` (n, 13) or (1, 13) -> (n, 4) arrays."""
-    single = P.shape[0] == 1
-    for m in prange(Y.shape[0]):
-        tether_geometry(Y[m], P[0] if single else P[m], L[m], E[m], LAM[m])
-
-
 @njit(cache=True)
-def jacobi_rows(Y, P, out):
-    """Serial :func:`jacobi_batch` (one trajectory: cheaper than waking a thread pool)."""
+def jacobi_batch(Y, P, out):
+    """Jacobi integral for each row: ``Y`` (n, 8), ``P`` (n, 13) or (1, 13) -> ``out`` (n,).
+    Serial: for one trajectory this is cheaper than waking a thread pool."""
     single = P.shape[0] == 1
     for m in range(Y.shape[0]):
         out[m] = jacobi(Y[m], P[0] if single else P[m])
 
 
 @njit(cache=True)
-def geometry_rows(Y, P, L, E, LAM):
-    """Serial :func:`geometry_batch`."""
+def geometry_batch(Y, P, L, E, LAM):
+    """Tether geometry for each row: ``Y`` (n, 8), ``P`` (n, 13) or (1, 13) -> (n, 4) arrays (serial)."""
     single = P.shape[0] == 1
     for m in range(Y.shape[0]):
         tether_geometry(Y[m], P[0] if single else P[m], L[m], E[m], LAM[m])

@@ -31,7 +31,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..dynamics.integrators import NONFINITE, OK, check_state, rk4_control_step
+from ..dynamics.integrators import NONFINITE, OK, check_state, geometry_at, rk4_control_step
 from ..dynamics.kernel import jacobi, tether_geometry
 
 CFG_SIZE = 16
@@ -97,24 +97,15 @@ def post(y, y_prev, p, g, g0, gcmd, rate, gnom, idx, scale, a_clip, status_in, s
     """
     dt = cfg[3]
     status = status_in
+    pw = np.empty(13)
     if status == NONFINITE:
         for i in range(8):
             y[i] = y_prev[i]
-            g[i] = g0[i]
+        geometry_at(p, g0, gcmd, rate, 0.0, pw)  # the actuators stay where the step started
     else:
-        for i in range(8):
-            d = gcmd[i] - g0[i]
-            mx = rate[i] * dt
-            if d > mx:
-                d = mx
-            elif d < -mx:
-                d = -mx
-            g[i] = g0[i] + d
-    pw = np.empty(13)
-    for i in range(13):
-        pw[i] = p[i]
+        geometry_at(p, g0, gcmd, rate, dt, pw)  # the ramp the integrator applied, at its end
     for i in range(8):
-        pw[5 + i] = g[i]
+        g[i] = pw[5 + i]
     if status != NONFINITE:
         status = check_state(y, pw, stop)
     lij = np.empty(4)

@@ -343,6 +343,25 @@ def initial_state(setup: EpisodeSetup, rates3, rates0, angles0) -> np.ndarray:
     return y
 
 
+
+def start_episode(rng: np.random.Generator, cfg: EnvConfig, setup_for, rates0, angles0, params_opt, stop):
+    """One reset, shared by the single and the batched env: draw the episode (:func:`draw_episode`),
+    take ``options['params']`` if given, build its setup with ``setup_for(params, name)`` (the
+    env's cache), the initial state, and refuse one that already violates a stop.
+    Returns ``(setup, y0)``."""
+    params, rates3 = draw_episode(rng, cfg)
+    name = "params"
+    if params_opt is not None:
+        params, name = params_opt, "options['params']"
+    setup = setup_for(params, name)
+    y0 = initial_state(setup, rates3, rates0, angles0)
+    st = check_state(y0, setup.p, stop)
+    if st != OK:
+        raise ValueError(f"options: the initial state already violates a stop ({TERMINATION_REASONS[st]}); "
+                         f"options['angles0']={angles0!r} must be inside angle_limit_deg={cfg.angle_limit_deg!r} "
+                         f"and options['rates0']={rates0!r} must keep l > min_separation")
+    return setup, y0
+
 __all__ = ["ACTION_INDEX", "ACTION_MODES", "DEFAULT_MIN_SEPARATION", "DEFAULT_REWARD_WEIGHTS", "EnvConfig",
            "EpisodeSetup", "GEOMETRY_NAMES", "SUPPORTED_PARAM_RANGES", "TERMINATION_REASONS", "episode_setup",
            "make_config", "observation_layout"]

@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..dynamics.integrators import OK, check_state
+from ..dynamics.integrators import OK
 from ..params import SystemParams
 from . import _kernels as kern
 from .core import (
@@ -18,12 +18,12 @@ from .core import (
     TERMINATION_REASONS,
     EnvConfig,
     EpisodeSetup,
-    draw_episode,
     episode_setup,
     initial_state,
     make_config,
     observation_layout,
     parse_reset_options,
+    start_episode,
 )
 from .rendering import FRAME_SIZE, HumanWindow, render_frame
 
@@ -300,18 +300,8 @@ class TwinSatEnv(gym.Env):
         """Start an episode (see Starting State). Returns ``(obs, info)`` with info ``theta``, ``state``."""
         super().reset(seed=seed)
         rates0, angles0, params_opt = parse_reset_options(options)
-        params, rates3 = draw_episode(self.np_random, self._config)
-        name = "params"
-        if params_opt is not None:
-            params, name = params_opt, "options['params']"
-        setup = self._setup_for(params, name)
-        y0 = initial_state(setup, rates3, rates0, angles0)
-        st = check_state(y0, setup.p, self._stop)
-        if st != OK:
-            raise ValueError(f"options: the initial state already violates a stop ({TERMINATION_REASONS[st]}); "
-                             f"options['angles0']={angles0!r} must be inside angle_limit_deg="
-                             f"{self._config.angle_limit_deg!r} and options['rates0']={rates0!r} must keep l > "
-                             f"min_separation")
+        setup, y0 = start_episode(self.np_random, self._config, self._setup_for, rates0, angles0, params_opt,
+                                  self._stop)
         self._install(setup, y0)
         self._started = True
         self._done = False

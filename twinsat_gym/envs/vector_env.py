@@ -37,17 +37,17 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ..dynamics.integrators import OK, check_state, rk4_control_step_batch, rk4_control_step_rows
+from ..dynamics.integrators import OK, rk4_control_step_batch, rk4_control_step_rows
 from . import _kernels as kern
 from .core import (
     DEFAULT_MIN_SEPARATION,
     TERMINATION_REASONS,
     EpisodeSetup,
-    draw_episode,
     episode_setup,
     initial_state,
     make_config,
     parse_reset_options,
+    start_episode,
 )
 from .rendering import FRAME_SIZE, render_frame
 from .twinsat_env import _obs_space, _obs_to_state
@@ -194,17 +194,7 @@ class TwinSatVectorEnv(VectorEnv):
         if rng is None:
             rng, _ = seeding.np_random(None)
             self._rngs[i] = rng
-        params, rates3 = draw_episode(rng, self._config)
-        name = "params"
-        if params_opt is not None:
-            params, name = params_opt, "options['params']"
-        s = self._setup_for(params, name)
-        y0 = initial_state(s, rates3, rates0, angles0)
-        st = check_state(y0, s.p, self._stop)
-        if st != OK:
-            raise ValueError(f"options: the initial state already violates a stop ({TERMINATION_REASONS[st]}); "
-                             f"options['angles0']={angles0!r} must be inside angle_limit_deg="
-                             f"{self._config.angle_limit_deg!r}")
+        s, y0 = start_episode(rng, self._config, self._setup_for, rates0, angles0, params_opt, self._stop)
         self._setups[i] = s
         self._Y[i] = y0
         self._P[i] = s.p
