@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit, prange
 from scipy.integrate._ivp import dop853_coefficients as _dc
 
-from .kernel import rhs, tether_geometry
+from .kernel import rhs, rhs_point, tether_geometry
 
 OK, TUMBLING, TETHER_BREAK, COLLISION, NONFINITE, MAX_STEPS, STEP_UNDERFLOW = 0, 1, 2, 3, 4, 5, 6
 STATUS_MESSAGES = {
@@ -51,16 +51,20 @@ _E5 = np.ascontiguousarray(_dc.E5)
 def check_state(y, p, stop):
     """Stopping test on a state. ``stop`` = [angle_limit (rad), max_strain, min_separation];
     use inf / inf / 0 to disable. Returns a status code (0 = fine)."""
+    return check_state_into(y, p, stop, np.empty(4), np.empty(4), np.empty(4))
+
+
+@njit(cache=True)
+def check_state_into(y, p, stop, lij, eps, lam):
+    """:func:`check_state` that leaves the tether geometry of ``y`` in ``lij``, ``eps``, ``lam``
+    (4,) (:func:`~twinsat_gym.dynamics.kernel.tether_geometry`; not filled for a non-finite state)."""
     for i in range(8):
         if not math.isfinite(y[i]):
             return NONFINITE
+    tether_geometry(y, p, lij, eps, lam)
     lim = stop[0]
     if abs(y[0]) > lim or abs(y[1]) > lim or abs(y[2]) > lim:
         return TUMBLING
-    lij = np.empty(4)
-    eps = np.empty(4)
-    lam = np.empty(4)
-    tether_geometry(y, p, lij, eps, lam)
     for i in range(4):
         if eps[i] > stop[1]:
             return TETHER_BREAK
@@ -254,60 +258,191 @@ def geometry_at(p, g0, gcmd, rate, tau, pout):
         pout[5 + i] = g0[i] + d
 
 
+# Tile kernels. RK4 for many systems runs over tiles of TILE systems held in a flat
+# structure-of-arrays buffer (one row of TILE lanes per quantity, at constant offsets), so that
+# every stage is one loop over lanes that LLVM vectorizes (kernel.rhs_point is branch-free).
+# A lone system is a tile of one lane: the same IEEE operations, hence bit-identical results
+# whether a system is stepped alone or inside any batch.
+TILE = 32  #: systems per tile (61 rows x 32 lanes x 8 B = 15.6 KB, inside L1)
+_Y, _YS, _K, _ACC, _G0, _GD, _RATE, _PAR = 0, 8, 16, 24, 32, 40, 48, 56  # buffer rows
+_NROWS = 61
+TILE_BUFFER = _NROWS * TILE  #: length of a tile's work buffer
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def _ramp(buf, i, e, tau):
+    """Geometry entry i of lane e at time tau into the step (the ops of :func:`geometry_at`)."""
+    T = TILE
+    d = buf[(_GD + i) * T + e]
+    m = buf[(_RATE + i) * T + e] * tau
+    d = m if d > m else (-m if d < -m else d)
+    return buf[(_G0 + i) * T + e] + d
+
+
+@njit(cache=True, error_model="numpy")
+def _tile_eval(buf, nl, tau):
+    """K = f(YS) for lanes 0..nl-1 with the actuator geometry at ``tau`` (one vectorized loop)."""
+    T = TILE
+    for e in range(nl):
+        r = rhs_point(buf[(_YS + 0) * T + e], buf[(_YS + 1) * T + e], buf[(_YS + 2) * T + e],
+                      buf[(_YS + 3) * T + e], buf[(_YS + 4) * T + e], buf[(_YS + 5) * T + e],
+                      buf[(_YS + 6) * T + e], buf[(_YS + 7) * T + e],
+                      buf[(_PAR + 0) * T + e], buf[(_PAR + 1) * T + e], buf[(_PAR + 2) * T + e],
+                      buf[(_PAR + 3) * T + e], buf[(_PAR + 4) * T + e],
+                      _ramp(buf, 0, e, tau), _ramp(buf, 1, e, tau), _ramp(buf, 2, e, tau), _ramp(buf, 3, e, tau),
+                      _ramp(buf, 4, e, tau), _ramp(buf, 5, e, tau), _ramp(buf, 6, e, tau), _ramp(buf, 7, e, tau))
+        buf[(_K + 0) * T + e] = r[0]
+        buf[(_K + 1) * T + e] = r[1]
+        buf[(_K + 2) * T + e] = r[2]
+        buf[(_K + 3) * T + e] = r[3]
+        buf[(_K + 4) * T + e] = r[4]
+        buf[(_K + 5) * T + e] = r[5]
+        buf[(_K + 6) * T + e] = r[6]
+        buf[(_K + 7) * T + e] = r[7]
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def _tile_axpy(buf, nl, dst, a, src, x):
+    """buf[dst] = buf[a] + x * buf[src], 8 rows x nl lanes."""
+    T = TILE
+    for i in range(8):
+        for e in range(nl):
+            buf[(dst + i) * T + e] = buf[(a + i) * T + e] + x * buf[(src + i) * T + e]
+
+
+@njit(cache=True, error_model="numpy")
+def _tile_rk4(buf, nl, dt, nsub):
+    """``nsub`` classical RK4 substeps over ``dt`` for lanes 0..nl-1 of a loaded tile buffer:
+    y += h/6 (k1 + 2 k2 + 2 k3 + k4), the sum accumulated left to right."""
+    T = TILE
+    h = dt / nsub
+    hh = 0.5 * h
+    h6 = h / 6.0
+    tau = 0.0
+    for _ in range(nsub):
+        for i in range(8):
+            for e in range(nl):
+                buf[(_YS + i) * T + e] = buf[(_Y + i) * T + e]
+        _tile_eval(buf, nl, tau)
+        for i in range(8):
+            for e in range(nl):
+                buf[(_ACC + i) * T + e] = buf[(_K + i) * T + e]
+        _tile_axpy(buf, nl, _YS, _Y, _K, hh)
+        _tile_eval(buf, nl, tau + hh)
+        _tile_axpy(buf, nl, _ACC, _ACC, _K, 2.0)
+        _tile_axpy(buf, nl, _YS, _Y, _K, hh)
+        _tile_eval(buf, nl, tau + hh)
+        _tile_axpy(buf, nl, _ACC, _ACC, _K, 2.0)
+        _tile_axpy(buf, nl, _YS, _Y, _K, h)
+        _tile_eval(buf, nl, tau + h)
+        for i in range(8):
+            for e in range(nl):
+                buf[(_Y + i) * T + e] = buf[(_Y + i) * T + e] + h6 * (buf[(_ACC + i) * T + e] + buf[(_K + i) * T + e])
+        tau += h
+
+
+@njit(cache=True, error_model="numpy")
+def _rk4_rows(Y, P, G0, Gcmd, Rate, dt, nsub, status, rows, lo, hi, buf):
+    """Load rows ``rows[lo:hi]`` (at most TILE, all with the same substep count) into ``buf``,
+    integrate them, store them back and set their status (OK or NONFINITE)."""
+    T = TILE
+    nl = hi - lo
+    for e in range(nl):
+        r = rows[lo + e]
+        for i in range(8):
+            buf[(_Y + i) * T + e] = Y[r, i]
+            buf[(_G0 + i) * T + e] = G0[r, i]
+            buf[(_GD + i) * T + e] = Gcmd[r, i] - G0[r, i]
+            buf[(_RATE + i) * T + e] = Rate[r, i]
+        for i in range(5):
+            buf[(_PAR + i) * T + e] = P[r, i]
+    _tile_rk4(buf, nl, dt, nsub[rows[lo]])
+    for e in range(nl):
+        r = rows[lo + e]
+        st = OK
+        for i in range(8):
+            v = buf[(_Y + i) * T + e]
+            Y[r, i] = v
+            if not math.isfinite(v):
+                st = NONFINITE
+        status[r] = st
+
+
 @njit(cache=True)
+def _tiles(nsub):
+    """Row order and tile bounds: rows sorted (stably) by substep count, cut into runs of at most
+    TILE rows with equal counts. Returns (rows, bounds) with tile t = rows[bounds[t]:bounds[t+1]]."""
+    n = nsub.shape[0]
+    uniform = True
+    for m in range(1, n):
+        if nsub[m] != nsub[0]:
+            uniform = False
+            break
+    rows = np.arange(n) if uniform else np.argsort(nsub, kind="mergesort")
+    bounds = np.empty(n + 1, dtype=np.int64)
+    nt = 0
+    lo = 0
+    bounds[0] = 0
+    while lo < n:
+        hi = lo + 1
+        while hi < n and hi - lo < TILE and nsub[rows[hi]] == nsub[rows[lo]]:
+            hi += 1
+        nt += 1
+        bounds[nt] = hi
+        lo = hi
+    return rows, bounds[:nt + 1]
+
+
+@njit(cache=True, error_model="numpy")
 def rk4_control_step(y, p, g0, gcmd, rate, dt, nsub):
     """Advance ``y`` (8,) in place by ``dt`` (rad of theta) with ``nsub`` classical RK4 substeps.
 
     ``p`` (13,) gives C, k, g, Ir1, Ir2; the geometry (entries 5-12) follows the actuator ramp
     from ``g0`` toward ``gcmd`` at ``rate`` (see :func:`geometry_at`), evaluated at every stage,
     so the kink where an actuator reaches its command is resolved to one substep. With
-    ``gcmd == g0`` this is the passive system. Returns a status: 0 or NONFINITE.
+    ``gcmd == g0`` this is the passive system. Returns a status: 0 or NONFINITE. Runs as a
+    one-lane tile, bit-identical to the same system inside :func:`rk4_control_step_batch`.
     """
-    h = dt / nsub
-    k1 = np.empty(8)
-    k2 = np.empty(8)
-    k3 = np.empty(8)
-    k4 = np.empty(8)
-    tmp = np.empty(8)
-    pw = np.empty(13)
-    tau = 0.0
-    for _ in range(nsub):
-        geometry_at(p, g0, gcmd, rate, tau, pw)
-        rhs(tau, y, pw, k1)
-        for i in range(8):
-            tmp[i] = y[i] + 0.5 * h * k1[i]
-        geometry_at(p, g0, gcmd, rate, tau + 0.5 * h, pw)
-        rhs(tau, tmp, pw, k2)
-        for i in range(8):
-            tmp[i] = y[i] + 0.5 * h * k2[i]
-        rhs(tau, tmp, pw, k3)
-        for i in range(8):
-            tmp[i] = y[i] + h * k3[i]
-        geometry_at(p, g0, gcmd, rate, tau + h, pw)
-        rhs(tau, tmp, pw, k4)
-        for i in range(8):
-            y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-        tau += h
+    Y = np.empty((1, 8))
+    P = np.empty((1, 13))
+    G0 = np.empty((1, 8))
+    Gc = np.empty((1, 8))
+    R = np.empty((1, 8))
     for i in range(8):
-        if not math.isfinite(y[i]):
-            return NONFINITE
-    return OK
+        Y[0, i] = y[i]
+        G0[0, i] = g0[i]
+        Gc[0, i] = gcmd[i]
+        R[0, i] = rate[i]
+    for i in range(13):
+        P[0, i] = p[i]
+    ns = np.full(1, nsub, dtype=np.int64)
+    st = np.empty(1, dtype=np.int64)
+    rows = np.zeros(1, dtype=np.int64)
+    _rk4_rows(Y, P, G0, Gc, R, dt, ns, st, rows, 0, 1, np.empty(TILE_BUFFER))
+    for i in range(8):
+        y[i] = Y[0, i]
+    return st[0]
 
 
 @njit(cache=True, parallel=True)
 def rk4_control_step_batch(Y, P, G0, Gcmd, Rate, dt, nsub, status):
     """Batched :func:`rk4_control_step` over rows: ``Y`` (n, 8) in place, ``P`` (n, 13),
-    ``G0``/``Gcmd``/``Rate`` (n, 8), ``nsub`` (n,) int64 substeps, ``status`` (n,) int64 out."""
-    for m in prange(Y.shape[0]):
-        status[m] = rk4_control_step(Y[m], P[m], G0[m], Gcmd[m], Rate[m], dt, nsub[m])
+    ``G0``/``Gcmd``/``Rate`` (n, 8), ``nsub`` (n,) int64 substeps, ``status`` (n,) int64 out.
+    Vectorized tiles of :data:`TILE` rows, distributed over threads with ``prange``."""
+    rows, bounds = _tiles(nsub)
+    for t in prange(bounds.shape[0] - 1):
+        _rk4_rows(Y, P, G0, Gcmd, Rate, dt, nsub, status, rows, bounds[t], bounds[t + 1],
+                  np.empty(TILE_BUFFER))
 
 
 @njit(cache=True)
 def rk4_control_step_rows(Y, P, G0, Gcmd, Rate, dt, nsub, status):
-    """Serial twin of :func:`rk4_control_step_batch` (same arithmetic, one thread): cheaper for
-    small batches, where a parallel launch costs more than the work."""
-    for m in range(Y.shape[0]):
-        status[m] = rk4_control_step(Y[m], P[m], G0[m], Gcmd[m], Rate[m], dt, nsub[m])
+    """Serial twin of :func:`rk4_control_step_batch` (same tiles and arithmetic, one thread):
+    cheaper for small batches, where a parallel launch costs more than the work."""
+    rows, bounds = _tiles(nsub)
+    buf = np.empty(TILE_BUFFER)
+    for t in range(bounds.shape[0] - 1):
+        _rk4_rows(Y, P, G0, Gcmd, Rate, dt, nsub, status, rows, bounds[t], bounds[t + 1], buf)
 
 
 @njit(cache=True)

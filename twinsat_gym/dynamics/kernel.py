@@ -29,6 +29,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .vecmath import sincos, sqrt
+
 NSTATE = 8
 
 
@@ -57,59 +59,58 @@ def tether_geometry(y, p, lij, eps, lam):
             lam[2 * i + j] = C * e if e > 0.0 else 0.0
 
 
-@njit(cache=True)
-def rhs(theta, y, p, dy):
-    """dy/dtheta of the full nonlinear model into ``dy`` (8,). ``theta`` (rad) is unused
-    (autonomous model) but kept for the integrator interface.
+@njit(inline="always", cache=True, error_model="numpy")
+def _tether_pull(a, l0, ll, l, s, sg, C):
+    """One tether's contributions (sigma_j a_ij lambda_ij / l_ij, lambda_ij (l + sigma_j a_ij s_i) / l_ij)
+    to M_i and N, with lambda_ij / l_ij = C (1/l_ij0 - 1/l_ij) when taut and 0 when slack."""
+    r = sqrt(max(a * a + ll + 2.0 * sg * a * l * s, 0.0))
+    T = C * (1.0 / l0 - 1.0 / r)
+    T = T if r > l0 else 0.0  # taut: eps = r/l0 - 1 > 0
+    return sg * a * T, T * (l + sg * a * s)
 
-    This is the hot path (tens of evaluations per env step), so it uses six transcendental
-    calls (sin/cos of alpha1, alpha2, beta; the differences alpha_i - beta by the addition
-    theorems) and writes the tension per length as lambda/l_ij = C (1/l_ij0 - 1/l_ij)."""
-    l = y[3]
-    db = y[6]
-    dl = y[7]
-    C = p[0]
-    k = p[1]
-    sa1 = math.sin(y[0])
-    ca1 = math.cos(y[0])
-    sa2 = math.sin(y[1])
-    ca2 = math.cos(y[1])
-    sb = math.sin(y[2])
-    cb = math.cos(y[2])
+
+@njit(inline="always", cache=True, error_model="numpy")
+def rhs_point(a1, a2, b, l, da1, da2, db, dl, C, k, g, Ir1, Ir2, a11, a12, a21, a22, l110, l120, l210, l220):
+    """The equations of motion on scalars: returns the 8 derivatives d/dtheta of
+    ``(alpha1, alpha2, beta, l, alpha1', alpha2', beta', l')``.
+
+    This is the single implementation of the model's right-hand side: :func:`rhs` calls it on
+    arrays, and the tile kernels of :mod:`.integrators` call it inside loops over many systems,
+    which LLVM vectorizes (branch-free arithmetic, :mod:`.vecmath` sin/cos/sqrt). It uses three
+    sin/cos pairs (of alpha1, alpha2, beta; the differences alpha_i - beta by the addition theorems)
+    and writes the tension per length as lambda/l_ij = C (1/l_ij0 - 1/l_ij)."""
+    sa1, ca1 = sincos(a1)
+    sa2, ca2 = sincos(a2)
+    sb, cb = sincos(b)
     s1 = sa1 * cb - ca1 * sb  # sin(alpha1 - beta)
     c1 = ca1 * cb + sa1 * sb
     s2 = sa2 * cb - ca2 * sb
     c2 = ca2 * cb + sa2 * sb
     ll = l * l
-    M1 = 0.0
-    M2 = 0.0
-    N = 0.0
-    for i in range(2):
-        s = s1 if i == 0 else s2
-        Mi = 0.0
-        for j in range(2):
-            sg = -1.0 if j == 0 else 1.0
-            a = p[5 + 2 * i + j]
-            l0 = p[9 + 2 * i + j]
-            q = a * a + ll + 2.0 * sg * a * l * s
-            r = math.sqrt(q) if q > 0.0 else 0.0
-            if r > l0:  # taut: eps = r/l0 - 1 > 0
-                T = C * (1.0 / l0 - 1.0 / r)
-                Mi += sg * a * T
-                N += T * (l + sg * a * s)
-        if i == 0:
-            M1 = Mi
-        else:
-            M2 = Mi
+    m11, n11 = _tether_pull(a11, l110, ll, l, s1, -1.0, C)
+    m12, n12 = _tether_pull(a12, l120, ll, l, s1, 1.0, C)
+    m21, n21 = _tether_pull(a21, l210, ll, l, s2, -1.0, C)
+    m22, n22 = _tether_pull(a22, l220, ll, l, s2, 1.0, C)
+    M1 = m11 + m12
+    M2 = m21 + m22
+    N = ((n11 + n12) + n21) + n22
     inv_l = 1.0 / l
-    dy[0] = y[4]
-    dy[1] = y[5]
-    dy[2] = db
-    dy[3] = dl
-    dy[4] = 3.0 * p[3] * sa1 * ca1 - M1 * l * c1
-    dy[5] = 3.0 * p[4] * sa2 * ca2 - p[2] * M2 * l * c2
-    dy[6] = -3.0 * sb * cb - 2.0 * (1.0 + db) * dl * inv_l + k * (M1 * c1 + M2 * c2) * inv_l
-    dy[7] = ((1.0 + db) ** 2 - (1.0 - 3.0 * cb * cb)) * l - k * N
+    w = 1.0 + db
+    return (da1, da2, db, dl,
+            3.0 * Ir1 * sa1 * ca1 - M1 * l * c1,
+            3.0 * Ir2 * sa2 * ca2 - g * M2 * l * c2,
+            -3.0 * sb * cb - 2.0 * w * dl * inv_l + k * (M1 * c1 + M2 * c2) * inv_l,
+            (w * w - (1.0 - 3.0 * cb * cb)) * l - k * N)
+
+
+@njit(cache=True, error_model="numpy")
+def rhs(theta, y, p, dy):
+    """dy/dtheta of the full nonlinear model into ``dy`` (8,) (:func:`rhs_point` on arrays).
+    ``theta`` (rad) is unused (autonomous model) but kept for the integrator interface."""
+    r = rhs_point(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], p[0], p[1], p[2], p[3], p[4],
+                  p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12])
+    for i in range(8):
+        dy[i] = r[i]
 
 
 @njit(cache=True)

@@ -29,9 +29,18 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
-from ..dynamics.integrators import NONFINITE, OK, check_state, geometry_at, rk4_control_step
+from ..dynamics.integrators import (
+    NONFINITE,
+    OK,
+    TILE_BUFFER,
+    _rk4_rows,
+    _tiles,
+    check_state_into,
+    geometry_at,
+    rk4_control_step,
+)
 from ..dynamics.kernel import jacobi, tether_geometry
 
 CFG_SIZE = 16
@@ -39,6 +48,8 @@ OUT_SIZE = 30
 O_REWARD, O_STATUS, O_STATE, O_STRAIN, O_TENSION, O_ACT, O_JACOBI, O_TERMS = 0, 1, 2, 10, 14, 18, 26, 27
 #: returned by :func:`command` / :func:`env_step` when the action holds NaN or inf
 BAD_ACTION = -1
+#: work space of :func:`post` (geometry 13, lengths 4, strains 4, tensions 4)
+SCRATCH_SIZE = 25
 
 
 @njit(cache=True)
@@ -89,15 +100,19 @@ def observe(y, g, gnom, idx, scale, cfg, l_e, obs):
 
 
 @njit(cache=True)
-def post(y, y_prev, p, g, g0, gcmd, rate, gnom, idx, scale, a_clip, status_in, stop, cfg, l_e, out, obs):
+def post(y, y_prev, p, g, g0, gcmd, rate, gnom, idx, scale, a_clip, status_in, stop, cfg, l_e, out, obs, scratch):
     """After integration: advance the actuators, check stops, fill ``out`` and ``obs``.
 
     On a non-finite state the step is undone (``y`` and ``g`` restored to the step start) so that
-    no NaN is ever handed out; the status then says ``NONFINITE``.
+    no NaN is ever handed out; the status then says ``NONFINITE``. ``scratch`` (25,) is work space
+    (no allocation per step).
     """
     dt = cfg[3]
     status = status_in
-    pw = np.empty(13)
+    pw = scratch[:13]
+    lij = scratch[13:17]
+    eps = scratch[17:21]
+    lam = scratch[21:25]
     if status == NONFINITE:
         for i in range(8):
             y[i] = y_prev[i]
@@ -107,11 +122,9 @@ def post(y, y_prev, p, g, g0, gcmd, rate, gnom, idx, scale, a_clip, status_in, s
     for i in range(8):
         g[i] = pw[5 + i]
     if status != NONFINITE:
-        status = check_state(y, pw, stop)
-    lij = np.empty(4)
-    eps = np.empty(4)
-    lam = np.empty(4)
-    tether_geometry(y, pw, lij, eps, lam)
+        status = check_state_into(y, pw, stop, lij, eps, lam)
+    else:
+        tether_geometry(y, pw, lij, eps, lam)
     # reward terms, each in [0, 1]
     x0 = cfg[7]
     ta = 0.0
@@ -164,32 +177,96 @@ def env_step(y, p, g, gnom, idx, scale, rate, action, nsub, stop, cfg, l_e, out,
         return BAD_ACTION
     y_prev = y.copy()
     st = rk4_control_step(y, p, g0, gcmd, rate, cfg[3], nsub)
-    post(y, y_prev, p, g, g0, gcmd, rate, gnom, idx, scale, a_clip, st, stop, cfg, l_e, out, obs)
+    post(y, y_prev, p, g, g0, gcmd, rate, gnom, idx, scale, a_clip, st, stop, cfg, l_e, out, obs,
+         np.empty(SCRATCH_SIZE))
     return int(out[O_STATUS])
 
 
 @njit(cache=True)
-def command_batch(A, G, Gnom, idx, Scale, G0, Gcmd, Aclip, Y, Yprev):
-    """Batched :func:`command` that also saves ``Y`` into ``Yprev``. Serial on purpose: it is a
-    few hundred ns per row, less than a parallel launch costs on a busy machine. Returns the
-    number of rows whose action is not finite (then nothing is trusted)."""
-    n = A.shape[0]
-    bad = 0
-    for r in range(n):
-        if not command(A[r], G[r], Gnom[r], idx, Scale[r], G0[r], Gcmd[r], Aclip[r]):
-            bad += 1
-        for i in range(8):
-            Yprev[r, i] = Y[r, i]
-    return bad
+def observe_rows(rows, Y, G, Gnom, idx, Scale, cfg, L_e, Obs):
+    """:func:`observe` of the listed rows into ``Obs``."""
+    for r in rows:
+        observe(Y[r], G[r], Gnom[r], idx, Scale[r], cfg, L_e[r], Obs[r])
 
 
 @njit(cache=True)
-def post_batch(Y, Yprev, P, G, G0, Gcmd, Rate, Gnom, idx, Scale, Aclip, status, stop, cfg, L_e, Out, Obs):
-    """Batched :func:`post` over rows (serial: ~0.5 us per row, cheaper than a parallel launch)."""
-    for r in range(Y.shape[0]):
-        post(Y[r], Yprev[r], P[r], G[r], G0[r], Gcmd[r], Rate[r], Gnom[r], idx, Scale[r], Aclip[r], status[r],
-             stop, cfg, L_e[r], Out[r], Obs[r])
+def refresh_rows(rows, Y, P, G, Out):
+    """``Out`` rows of freshly reset rows: state, actuators, strains, tensions and Jacobi integral
+    of the new state, cost terms zero (the reward entries are left to the caller)."""
+    lij = np.empty(4)
+    eps = np.empty(4)
+    lam = np.empty(4)
+    for r in rows:
+        tether_geometry(Y[r], P[r], lij, eps, lam)
+        for i in range(8):
+            Out[r, O_STATE + i] = Y[r, i]
+            Out[r, O_ACT + i] = G[r, i]
+        for i in range(4):
+            Out[r, O_STRAIN + i] = eps[i]
+            Out[r, O_TENSION + i] = lam[i]
+        Out[r, O_JACOBI] = jacobi(Y[r], P[r])
+        for i in range(3):
+            Out[r, O_TERMS + i] = 0.0
 
 
-__all__ = ["BAD_ACTION", "CFG_SIZE", "OK", "OUT_SIZE", "command", "command_batch", "env_step", "observe", "post",
-           "post_batch"]
+@njit(cache=True, error_model="numpy")
+def _step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out, Obs,
+               rows, lo, hi, buf, scratch):
+    """One control step of rows ``rows[lo:hi]`` (one tile): command, vectorized RK4, post."""
+    for e in range(lo, hi):
+        r = rows[e]
+        command(A[r], G[r], Gnom[r], idx, Scale[r], G0[r], Gcmd[r], Aclip[r])
+        for i in range(8):
+            Yprev[r, i] = Y[r, i]
+    _rk4_rows(Y, P, G0, Gcmd, Rate, cfg[3], Nsub, Status, rows, lo, hi, buf)
+    for e in range(lo, hi):
+        r = rows[e]
+        post(Y[r], Yprev[r], P[r], G[r], G0[r], Gcmd[r], Rate[r], Gnom[r], idx, Scale[r], Aclip[r], Status[r],
+             stop, cfg, L_e[r], Out[r], Obs[r], scratch)
+
+
+@njit(cache=True)
+def first_bad_row(A):
+    """Index of the first row of ``A`` holding NaN or inf, or -1."""
+    for r in range(A.shape[0]):
+        for k in range(A.shape[1]):
+            if not math.isfinite(A[r, k]):
+                return r
+    return -1
+
+
+@njit(cache=True)
+def step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out, Obs):
+    """One control step of every row, on one thread: per tile of rows with equal substep counts,
+    :func:`command`, the vectorized RK4 of :mod:`~twinsat_gym.dynamics.integrators` and
+    :func:`post` -- the ops of :func:`env_step`, so each row equals the single env bitwise.
+    Returns -1, or the first row whose action is not finite (then nothing has changed)."""
+    bad = first_bad_row(A)
+    if bad >= 0:
+        return bad
+    rows, bounds = _tiles(Nsub)
+    buf = np.empty(TILE_BUFFER)
+    scratch = np.empty(SCRATCH_SIZE)
+    for t in range(bounds.shape[0] - 1):
+        _step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out,
+                   Obs, rows, bounds[t], bounds[t + 1], buf, scratch)
+    return -1
+
+
+@njit(cache=True, parallel=True)
+def step_rows_parallel(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out,
+                       Obs):
+    """:func:`step_rows` with the tiles distributed over threads (``prange``); same results."""
+    bad = first_bad_row(A)
+    if bad >= 0:
+        return bad
+    rows, bounds = _tiles(Nsub)
+    for t in prange(bounds.shape[0] - 1):
+        _step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out,
+                   Obs, rows, bounds[t], bounds[t + 1], np.empty(TILE_BUFFER), np.empty(SCRATCH_SIZE))
+    return -1
+
+
+__all__ = ["BAD_ACTION", "CFG_SIZE", "OK", "OUT_SIZE", "SCRATCH_SIZE", "command", "env_step", "first_bad_row", "observe", "observe_rows",
+           "post", "refresh_rows",
+           "step_rows", "step_rows_parallel"]

@@ -332,15 +332,20 @@ def draw_episode(rng: np.random.Generator, cfg: EnvConfig):
 def initial_state(setup: EpisodeSetup, rates3, rates0, angles0) -> np.ndarray:
     """The (8,) initial state: equilibrium angles (+ angles0), l = l_e, rates from ``rates0``
     (4 numbers) if given else (rates3, l' = 0)."""
-    y = np.zeros(8)
-    y[:4] = setup.q_eq
+    return initial_states(setup.q_eq[None, :], np.asarray(rates3, dtype=float)[None, :], rates0, angles0)[0]
+
+
+def initial_states(Q, R3, rates0, angles0) -> np.ndarray:
+    """:func:`initial_state` of several episodes: ``Q`` (n, 4) equilibria, ``R3`` (n, 3) drawn rates."""
+    Y0 = np.zeros((Q.shape[0], 8))
+    Y0[:, :4] = Q
     if angles0 is not None:
-        y[:3] += angles0
+        Y0[:, :3] += angles0
     if rates0 is not None:
-        y[4:] = rates0
+        Y0[:, 4:] = rates0
     else:
-        y[4:7] = rates3
-    return y
+        Y0[:, 4:7] = R3
+    return Y0
 
 
 
@@ -349,18 +354,35 @@ def start_episode(rng: np.random.Generator, cfg: EnvConfig, setup_for, rates0, a
     take ``options['params']`` if given, build its setup with ``setup_for(params, name)`` (the
     env's cache), the initial state, and refuse one that already violates a stop.
     Returns ``(setup, y0)``."""
-    params, rates3 = draw_episode(rng, cfg)
-    name = "params"
-    if params_opt is not None:
-        params, name = params_opt, "options['params']"
-    setup = setup_for(params, name)
-    y0 = initial_state(setup, rates3, rates0, angles0)
-    st = check_state(y0, setup.p, stop)
-    if st != OK:
-        raise ValueError(f"options: the initial state already violates a stop ({TERMINATION_REASONS[st]}); "
-                         f"options['angles0']={angles0!r} must be inside angle_limit_deg={cfg.angle_limit_deg!r} "
-                         f"and options['rates0']={rates0!r} must keep l > min_separation")
-    return setup, y0
+    setups, Y0 = start_episodes([rng], cfg, setup_for, rates0, angles0, params_opt, stop)
+    return setups[0], Y0[0]
+
+
+def start_episodes(rngs, cfg: EnvConfig, setup_for, rates0, angles0, params_opt, stop):
+    """:func:`start_episode` for several generators at once (one per sub-environment, each drawing
+    exactly what a single env's reset draws). Returns ``(setups, Y0)`` with ``Y0`` (len(rngs), 8)."""
+    n = len(rngs)
+    setups = [None] * n
+    R3 = np.empty((n, 3))
+    Q = np.empty((n, 4))
+    name = "params" if params_opt is None else "options['params']"
+    last = None
+    for k, rng in enumerate(rngs):
+        params, R3[k] = draw_episode(rng, cfg)
+        if params_opt is not None:
+            params = params_opt
+        s = last if last is not None and last.params is params else setup_for(params, name)
+        setups[k] = last = s
+        Q[k] = s.q_eq
+    Y0 = initial_states(Q, R3, rates0, angles0)
+    for k in range(n):
+        st = check_state(Y0[k], setups[k].p, stop)
+        if st != OK:
+            raise ValueError(f"options: the initial state already violates a stop ({TERMINATION_REASONS[st]}); "
+                             f"options['angles0']={angles0!r} must be inside angle_limit_deg={cfg.angle_limit_deg!r} "
+                             f"and options['rates0']={rates0!r} must keep l > min_separation")
+    return setups, Y0
+
 
 __all__ = ["ACTION_INDEX", "ACTION_MODES", "DEFAULT_MIN_SEPARATION", "DEFAULT_REWARD_WEIGHTS", "EnvConfig",
            "EpisodeSetup", "GEOMETRY_NAMES", "SUPPORTED_PARAM_RANGES", "TERMINATION_REASONS", "episode_setup",

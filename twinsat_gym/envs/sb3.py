@@ -23,7 +23,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from .vector_env import TwinSatVectorEnv
+from .vector_env import TwinSatVectorEnv, reason_names
 
 __all__ = ["TwinSatSB3VecEnv"]
 
@@ -63,25 +63,25 @@ class TwinSatSB3VecEnv(VecEnv):
         self._actions = actions
 
     def step_wait(self):
-        obs, rew, term, trunc, info = self.venv.step(self._actions)
+        obs, rew, term, trunc, _, _, final = self.venv.step_arrays(self._actions)
         self._ep_ret += rew
         self._ep_len += 1
-        dones = term | trunc
         infos = [{} for _ in range(self.num_envs)]
-        if dones.any():
-            t = round(time.perf_counter() - self._t0, 6)
-            final_obs = info["final_obs"]
-            reasons = info["final_info"].get("termination_reason")
-            for i in np.flatnonzero(dones):
-                d = infos[i]
-                d["terminal_observation"] = final_obs[i]
-                d["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
-                d["episode"] = {"r": float(self._ep_ret[i]), "l": int(self._ep_len[i]), "t": t}
-                if term[i] and reasons is not None:
-                    d["termination_reason"] = reasons[i]
-                self._ep_ret[i] = 0.0
-                self._ep_len[i] = 0
-        return obs, rew.astype(np.float32), dones, infos
+        if final is None:
+            return obs, rew.astype(np.float32), term | trunc, infos
+        done, last_obs, _, last_status, last_term, _ = final
+        t = round(time.perf_counter() - self._t0, 6)
+        reasons = reason_names(last_status)
+        for k, i in enumerate(np.flatnonzero(done)):
+            d = infos[i]
+            d["terminal_observation"] = last_obs[k]
+            d["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
+            d["episode"] = {"r": float(self._ep_ret[i]), "l": int(self._ep_len[i]), "t": t}
+            if last_term[k]:
+                d["termination_reason"] = reasons[k]
+        self._ep_ret[done] = 0.0
+        self._ep_len[done] = 0
+        return obs, rew.astype(np.float32), done, infos
 
     def close(self) -> None:
         self.venv.close()

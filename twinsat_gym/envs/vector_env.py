@@ -37,7 +37,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ..dynamics.integrators import OK, rk4_control_step_batch, rk4_control_step_rows
+from ..dynamics.integrators import OK
 from . import _kernels as kern
 from .core import (
     DEFAULT_MIN_SEPARATION,
@@ -47,7 +47,7 @@ from .core import (
     initial_state,
     make_config,
     parse_reset_options,
-    start_episode,
+    start_episodes,
 )
 from .rendering import FRAME_SIZE, render_frame
 from .twinsat_env import _obs_space, _obs_to_state
@@ -59,7 +59,14 @@ PARALLEL_MIN_ENVS = 64
 __all__ = ["TwinSatVectorEnv"]
 
 _REASONS = np.array([""] + [TERMINATION_REASONS[k] for k in sorted(TERMINATION_REASONS)], dtype=object)
-_REASON_INDEX = {0: 0, **{k: i + 1 for i, k in enumerate(sorted(TERMINATION_REASONS))}}
+_REASON_OF_STATUS = np.zeros(max(TERMINATION_REASONS) + 1, dtype=np.int64)  # status code -> index in _REASONS
+for _i, _k in enumerate(sorted(TERMINATION_REASONS)):
+    _REASON_OF_STATUS[_k] = _i + 1
+
+
+def reason_names(status) -> np.ndarray:
+    """Object array of termination reasons for an int array of stop codes ("" for 0 = running)."""
+    return _REASONS[_REASON_OF_STATUS[status]]
 
 
 class TwinSatVectorEnv(VectorEnv):
@@ -189,29 +196,34 @@ class TwinSatVectorEnv(VectorEnv):
             return self._nominal_setup
         return episode_setup(params, self._config, name)
 
-    def _reset_row(self, i, rates0, angles0, params_opt):
-        rng = self._rngs[i]
-        if rng is None:
-            rng, _ = seeding.np_random(None)
-            self._rngs[i] = rng
-        s, y0 = start_episode(rng, self._config, self._setup_for, rates0, angles0, params_opt, self._stop)
-        self._setups[i] = s
-        self._Y[i] = y0
-        self._P[i] = s.p
-        self._Gnom[i] = s.gnom
-        self._G[i] = s.gnom
-        self._Scale[i] = s.scale
-        self._Rate[i] = s.rate
-        self._Nsub[i] = s.nsub
-        self._L_e[i] = s.l_e
-        self._K[i] = 0
-        self._autoreset[i] = False
-        self._ended[i] = False
+    def _reset_rows(self, rows, rates0, angles0, params_opt):
+        """Start a new episode in each of ``rows`` (int array), every row drawing from its own generator."""
+        rngs = []
+        for i in rows:
+            if self._rngs[i] is None:
+                self._rngs[i], _ = seeding.np_random(None)
+            rngs.append(self._rngs[i])
+        setups, Y0 = start_episodes(rngs, self._config, self._setup_for, rates0, angles0, params_opt, self._stop)
+        groups = {}
+        for k, (i, s) in enumerate(zip(rows, setups)):
+            self._setups[i] = s
+            groups.setdefault(id(s), (s, []))[1].append(i)
+        for s, members in groups.values():
+            r = np.asarray(members)
+            self._P[r] = s.p
+            self._Gnom[r] = s.gnom
+            self._G[r] = s.gnom
+            self._Scale[r] = s.scale
+            self._Rate[r] = s.rate
+            self._Nsub[r] = s.nsub
+            self._L_e[r] = s.l_e
+        self._Y[rows] = Y0
+        self._K[rows] = 0
+        self._autoreset[rows] = False
+        self._ended[rows] = False
 
     def _observe_rows(self, rows, obs):
-        for i in rows:
-            kern.observe(self._Y[i], self._G[i], self._Gnom[i], self._idx, self._Scale[i], self._cfg, self._L_e[i],
-                      obs[i])
+        kern.observe_rows(rows, self._Y, self._G, self._Gnom, self._idx, self._Scale, self._cfg, self._L_e, obs)
 
     # ------------------------------------------------------------------ Gymnasium VectorEnv API
     def reset(self, *, seed=None, options=None):
@@ -242,15 +254,46 @@ class TwinSatVectorEnv(VectorEnv):
         for i in rows:
             if seeds[i] is not None:
                 self._rngs[i], _ = seeding.np_random(int(seeds[i]))
-            self._reset_row(i, rates0, angles0, params_opt)
+        self._reset_rows(rows, rates0, angles0, params_opt)
         self._started = True
         obs = np.empty((n, 8 + self.action_dim), dtype=np.float32)
-        self._observe_rows(range(n), obs)
+        self._observe_rows(np.arange(n), obs)
         info = {"theta": self.theta, "_theta": mask.copy(), "state": self._Y.copy(), "_state": mask.copy()}
         return obs, info
 
     def step(self, actions):
         """Step every sub-env by one control step. ``actions`` (n, m), finite; clipped to [-1, 1]."""
+        obs, rewards, terminated, truncated, out, status, final = self.step_arrays(actions)
+        info = self._info(out, status, terminated)
+        if final is not None:
+            done, final_obs, final_out, final_status, final_term, final_k = final
+            fo = np.empty(self.num_envs, dtype=object)
+            for k, i in enumerate(np.flatnonzero(done)):
+                fo[i] = final_obs[k]
+            full_out = out.copy()
+            full_out[done] = final_out
+            full_status = status.copy()
+            full_status[done] = final_status
+            full_term = terminated.copy()
+            full_term[done] = final_term
+            full_k = self._K.copy()
+            full_k[done] = final_k
+            info["final_obs"] = fo
+            info["_final_obs"] = done.copy()
+            info["final_info"] = self._info(full_out, full_status, full_term, full_k)
+            info["_final_info"] = done.copy()
+        return obs, rewards, terminated, truncated, info
+
+    def step_arrays(self, actions):
+        """:meth:`step` without the info dicts, for adapters that build their own (the SB3 one).
+
+        Returns ``(obs, rewards, terminated, truncated, out, status, final)``: ``out`` (n,
+        ``_kernels.OUT_SIZE``) is the kernels' per-step record (state, strains, tensions,
+        actuators, Jacobi integral, cost terms), ``status`` (n,) the stop codes, and ``final`` is
+        None unless sub-envs ended under SAME_STEP autoreset, then ``(rows, last_obs, last_out,
+        last_status, last_terminated, last_step_count)`` for the ended rows (bool mask ``rows``;
+        the other arrays hold only those rows, in order).
+        """
         if not self._started:
             raise RuntimeError("step() called before reset()")
         n, m = self.num_envs, self.action_dim
@@ -267,29 +310,28 @@ class TwinSatVectorEnv(VectorEnv):
             raise RuntimeError("step() with ended sub-environments and autoreset disabled; reset them with "
                                "reset(options={'reset_mask': mask})")
         A = np.ascontiguousarray(A)
-        bad = kern.command_batch(A, self._G, self._Gnom, self._idx, self._Scale, self._G0, self._Gcmd, self._Aclip,
-                              self._Y, self._Yprev)
-        if bad:
-            r = int(np.flatnonzero(~np.isfinite(A).all(axis=1))[0])
-            raise ValueError(f"actions[{r}]={A[r]!r} holds NaN or inf; allowed are finite values (clipped to [-1, 1])")
+        bad = kern.first_bad_row(A)
+        if bad >= 0:
+            raise ValueError(f"actions[{bad}]={A[bad]!r} holds NaN or inf; allowed are finite values (clipped to [-1, 1])")
         reset_rows = np.flatnonzero(self._autoreset) if self.autoreset_mode is AutoresetMode.NEXT_STEP else ()
-        for i in reset_rows:
-            self._reset_row(i, None, None, None)
         if len(reset_rows):
+            self._reset_rows(reset_rows, None, None, None)
             y_saved = self._Y[reset_rows].copy()
-        integrate = rk4_control_step_batch if n >= PARALLEL_MIN_ENVS else rk4_control_step_rows
-        integrate(self._Y, self._P, self._G0, self._Gcmd, self._Rate, self.dt, self._Nsub, self._status)
         out = np.empty((n, kern.OUT_SIZE))
         obs = np.empty((n, 8 + m), dtype=np.float32)
-        kern.post_batch(self._Y, self._Yprev, self._P, self._G, self._G0, self._Gcmd, self._Rate, self._Gnom, self._idx,
-                     self._Scale, self._Aclip, self._status, self._stop, self._cfg, self._L_e, out, obs)
+        step = kern.step_rows_parallel if n >= PARALLEL_MIN_ENVS else kern.step_rows
+        step(A, self._Y, self._P, self._G, self._Gnom, self._idx, self._Scale, self._Rate, self._Nsub, self._stop,
+             self._cfg, self._L_e, self._G0, self._Gcmd, self._Aclip, self._Yprev, self._status, out, obs)
         self._K += 1
         status = out[:, kern.O_STATUS].astype(np.int64)
         terminated = status != OK
         rewards = out[:, kern.O_REWARD].copy()
-        if terminated.any():
+        any_term = terminated.any()
+        if any_term:
             rewards[terminated] -= self._w_term * (self.max_steps - self._K[terminated])
-        truncated = (~terminated) & (self._K >= self.max_steps)
+        truncated = self._K >= self.max_steps
+        if any_term:
+            truncated &= ~terminated
         if len(reset_rows):  # NEXT_STEP: these rows were reset instead of stepped
             self._Y[reset_rows] = y_saved
             self._G[reset_rows] = self._Gnom[reset_rows]
@@ -299,51 +341,29 @@ class TwinSatVectorEnv(VectorEnv):
             terminated[reset_rows] = False
             truncated[reset_rows] = False
             status[reset_rows] = OK
-            out[reset_rows, kern.O_STATE:kern.O_STATE + 8] = y_saved
-            out[reset_rows, kern.O_ACT:kern.O_ACT + 8] = self._Gnom[reset_rows]
-            self._refresh_rows(reset_rows, out)
+            kern.refresh_rows(reset_rows, self._Y, self._P, self._G, out)
         done = terminated | truncated
-        self._ended = done.copy()
         final = None
         if self.autoreset_mode is AutoresetMode.NEXT_STEP:
             self._autoreset = done
-        elif self.autoreset_mode is AutoresetMode.SAME_STEP and done.any():
-            rows = np.flatnonzero(done)
-            final_obs = np.empty(n, dtype=object)
-            final_obs[rows] = list(obs[rows])
-            final = (final_obs, self._info(out.copy(), status, terminated))
-            for i in rows:
-                self._reset_row(i, None, None, None)
-            self._observe_rows(rows, obs)
-            out[rows, kern.O_STATE:kern.O_STATE + 8] = self._Y[rows]
-            out[rows, kern.O_ACT:kern.O_ACT + 8] = self._Gnom[rows]
-            self._refresh_rows(rows, out)
-            self._ended[:] = False
-        info = self._info(out, status, terminated)
-        if final is not None:
-            info["final_obs"] = final[0]
-            info["_final_obs"] = done.copy()
-            info["final_info"] = final[1]
-            info["_final_info"] = done.copy()
-        return obs, rewards, terminated, truncated, info
+            self._ended = done.copy()
+        elif self.autoreset_mode is AutoresetMode.SAME_STEP:
+            if done.any():
+                rows = np.flatnonzero(done)
+                final = (done, obs[rows], out[rows], status[rows], terminated[rows], self._K[rows].copy())
+                self._reset_rows(rows, None, None, None)
+                self._observe_rows(rows, obs)
+                kern.refresh_rows(rows, self._Y, self._P, self._G, out)
+        else:
+            self._ended = done.copy()
+        return obs, rewards, terminated, truncated, out, status, final
 
-    def _refresh_rows(self, rows, out):
-        """Recompute strain, tension and Jacobi integral of rows whose state was replaced."""
-        from ..dynamics.kernel import jacobi, tether_geometry
-
-        lij, eps, lam = np.empty(4), np.empty(4), np.empty(4)
-        for i in rows:
-            tether_geometry(self._Y[i], self._P[i], lij, eps, lam)
-            out[i, kern.O_STRAIN:kern.O_STRAIN + 4] = eps
-            out[i, kern.O_TENSION:kern.O_TENSION + 4] = lam
-            out[i, kern.O_JACOBI] = jacobi(self._Y[i], self._P[i])
-            out[i, kern.O_TERMS:kern.O_TERMS + 3] = 0.0
-
-    def _info(self, out, status, terminated):
+    def _info(self, out, status, terminated, k=None):
         n = self.num_envs
+        k = self._K if k is None else k
         strain = out[:, kern.O_STRAIN:kern.O_STRAIN + 4].reshape(n, 2, 2)
         true = np.ones(n, dtype=bool)
-        info = {"theta": 2.0 * math.pi * self._K / self._config.steps_per_orbit, "_theta": true,
+        info = {"theta": 2.0 * math.pi * k / self._config.steps_per_orbit, "_theta": true,
                 "state": out[:, kern.O_STATE:kern.O_STATE + 8], "_state": true,
                 "strain": strain, "_strain": true,
                 "tension": out[:, kern.O_TENSION:kern.O_TENSION + 4].reshape(n, 2, 2), "_tension": true,
@@ -354,7 +374,7 @@ class TwinSatVectorEnv(VectorEnv):
                 "cost_terms": out[:, kern.O_TERMS:kern.O_TERMS + 3], "_cost_terms": true}
         if terminated.any():
             codes = np.where(terminated, status, 0)
-            info["termination_reason"] = _REASONS[[_REASON_INDEX[int(c)] for c in codes]]
+            info["termination_reason"] = reason_names(codes)
             info["_termination_reason"] = terminated.copy()
         return info
 

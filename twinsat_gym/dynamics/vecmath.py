@@ -1,0 +1,82 @@
+"""Vectorizable ``sqrt`` and ``sin``/``cos`` for the compiled kernels.
+
+numba lowers ``math.sin``/``math.cos`` to calls into the C library and ``math.sqrt`` to a call
+with an ``errno`` path for negative arguments. Both stop LLVM from vectorizing a loop over many
+systems, which is what makes the batched environment fast (:mod:`.integrators`, tile kernels).
+The two functions here are plain arithmetic that LLVM turns into SIMD instructions:
+
+* :func:`sqrt` -- the ``llvm.sqrt.f64`` intrinsic: IEEE correctly rounded, bit-identical to
+  ``math.sqrt`` for every non-negative argument (NaN for negative ones, without ``errno``).
+* :func:`sincos` -- (sin x, cos x) by Cody-Waite reduction modulo pi/2 (pi/2 split in three
+  parts) and the minimax polynomials of fdlibm's ``__kernel_sin``/``__kernel_cos`` on
+  [-pi/4, pi/4] (as in musl). Within 1 ulp of ``math.sin``/``math.cos`` for ``|x| <= 1.6e6`` rad
+  (the reduction is exact there; ``tests/test_vecmath.py`` checks millions of arguments). Beyond that the reduction loses ``|x| * 2**-53`` absolute; the
+  model's angles never get there in a run that has not already tumbled for 10^5 orbits.
+  NaN and +-inf give NaN, which the integrators' finiteness checks catch.
+
+No fast-math flags anywhere: the scalar and the vectorized code perform the same IEEE
+operations, so a system integrated alone and inside a batch gives bit-identical results.
+"""
+
+from __future__ import annotations
+
+import math
+
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
+
+__all__ = ["sincos", "sqrt"]
+
+# fdlibm k_sin.c / k_cos.c coefficients (minimax on [-pi/4, pi/4])
+_S1 = -1.66666666666666324348e-01
+_S2 = 8.33333333332248946124e-03
+_S3 = -1.98412698298579493134e-04
+_S4 = 2.75573137070700676789e-06
+_S5 = -2.50507602534068634195e-08
+_S6 = 1.58969099521155010221e-10
+_C1 = 4.16666666666666019037e-02
+_C2 = -1.38888888888741095749e-03
+_C3 = 2.48015872894767294178e-05
+_C4 = -2.75573143513906633035e-07
+_C5 = 2.08757232129817482790e-09
+_C6 = -1.13596475577881948265e-11
+# pi/2 = _PIO2_1 + _PIO2_2 + _PIO2_3; the first two have 33 significant bits, so q * _PIO2_1 and
+# q * _PIO2_2 are exact for |q| < 2**20 (fdlibm e_rem_pio2.c)
+_PIO2_1 = 1.57079632673412561417e00
+_PIO2_2 = 6.07710050650619224932e-11
+_PIO2_3 = 2.02226624879595063154e-21
+_TWO_OVER_PI = 6.36619772367581382433e-01
+
+
+@intrinsic
+def _llvm_sqrt(typingctx, x):
+    sig = types.float64(types.float64)
+
+    def codegen(context, builder, signature, args):
+        fn = builder.module.declare_intrinsic("llvm.sqrt", [ir.DoubleType()])
+        return builder.call(fn, args)
+
+    return sig, codegen
+
+
+@njit(inline="always", cache=True)
+def sqrt(x):
+    """Correctly rounded square root of a float64 (NaN for x < 0), vectorizable."""
+    return _llvm_sqrt(x)
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def sincos(x):
+    """(sin x, cos x) of a float64 angle in rad, within 1 ulp for |x| <= 1.6e6; vectorizable."""
+    q = math.floor(x * _TWO_OVER_PI + 0.5)
+    r = ((x - q * _PIO2_1) - q * _PIO2_2) - q * _PIO2_3
+    z = r * r
+    s = r + r * z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    c = w + (((1.0 - w) - hz) + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6))))))
+    n = q - 4.0 * math.floor(q * 0.25)  # quadrant 0..3
+    sn = s if n == 0.0 else (c if n == 1.0 else (-s if n == 2.0 else -c))
+    cs = c if n == 0.0 else (-s if n == 1.0 else (-c if n == 2.0 else s))
+    return sn, cs
