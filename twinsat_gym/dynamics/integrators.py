@@ -47,14 +47,14 @@ _E3 = np.ascontiguousarray(_dc.E3)
 _E5 = np.ascontiguousarray(_dc.E5)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def check_state(y, p, stop):
     """Stopping test on a state. ``stop`` = [angle_limit (rad), max_strain, min_separation];
     use inf / inf / 0 to disable. Returns a status code (0 = fine)."""
     return check_state_into(y, p, stop, np.empty(4), np.empty(4), np.empty(4))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def check_state_into(y, p, stop, lij, eps, lam):
     """:func:`check_state` that leaves the tether geometry of ``y`` in ``lij``, ``eps``, ``lam``
     (4,) (:func:`~twinsat_gym.dynamics.kernel.tether_geometry`; not filled for a non-finite state)."""
@@ -76,7 +76,7 @@ def check_state_into(y, p, stop, lij, eps, lam):
     return OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rms_norm(x, scale):
     s = 0.0
     for i in range(x.shape[0]):
@@ -85,7 +85,7 @@ def _rms_norm(x, scale):
     return math.sqrt(s / x.shape[0])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _dop853_step(t, y, f0, h, p, K, ynew, fnew, tmp):
     """One DOP853 step of size h from (t, y) with f0 = f(t, y). Fills K (13, 8), ynew, fnew."""
     n = y.shape[0]
@@ -108,7 +108,7 @@ def _dop853_step(t, y, f0, h, p, K, ynew, fnew, tmp):
         K[_NS, i] = fnew[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _dop853_error(K, h, y, ynew, rtol, atol):
     n = y.shape[0]
     e5 = 0.0
@@ -128,7 +128,7 @@ def _dop853_error(K, h, y, ynew, rtol, atol):
     return abs(h) * e5 / math.sqrt(denom * n)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def dop853_grid(y0, p, t_eval, rtol, atol, max_steps, stop, Y):
     """Integrate from ``t_eval[0]`` with state ``y0`` and write the state at every ``t_eval``
     into ``Y`` (len(t_eval), 8). Steps are clamped onto the grid, so samples are exact steps.
@@ -231,7 +231,7 @@ def dop853_grid(y0, p, t_eval, rtol, atol, max_steps, stop, Y):
     return n_out, OK, nfev, nacc, nrej
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def dop853_grid_batch(Y0, P, t_eval, rtol, atol, max_steps, stop, Yout, info):
     """Batched :func:`dop853_grid`: ``Y0`` (n, 8), ``P`` (n, 13), ``Yout`` (n, len(t_eval), 8),
     ``info`` (n, 5) int64 receives (n_done, status, nfev, n_accepted, n_rejected)."""
@@ -242,20 +242,14 @@ def dop853_grid_batch(Y0, P, t_eval, rtol, atol, max_steps, stop, Yout, info):
 
 
 # --------------------------------------------------------------------------- fixed-step RK4
-@njit(cache=True)
-def geometry_at(p, g0, gcmd, rate, tau, pout):
-    """Geometry ramp of the actuators: each of the 8 entries (a_11..a_22, l_110..l_220) moves
-    from g0 toward gcmd at most at ``rate`` (per rad of theta), reached and then held."""
-    for i in range(13):
-        pout[i] = p[i]
-    for i in range(8):
-        d = gcmd[i] - g0[i]
-        m = rate[i] * tau
-        if d > m:
-            d = m
-        elif d < -m:
-            d = -m
-        pout[5 + i] = g0[i] + d
+@njit(inline="always", cache=True, error_model="numpy")
+def ramp(g0, gcmd, rate, tau):
+    """One actuator's ramp: from ``g0`` toward ``gcmd`` at most at ``rate`` (per rad of theta),
+    reached and then held; its value ``tau`` rad into the step."""
+    d = gcmd - g0
+    m = rate * tau
+    d = m if d > m else (-m if d < -m else d)
+    return g0 + d
 
 
 # Tile kernels. RK4 for many systems runs over tiles of TILE systems held in a flat
@@ -264,22 +258,19 @@ def geometry_at(p, g0, gcmd, rate, tau, pout):
 # A lone system is a tile of one lane: the same IEEE operations, hence bit-identical results
 # whether a system is stepped alone or inside any batch.
 TILE = 32  #: systems per tile (61 rows x 32 lanes x 8 B = 15.6 KB, inside L1)
-_Y, _YS, _K, _ACC, _G0, _GD, _RATE, _PAR = 0, 8, 16, 24, 32, 40, 48, 56  # buffer rows
+_Y, _YS, _K, _ACC, _G0, _GC, _RATE, _PAR = 0, 8, 16, 24, 32, 40, 48, 56  # buffer rows
 _NROWS = 61
 TILE_BUFFER = _NROWS * TILE  #: length of a tile's work buffer
 
 
 @njit(inline="always", cache=True, error_model="numpy")
 def _ramp(buf, i, e, tau):
-    """Geometry entry i of lane e at time tau into the step (the ops of :func:`geometry_at`)."""
+    """Geometry entry i of lane e at time tau into the step (:func:`ramp`)."""
     T = TILE
-    d = buf[(_GD + i) * T + e]
-    m = buf[(_RATE + i) * T + e] * tau
-    d = m if d > m else (-m if d < -m else d)
-    return buf[(_G0 + i) * T + e] + d
+    return ramp(buf[(_G0 + i) * T + e], buf[(_GC + i) * T + e], buf[(_RATE + i) * T + e], tau)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _tile_eval(buf, nl, tau):
     """K = f(YS) for lanes 0..nl-1 with the actuator geometry at ``tau`` (one vectorized loop)."""
     T = TILE
@@ -310,7 +301,7 @@ def _tile_axpy(buf, nl, dst, a, src, x):
             buf[(dst + i) * T + e] = buf[(a + i) * T + e] + x * buf[(src + i) * T + e]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _tile_rk4(buf, nl, dt, nsub):
     """``nsub`` classical RK4 substeps over ``dt`` for lanes 0..nl-1 of a loaded tile buffer:
     y += h/6 (k1 + 2 k2 + 2 k3 + k4), the sum accumulated left to right."""
@@ -341,7 +332,7 @@ def _tile_rk4(buf, nl, dt, nsub):
         tau += h
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _rk4_rows(Y, P, G0, Gcmd, Rate, dt, nsub, status, rows, lo, hi, buf):
     """Load rows ``rows[lo:hi]`` (at most TILE, all with the same substep count) into ``buf``,
     integrate them, store them back and set their status (OK or NONFINITE)."""
@@ -352,7 +343,7 @@ def _rk4_rows(Y, P, G0, Gcmd, Rate, dt, nsub, status, rows, lo, hi, buf):
         for i in range(8):
             buf[(_Y + i) * T + e] = Y[r, i]
             buf[(_G0 + i) * T + e] = G0[r, i]
-            buf[(_GD + i) * T + e] = Gcmd[r, i] - G0[r, i]
+            buf[(_GC + i) * T + e] = Gcmd[r, i]
             buf[(_RATE + i) * T + e] = Rate[r, i]
         for i in range(5):
             buf[(_PAR + i) * T + e] = P[r, i]
@@ -368,7 +359,7 @@ def _rk4_rows(Y, P, G0, Gcmd, Rate, dt, nsub, status, rows, lo, hi, buf):
         status[r] = st
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _tiles(nsub):
     """Row order and tile bounds: rows sorted (stably) by substep count, cut into runs of at most
     TILE rows with equal counts. Returns (rows, bounds) with tile t = rows[bounds[t]:bounds[t+1]]."""
@@ -398,7 +389,7 @@ def rk4_control_step(y, p, g0, gcmd, rate, dt, nsub):
     """Advance ``y`` (8,) in place by ``dt`` (rad of theta) with ``nsub`` classical RK4 substeps.
 
     ``p`` (13,) gives C, k, g, Ir1, Ir2; the geometry (entries 5-12) follows the actuator ramp
-    from ``g0`` toward ``gcmd`` at ``rate`` (see :func:`geometry_at`), evaluated at every stage,
+    from ``g0`` toward ``gcmd`` at ``rate`` (see :func:`ramp`), evaluated at every stage,
     so the kink where an actuator reaches its command is resolved to one substep. With
     ``gcmd == g0`` this is the passive system. Returns a status: 0 or NONFINITE. Runs as a
     one-lane tile, bit-identical to the same system inside :func:`rk4_control_step_batch`.
@@ -424,7 +415,7 @@ def rk4_control_step(y, p, g0, gcmd, rate, dt, nsub):
     return st[0]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def rk4_control_step_batch(Y, P, G0, Gcmd, Rate, dt, nsub, status):
     """Batched :func:`rk4_control_step` over rows: ``Y`` (n, 8) in place, ``P`` (n, 13),
     ``G0``/``Gcmd``/``Rate`` (n, 8), ``nsub`` (n,) int64 substeps, ``status`` (n,) int64 out.
@@ -435,7 +426,7 @@ def rk4_control_step_batch(Y, P, G0, Gcmd, Rate, dt, nsub, status):
                   np.empty(TILE_BUFFER))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rk4_control_step_rows(Y, P, G0, Gcmd, Rate, dt, nsub, status):
     """Serial twin of :func:`rk4_control_step_batch` (same tiles and arithmetic, one thread):
     cheaper for small batches, where a parallel launch costs more than the work."""
@@ -445,7 +436,7 @@ def rk4_control_step_rows(Y, P, G0, Gcmd, Rate, dt, nsub, status):
         _rk4_rows(Y, P, G0, Gcmd, Rate, dt, nsub, status, rows, bounds[t], bounds[t + 1], buf)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rk4_grid(y0, p, t_eval, nsub, stop, Y):
     """Fixed-step RK4 over a theta grid with ``nsub`` substeps per interval and constant
     geometry; same return convention as :func:`dop853_grid` (nfev = 4 per substep)."""

@@ -1,6 +1,10 @@
 """Compiled right-hand side, tether geometry, Jacobi integral, Jacobians and equilibrium.
 
-All functions are numba ``njit(cache=True)`` over plain float64 arrays.
+All functions are numba ``njit(cache=True, error_model="numpy")`` over plain float64 arrays. The
+numpy error model makes a float division by zero give inf/NaN instead of raising; under the
+default ("python") every division carries a zero test that costs up to 8x in small kernels. No
+NaN escapes unnoticed this way: every integrator and environment step checks the state for
+finiteness and stops with a stated reason.
 
 State ``y`` (8,): ``[alpha1, alpha2, beta, l, alpha1', alpha2', beta', l']`` -- angles in rad,
 ``l = L/L_ref`` dimensionless, ``' = d/dtheta`` with theta = Omega t (rad of orbit).
@@ -34,7 +38,7 @@ from .vecmath import sincos, sqrt
 NSTATE = 8
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def tether_geometry(y, p, lij, eps, lam):
     """Stretched lengths l_ij, strains eps_ij and tensions lambda_ij (Eq. 14, Eq. 8).
 
@@ -113,7 +117,7 @@ def rhs(theta, y, p, dy):
         dy[i] = r[i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def jacobi(y, p):
     """Jacobi integral h = T2 - T0 + V in units of Ix1 Omega^2 (EQUATIONS.md), constant for the
     passive system with constant parameters."""
@@ -142,7 +146,7 @@ def jacobi(y, p):
     return h
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _tether_partials(y, p, out):
     """Per-satellite sums and their partial derivatives, for the analytic Jacobians.
 
@@ -185,7 +189,7 @@ def _tether_partials(y, p, out):
             out[i, 10 + j] = sg * a * dT_dl0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _dn_dl0(y, p, out):
     """dN/dl_ij0 into out (4,)."""
     l = y[3]
@@ -201,7 +205,7 @@ def _dn_dl0(y, p, out):
             out[2 * i + j] = (-C / (l0 * l0)) * (l + sg * a * s) if e > 0.0 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def jacobian(y, p, J):
     """Analytic state Jacobian d(dy/dtheta)/dy into ``J`` (8, 8). Exact where all tethers are
     strictly taut or strictly slack (the tension has a kink at eps = 0)."""
@@ -255,7 +259,7 @@ def jacobian(y, p, J):
     J[7, 6] = 2.0 * (1.0 + db) * l
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def input_jacobian(y, p, B):
     """Analytic d(dy/dtheta)/d(geometry) into ``B`` (8, 8): columns 0-3 the offsets a_11, a_12,
     a_21, a_22, columns 4-7 the unstretched lengths l_110, l_120, l_210, l_220."""
@@ -289,7 +293,7 @@ def input_jacobian(y, p, B):
             B[7, col_l] = -k * dNl0[2 * i + j]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _static_residual(q, p, res, work_y, work_dy):
     for i in range(4):
         work_y[i] = q[i]
@@ -299,7 +303,7 @@ def _static_residual(q, p, res, work_y, work_dy):
         res[i] = work_dy[4 + i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def equilibrium(p, l_guess):
     """Exact equilibrium (alpha1, alpha2, beta, l) with all rates zero, by Newton's method with the
     analytic Jacobian, starting from alpha = beta = 0, l = ``l_guess``.
@@ -347,14 +351,14 @@ def equilibrium(p, l_guess):
     return q, ok
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def rhs_batch(Y, P, dY):
     """Batched right-hand side: ``Y`` (n, 8), ``P`` (n, 13) -> ``dY`` (n, 8)."""
     for m in prange(Y.shape[0]):
         rhs(0.0, Y[m], P[m], dY[m])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def jacobi_batch(Y, P, out):
     """Jacobi integral for each row: ``Y`` (n, 8), ``P`` (n, 13) or (1, 13) -> ``out`` (n,).
     Serial: for one trajectory this is cheaper than waking a thread pool."""
@@ -363,7 +367,7 @@ def jacobi_batch(Y, P, out):
         out[m] = jacobi(Y[m], P[0] if single else P[m])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def geometry_batch(Y, P, L, E, LAM):
     """Tether geometry for each row: ``Y`` (n, 8), ``P`` (n, 13) or (1, 13) -> (n, 4) arrays (serial)."""
     single = P.shape[0] == 1

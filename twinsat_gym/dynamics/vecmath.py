@@ -60,7 +60,7 @@ def _llvm_sqrt(typingctx, x):
     return sig, codegen
 
 
-@njit(inline="always", cache=True)
+@njit(inline="always", cache=True, error_model="numpy")
 def sqrt(x):
     """Correctly rounded square root of a float64 (NaN for x < 0), vectorizable."""
     return _llvm_sqrt(x)

@@ -2,21 +2,29 @@
 :class:`TwinSatVectorEnv`, so the single and the batched environment run the very same
 floating-point operations.
 
-One control step is three parts:
+Both environments keep their systems as rows of 2-D arrays (the single env has one row) and step
+them with :func:`step_rows` / :func:`step_rows_parallel`, so a system gives bit-identical results
+alone and inside any batch. Per tile of rows (:func:`twinsat_gym.dynamics.integrators._tiles`) one
+control step is three parts:
 
-1. :func:`command` -- validate and clip the action, turn it into the commanded actuator
-   geometry ``gcmd`` (8,) in the kernel's order ``[a11, a12, a21, a22, l110, l120, l210, l220]``;
-2. :func:`twinsat_gym.dynamics.integrators.rk4_control_step` (single) or
-   :func:`~twinsat_gym.dynamics.integrators.rk4_control_step_batch` (batched) -- integrate the
-   equations of motion with the actuator ramp from ``g0`` toward ``gcmd`` at the slew limit;
-3. :func:`post` -- advance the actuator state by the same ramp, check the stopping conditions,
-   compute strains, tensions, the Jacobi integral, the reward terms and the observation.
+1. :func:`command_row` -- clip the action, turn it into the commanded actuator geometry ``Gcmd``
+   in the kernel's order ``[a11, a12, a21, a22, l110, l120, l210, l220]``;
+2. the vectorized tile RK4 of :mod:`twinsat_gym.dynamics.integrators` -- integrate the equations
+   of motion with the actuator ramp from ``G0`` toward ``Gcmd`` at the slew limit;
+3. :func:`post_row` -- advance the actuator state by the same ramp, check the stopping conditions,
+   compute strains, tensions, the Jacobi integral, the reward terms and the observation; then the
+   episode bookkeeping (step count, termination penalty, truncation).
+
+The per-row functions take the 2-D arrays and a row index rather than row views: creating a view
+costs a reference-count round trip, and a dozen of them per row cost more than the row's
+post-processing (measured 200 ns against 30 ns per call).
 
 Layouts
 -------
 ``cfg`` (float64, :data:`CFG_SIZE`): 0 angle limit (rad), 1 max strain, 2 min separation,
 3 dt (rad of theta), 4-6 normalised reward weights (angle, effort, slew), 7 angle scale of the
-reward (rad), 8-15 observation scales of the 8 state entries.
+reward (rad), 8-15 observation scales of the 8 state entries, 16 steps per episode (truncation),
+17 termination penalty weight per remaining step.
 
 ``out`` (float64, :data:`OUT_SIZE`) per step: 0 reward (per-step cost part, in [-1, 0]),
 1 status, 2-9 state, 10-13 strains eps_ij, 14-17 tensions lambda_ij, 18-25 actuator geometry
@@ -31,96 +39,80 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..dynamics.integrators import (
-    NONFINITE,
-    OK,
-    TILE_BUFFER,
-    _rk4_rows,
-    _tiles,
-    check_state_into,
-    geometry_at,
-    rk4_control_step,
-)
+from ..dynamics.integrators import NONFINITE, OK, TILE_BUFFER, _rk4_rows, _tiles, check_state_into, ramp
 from ..dynamics.kernel import jacobi, tether_geometry
 
-CFG_SIZE = 16
+CFG_SIZE = 18
+CFG_MAX_STEPS, CFG_W_TERM = 16, 17
 OUT_SIZE = 30
 O_REWARD, O_STATUS, O_STATE, O_STRAIN, O_TENSION, O_ACT, O_JACOBI, O_TERMS = 0, 1, 2, 10, 14, 18, 26, 27
-#: returned by :func:`command` / :func:`env_step` when the action holds NaN or inf
-BAD_ACTION = -1
-#: work space of :func:`post` (geometry 13, lengths 4, strains 4, tensions 4)
-SCRATCH_SIZE = 25
+#: work space of :func:`post_row`: state 8, geometry 13, lengths 4, strains 4, tensions 4
+SCRATCH_SIZE = 33
 
 
-@njit(cache=True)
-def command(action, g, gnom, idx, scale, g0, gcmd, a_clip):
-    """Commanded geometry from an action in [-1, 1]^m (finite values outside are clipped).
-
-    Copies ``g`` into ``g0`` (actuator state at step start) and ``gcmd``; entry ``idx[k]`` of
-    ``gcmd`` becomes ``gnom[idx[k]] + scale[k] * clip(action[k], -1, 1)``. Returns False (and
-    changes nothing) when an action entry is not finite.
-    """
-    m = action.shape[0]
-    for k in range(m):
-        if not math.isfinite(action[k]):
-            return False
+@njit(cache=True, error_model="numpy", _nrt=False)
+def command_row(r, A, G, Gnom, idx, Scale, G0, Gcmd, Aclip):
+    """Row ``r``: ``G0`` = ``Gcmd`` = ``G`` (actuator state at step start), then entry ``idx[k]`` of
+    ``Gcmd`` becomes ``Gnom[idx[k]] + Scale[k] * clip(A[k], -1, 1)`` (actions must be finite,
+    see :func:`first_bad_row`)."""
     for i in range(8):
-        g0[i] = g[i]
-        gcmd[i] = g[i]
-    for k in range(m):
-        v = action[k]
+        G0[r, i] = G[r, i]
+        Gcmd[r, i] = G[r, i]
+    for k in range(idx.shape[0]):
+        v = A[r, k]
         if v > 1.0:
             v = 1.0
         elif v < -1.0:
             v = -1.0
-        a_clip[k] = v
+        Aclip[r, k] = v
         j = idx[k]
-        gcmd[j] = gnom[j] + scale[k] * v
-    return True
+        Gcmd[r, j] = Gnom[r, j] + Scale[r, k] * v
 
 
-@njit(cache=True)
-def observe(y, g, gnom, idx, scale, cfg, l_e, obs):
-    """Scaled float32 observation of state ``y`` and actuator state ``g`` into ``obs``."""
+@njit(cache=True, error_model="numpy", _nrt=False)
+def observe_row(r, Y, G, Gnom, idx, Scale, cfg, L_e, Obs):
+    """Scaled float32 observation of row ``r`` (state and actuator fractions) into ``Obs[r]``."""
+    l_e = L_e[r]
     for i in range(3):
-        obs[i] = y[i] / cfg[8 + i]
-    obs[3] = (y[3] - l_e) / l_e / cfg[11]
+        Obs[r, i] = Y[r, i] / cfg[8 + i]
+    Obs[r, 3] = (Y[r, 3] - l_e) / l_e / cfg[11]
     for i in range(3):
-        obs[4 + i] = y[4 + i] / cfg[12 + i]
-    obs[7] = y[7] / l_e / cfg[15]
+        Obs[r, 4 + i] = Y[r, 4 + i] / cfg[12 + i]
+    Obs[r, 7] = Y[r, 7] / l_e / cfg[15]
     for k in range(idx.shape[0]):
         j = idx[k]
-        f = (g[j] - gnom[j]) / scale[k]
+        f = (G[r, j] - Gnom[r, j]) / Scale[r, k]
         # the ramp never leaves the range; this only removes rounding at the ends
         if f > 1.0:
             f = 1.0
         elif f < -1.0:
             f = -1.0
-        obs[8 + k] = f
+        Obs[r, 8 + k] = f
 
 
-@njit(cache=True)
-def post(y, y_prev, p, g, g0, gcmd, rate, gnom, idx, scale, a_clip, status_in, stop, cfg, l_e, out, obs, scratch):
-    """After integration: advance the actuators, check stops, fill ``out`` and ``obs``.
+@njit(cache=True, error_model="numpy", _nrt=False)
+def post_row(r, Y, Yprev, P, G, G0, Gcmd, Rate, Gnom, idx, Scale, Aclip, Status, stop, cfg, L_e, Out, Obs,
+             y, pw, lij, eps, lam):
+    """After integration of row ``r``: advance its actuators, check stops, fill ``Out[r]`` and
+    ``Obs[r]``, and leave the stop code in ``Status[r]``. ``y`` (8,), ``pw`` (13,), ``lij``, ``eps``,
+    ``lam`` (4,) are work space.
 
-    On a non-finite state the step is undone (``y`` and ``g`` restored to the step start) so that
-    no NaN is ever handed out; the status then says ``NONFINITE``. ``scratch`` (25,) is work space
-    (no allocation per step).
+    On a non-finite state the step is undone (state and actuators restored to the step start) so
+    that no NaN is ever handed out; the status then says ``NONFINITE``.
     """
     dt = cfg[3]
-    status = status_in
-    pw = scratch[:13]
-    lij = scratch[13:17]
-    eps = scratch[17:21]
-    lam = scratch[21:25]
+    status = Status[r]
+    for i in range(13):
+        pw[i] = P[r, i]
+    tau = dt
     if status == NONFINITE:
         for i in range(8):
-            y[i] = y_prev[i]
-        geometry_at(p, g0, gcmd, rate, 0.0, pw)  # the actuators stay where the step started
-    else:
-        geometry_at(p, g0, gcmd, rate, dt, pw)  # the ramp the integrator applied, at its end
-    for i in range(8):
-        g[i] = pw[5 + i]
+            Y[r, i] = Yprev[r, i]
+        tau = 0.0  # the actuators stay where the step started
+    for i in range(8):  # the ramp the integrator applied, at its end
+        pw[5 + i] = ramp(G0[r, i], Gcmd[r, i], Rate[r, i], tau)
+        G[r, i] = pw[5 + i]
+        y[i] = Y[r, i]
     if status != NONFINITE:
         status = check_state_into(y, pw, stop, lij, eps, lam)
     else:
@@ -136,60 +128,40 @@ def post(y, y_prev, p, g, g0, gcmd, rate, gnom, idx, scale, a_clip, status_in, s
     te = 0.0
     ts = 0.0
     for k in range(m):
-        te += a_clip[k] * a_clip[k]
+        te += Aclip[r, k] * Aclip[r, k]
         j = idx[k]
-        mx = rate[j] * dt
+        mx = Rate[r, j] * dt
         if mx > 0.0:
-            z = (g[j] - g0[j]) / mx
+            z = (G[r, j] - G0[r, j]) / mx
             ts += z * z
     te /= m
     ts /= m
     if ts > 1.0:  # rounding only: |g - g0| <= rate * dt by construction
         ts = 1.0
-    out[O_REWARD] = -(cfg[4] * ta + cfg[5] * te + cfg[6] * ts)
-    out[O_STATUS] = status
+    Out[r, O_REWARD] = -(cfg[4] * ta + cfg[5] * te + cfg[6] * ts)
+    Out[r, O_STATUS] = status
     for i in range(8):
-        out[O_STATE + i] = y[i]
-        out[O_ACT + i] = g[i]
+        Out[r, O_STATE + i] = y[i]
+        Out[r, O_ACT + i] = G[r, i]
     for i in range(4):
-        out[O_STRAIN + i] = eps[i]
-        out[O_TENSION + i] = lam[i]
-    out[O_JACOBI] = jacobi(y, pw)
-    out[O_TERMS] = ta
-    out[O_TERMS + 1] = te
-    out[O_TERMS + 2] = ts
-    observe(y, g, gnom, idx, scale, cfg, l_e, obs)
+        Out[r, O_STRAIN + i] = eps[i]
+        Out[r, O_TENSION + i] = lam[i]
+    Out[r, O_JACOBI] = jacobi(y, pw)
+    Out[r, O_TERMS] = ta
+    Out[r, O_TERMS + 1] = te
+    Out[r, O_TERMS + 2] = ts
+    Status[r] = status
+    observe_row(r, Y, G, Gnom, idx, Scale, cfg, L_e, Obs)
 
 
-@njit(cache=True)
-def env_step(y, p, g, gnom, idx, scale, rate, action, nsub, stop, cfg, l_e, out, obs):
-    """One control step of the single environment, in place on ``y`` (8,) and ``g`` (8,).
-
-    Calls the compiled :func:`rk4_control_step` with ``nsub`` substeps over ``cfg[3]`` rad.
-    Returns :data:`BAD_ACTION` when the action is not finite (nothing changed), else the
-    status (0 = fine, see :data:`~twinsat_gym.dynamics.integrators.STATUS_MESSAGES`).
-    """
-    m = action.shape[0]
-    g0 = np.empty(8)
-    gcmd = np.empty(8)
-    a_clip = np.empty(m)
-    if not command(action, g, gnom, idx, scale, g0, gcmd, a_clip):
-        return BAD_ACTION
-    y_prev = y.copy()
-    st = rk4_control_step(y, p, g0, gcmd, rate, cfg[3], nsub)
-    post(y, y_prev, p, g, g0, gcmd, rate, gnom, idx, scale, a_clip, st, stop, cfg, l_e, out, obs,
-         np.empty(SCRATCH_SIZE))
-    return int(out[O_STATUS])
-
-
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def observe_rows(rows, Y, G, Gnom, idx, Scale, cfg, L_e, Obs):
-    """:func:`observe` of the listed rows into ``Obs``."""
+    """:func:`observe_row` of the listed rows."""
     for r in rows:
-        observe(Y[r], G[r], Gnom[r], idx, Scale[r], cfg, L_e[r], Obs[r])
+        observe_row(r, Y, G, Gnom, idx, Scale, cfg, L_e, Obs)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def refresh_rows(rows, Y, P, G, Out):
     """``Out`` rows of freshly reset rows: state, actuators, strains, tensions and Jacobi integral
     of the new state, cost terms zero (the reward entries are left to the caller)."""
@@ -210,22 +182,37 @@ def refresh_rows(rows, Y, P, G, Out):
 
 
 @njit(cache=True, error_model="numpy")
-def _step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out, Obs,
-               rows, lo, hi, buf, scratch):
-    """One control step of rows ``rows[lo:hi]`` (one tile): command, vectorized RK4, post."""
+def _step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out, Obs, K,
+               Rew, Term, Trunc, rows, lo, hi, buf, scratch):
+    """One control step of rows ``rows[lo:hi]`` (one tile): command, vectorized RK4, post, and the
+    episode bookkeeping (step count, termination penalty, truncation)."""
+    y = scratch[0:8]
+    pw = scratch[8:21]
+    lij = scratch[21:25]
+    eps = scratch[25:29]
+    lam = scratch[29:33]
     for e in range(lo, hi):
         r = rows[e]
-        command(A[r], G[r], Gnom[r], idx, Scale[r], G0[r], Gcmd[r], Aclip[r])
+        command_row(r, A, G, Gnom, idx, Scale, G0, Gcmd, Aclip)
         for i in range(8):
             Yprev[r, i] = Y[r, i]
     _rk4_rows(Y, P, G0, Gcmd, Rate, cfg[3], Nsub, Status, rows, lo, hi, buf)
     for e in range(lo, hi):
         r = rows[e]
-        post(Y[r], Yprev[r], P[r], G[r], G0[r], Gcmd[r], Rate[r], Gnom[r], idx, Scale[r], Aclip[r], Status[r],
-             stop, cfg, L_e[r], Out[r], Obs[r], scratch)
+        post_row(r, Y, Yprev, P, G, G0, Gcmd, Rate, Gnom, idx, Scale, Aclip, Status, stop, cfg, L_e, Out, Obs,
+                 y, pw, lij, eps, lam)
+        k = K[r] + 1
+        K[r] = k
+        st = Status[r]
+        rw = Out[r, O_REWARD]
+        if st != OK:
+            rw -= cfg[CFG_W_TERM] * (cfg[CFG_MAX_STEPS] - k)
+        Rew[r] = rw
+        Term[r] = st != OK
+        Trunc[r] = st == OK and k >= cfg[CFG_MAX_STEPS]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def first_bad_row(A):
     """Index of the first row of ``A`` holding NaN or inf, or -1."""
     for r in range(A.shape[0]):
@@ -235,12 +222,15 @@ def first_bad_row(A):
     return -1
 
 
-@njit(cache=True)
-def step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out, Obs):
-    """One control step of every row, on one thread: per tile of rows with equal substep counts,
-    :func:`command`, the vectorized RK4 of :mod:`~twinsat_gym.dynamics.integrators` and
-    :func:`post` -- the ops of :func:`env_step`, so each row equals the single env bitwise.
-    Returns -1, or the first row whose action is not finite (then nothing has changed)."""
+@njit(cache=True, error_model="numpy")
+def step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out, Obs, K,
+              Rew, Term, Trunc):
+    """One control step of every row of the vector env, on one thread: per tile of rows with equal
+    substep counts, :func:`command`, the vectorized RK4 of :mod:`~twinsat_gym.dynamics.integrators`
+    and :func:`post` -- the ops of :func:`env_step`, so each row equals the single env bitwise --
+    then ``K`` += 1 and the reward with termination penalty ``Rew``, ``Term``, ``Trunc`` (n,) and
+    the stop codes in ``Status``. Returns -1, or the first row whose action is not finite (then
+    nothing has changed)."""
     bad = first_bad_row(A)
     if bad >= 0:
         return bad
@@ -249,13 +239,13 @@ def step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd
     scratch = np.empty(SCRATCH_SIZE)
     for t in range(bounds.shape[0] - 1):
         _step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out,
-                   Obs, rows, bounds[t], bounds[t + 1], buf, scratch)
+                   Obs, K, Rew, Term, Trunc, rows, bounds[t], bounds[t + 1], buf, scratch)
     return -1
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, error_model="numpy")
 def step_rows_parallel(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out,
-                       Obs):
+                       Obs, K, Rew, Term, Trunc):
     """:func:`step_rows` with the tiles distributed over threads (``prange``); same results."""
     bad = first_bad_row(A)
     if bad >= 0:
@@ -263,10 +253,30 @@ def step_rows_parallel(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e,
     rows, bounds = _tiles(Nsub)
     for t in prange(bounds.shape[0] - 1):
         _step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out,
-                   Obs, rows, bounds[t], bounds[t + 1], np.empty(TILE_BUFFER), np.empty(SCRATCH_SIZE))
+                   Obs, K, Rew, Term, Trunc, rows, bounds[t], bounds[t + 1], np.empty(TILE_BUFFER),
+                   np.empty(SCRATCH_SIZE))
     return -1
 
 
-__all__ = ["BAD_ACTION", "CFG_SIZE", "OK", "OUT_SIZE", "SCRATCH_SIZE", "command", "env_step", "first_bad_row", "observe", "observe_rows",
-           "post", "refresh_rows",
-           "step_rows", "step_rows_parallel"]
+@njit(cache=True, error_model="numpy", _nrt=False)
+def install_rows(rows, Y0, p, gnom, scale, rate, nsub, l_e, Y, P, Gnom, G, Scale, Rate, Nsub, L_e, K):
+    """Start episodes in ``rows`` that share one setup: initial states ``Y0`` (len(rows), 8), the
+    setup's parameter vector, geometry, action scales, slew rates, substeps and l_e; K = 0."""
+    for k in range(rows.shape[0]):
+        r = rows[k]
+        for i in range(8):
+            Y[r, i] = Y0[k, i]
+            Gnom[r, i] = gnom[i]
+            G[r, i] = gnom[i]
+            Rate[r, i] = rate[i]
+        for i in range(13):
+            P[r, i] = p[i]
+        for i in range(scale.shape[0]):
+            Scale[r, i] = scale[i]
+        Nsub[r] = nsub
+        L_e[r] = l_e
+        K[r] = 0
+
+
+__all__ = ["CFG_SIZE", "OK", "OUT_SIZE", "SCRATCH_SIZE", "command_row", "first_bad_row", "install_rows",
+           "observe_row", "observe_rows", "post_row", "refresh_rows", "step_rows", "step_rows_parallel"]

@@ -204,10 +204,9 @@ class TwinSatEnv(gym.Env):
         self._idx = c.action_index
         self._stop = c.stop_array()
         self._cfg = c.cfg_array()
-        self._w_term = c.reward_weights["termination"]
-        self._tension_ref = None
         self._nominal_setup = episode_setup(c.params, c, "params")
         self._setup: EpisodeSetup = self._nominal_setup
+        self._alloc_rows()
         self._install(self._nominal_setup, initial_state(self._nominal_setup, np.zeros(3), None, None))
         self._started = False
         self._done = False
@@ -270,18 +269,56 @@ class TwinSatEnv(gym.Env):
         return _obs_to_state(obs, self.obs_scale, self._setup.l_e, self.action_dim)
 
     # ------------------------------------------------------------------ internals
+    def _alloc_rows(self):
+        """The system as one row of the batched kernels' arrays (:mod:`._kernels`), with 1-D views."""
+        m = self.action_dim
+        self._Y, self._P = np.zeros((1, 8)), np.zeros((1, 13))
+        self._G, self._Gnom, self._Rate = np.zeros((1, 8)), np.zeros((1, 8)), np.zeros((1, 8))
+        self._Scale = np.ones((1, m))
+        self._Nsub, self._K = np.ones(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
+        self._L_e = np.ones(1)
+        self._work = (np.empty((1, 8)), np.empty((1, 8)), np.empty((1, m)), np.empty((1, 8)),
+                      np.zeros(1, dtype=np.int64))  # G0, Gcmd, Aclip, Yprev, Status
+
     def _install(self, setup: EpisodeSetup, y0: np.ndarray):
         self._setup = setup
-        self._p = setup.p
-        self._gnom = setup.gnom
-        self._g = setup.gnom.copy()
-        self._scale = setup.scale
-        self._rate = setup.rate
-        self._nsub = int(setup.nsub)
-        self._l_e = float(setup.l_e)
-        self._y = y0
-        self._k = 0
-        self._last_out = None
+        kern.install_rows(np.zeros(1, dtype=np.int64), y0[None, :], setup.p, setup.gnom, setup.scale, setup.rate,
+                          setup.nsub, setup.l_e, self._Y, self._P, self._Gnom, self._G, self._Scale, self._Rate,
+                          self._Nsub, self._L_e, self._K)
+
+    # 1-D views of the row (properties, not attributes: a copied or unpickled env must not hold
+    # views of arrays it no longer owns)
+    @property
+    def _y(self) -> np.ndarray:
+        return self._Y[0]
+
+    @property
+    def _p(self) -> np.ndarray:
+        return self._P[0]
+
+    @property
+    def _g(self) -> np.ndarray:
+        return self._G[0]
+
+    @property
+    def _scale(self) -> np.ndarray:
+        return self._Scale[0]
+
+    @property
+    def _nsub(self) -> int:
+        return int(self._Nsub[0])
+
+    @_nsub.setter
+    def _nsub(self, value: int):
+        self._Nsub[0] = value
+
+    @property
+    def _k(self) -> int:
+        return int(self._K[0])
+
+    @property
+    def _l_e(self) -> float:
+        return float(self._L_e[0])
 
     def _setup_for(self, params: SystemParams, name: str) -> EpisodeSetup:
         if params == self._config.params:
@@ -291,9 +328,10 @@ class TwinSatEnv(gym.Env):
         return episode_setup(params, self._config, name)
 
     def _observe(self) -> np.ndarray:
-        obs = np.empty(8 + self.action_dim, dtype=np.float32)
-        kern.observe(self._y, self._g, self._gnom, self._idx, self._scale, self._cfg, self._l_e, obs)
-        return obs
+        obs = np.empty((1, 8 + self.action_dim), dtype=np.float32)
+        kern.observe_rows(np.zeros(1, dtype=np.int64), self._Y, self._G, self._Gnom, self._idx, self._Scale, self._cfg,
+                          self._L_e, obs)
+        return obs[0]
 
     # ------------------------------------------------------------------ Gymnasium API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -319,17 +357,22 @@ class TwinSatEnv(gym.Env):
             raise ValueError(f"action must be {self.action_dim} real numbers, got {action!r}") from None
         if a.shape != (self.action_dim,):
             raise ValueError(f"action must have shape ({self.action_dim},), got shape {a.shape}")
-        out = np.empty(kern.OUT_SIZE)
-        obs = np.empty(8 + self.action_dim, dtype=np.float32)
-        st = kern.env_step(self._y, self._p, self._g, self._gnom, self._idx, self._scale, self._rate, a, self._nsub,
-                        self._stop, self._cfg, self._l_e, out, obs)
-        if st == kern.BAD_ACTION:
+        if not np.isfinite(a).all():
             raise ValueError(f"action={action!r} holds NaN or inf; allowed are finite values (clipped to [-1, 1])")
-        self._k += 1
-        self._last_out = out
-        reward = float(out[0])
-        terminated = st != OK
-        truncated = (not terminated) and self._k >= self.max_steps
+        out = np.empty((1, kern.OUT_SIZE))
+        obs = np.empty((1, 8 + self.action_dim), dtype=np.float32)
+        rew = np.empty(1)
+        term = np.empty(1, dtype=bool)
+        trunc = np.empty(1, dtype=bool)
+        g0, gcmd, aclip, yprev, status = self._work
+        kern.step_rows(np.ascontiguousarray(a[None, :]), self._Y, self._P, self._G, self._Gnom, self._idx, self._Scale,
+                       self._Rate, self._Nsub, self._stop, self._cfg, self._L_e, g0, gcmd, aclip, yprev, status, out,
+                       obs, self._K, rew, term, trunc)
+        out, obs = out[0], obs[0]
+        st = int(status[0])
+        reward = float(rew[0])
+        terminated = bool(term[0])
+        truncated = bool(trunc[0])
         strain = out[10:14].reshape(2, 2)
         info = {"theta": 2.0 * math.pi * self._k / self._config.steps_per_orbit, "state": out[2:10],
                 "strain": strain, "tension": out[14:18].reshape(2, 2), "slack": strain <= 0.0,
@@ -337,7 +380,6 @@ class TwinSatEnv(gym.Env):
                 "jacobi": float(out[26]), "cost_terms": out[27:30]}
         if terminated:
             info["termination_reason"] = TERMINATION_REASONS[st]
-            reward -= self._w_term * (self.max_steps - self._k)
         self._done = terminated or truncated
         if self.render_mode == "human":
             self.render()

@@ -118,7 +118,6 @@ class TwinSatVectorEnv(VectorEnv):
         self._idx = c.action_index
         self._stop = c.stop_array()
         self._cfg = c.cfg_array()
-        self._w_term = c.reward_weights["termination"]
         self._nominal_setup = episode_setup(c.params, c, "params")
         self._setups: list[EpisodeSetup] = [self._nominal_setup] * n
         s = self._nominal_setup
@@ -207,18 +206,13 @@ class TwinSatVectorEnv(VectorEnv):
         groups = {}
         for k, (i, s) in enumerate(zip(rows, setups)):
             self._setups[i] = s
-            groups.setdefault(id(s), (s, []))[1].append(i)
+            groups.setdefault(id(s), (s, []))[1].append(k)
+        rows = np.asarray(rows, dtype=np.int64)
         for s, members in groups.values():
-            r = np.asarray(members)
-            self._P[r] = s.p
-            self._Gnom[r] = s.gnom
-            self._G[r] = s.gnom
-            self._Scale[r] = s.scale
-            self._Rate[r] = s.rate
-            self._Nsub[r] = s.nsub
-            self._L_e[r] = s.l_e
-        self._Y[rows] = Y0
-        self._K[rows] = 0
+            sel = rows if len(members) == len(rows) else rows[members]
+            y0 = Y0 if len(members) == len(rows) else Y0[members]
+            kern.install_rows(sel, y0, s.p, s.gnom, s.scale, s.rate, s.nsub, s.l_e, self._Y, self._P, self._Gnom,
+                              self._G, self._Scale, self._Rate, self._Nsub, self._L_e, self._K)
         self._autoreset[rows] = False
         self._ended[rows] = False
 
@@ -319,19 +313,14 @@ class TwinSatVectorEnv(VectorEnv):
             y_saved = self._Y[reset_rows].copy()
         out = np.empty((n, kern.OUT_SIZE))
         obs = np.empty((n, 8 + m), dtype=np.float32)
+        rewards = np.empty(n)
+        terminated = np.empty(n, dtype=bool)
+        truncated = np.empty(n, dtype=bool)
         step = kern.step_rows_parallel if n >= PARALLEL_MIN_ENVS else kern.step_rows
         step(A, self._Y, self._P, self._G, self._Gnom, self._idx, self._Scale, self._Rate, self._Nsub, self._stop,
-             self._cfg, self._L_e, self._G0, self._Gcmd, self._Aclip, self._Yprev, self._status, out, obs)
-        self._K += 1
-        status = out[:, kern.O_STATUS].astype(np.int64)
-        terminated = status != OK
-        rewards = out[:, kern.O_REWARD].copy()
-        any_term = terminated.any()
-        if any_term:
-            rewards[terminated] -= self._w_term * (self.max_steps - self._K[terminated])
-        truncated = self._K >= self.max_steps
-        if any_term:
-            truncated &= ~terminated
+             self._cfg, self._L_e, self._G0, self._Gcmd, self._Aclip, self._Yprev, self._status, out, obs, self._K,
+             rewards, terminated, truncated)
+        status = self._status.copy()
         if len(reset_rows):  # NEXT_STEP: these rows were reset instead of stepped
             self._Y[reset_rows] = y_saved
             self._G[reset_rows] = self._Gnom[reset_rows]
