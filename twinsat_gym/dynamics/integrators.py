@@ -257,7 +257,7 @@ def ramp(g0, gcmd, rate, tau):
 # every stage is one loop over lanes that LLVM vectorizes (kernel.rhs_point is branch-free).
 # A lone system is a tile of one lane: the same IEEE operations, hence bit-identical results
 # whether a system is stepped alone or inside any batch.
-TILE = 32  #: systems per tile (61 rows x 32 lanes x 8 B = 15.6 KB, inside L1)
+TILE = 16  #: systems per tile (61 rows x 16 lanes x 8 B = 7.8 KB, inside L1; AVX2 runs 4 lanes at a time)
 _Y, _YS, _K, _ACC, _G0, _GC, _RATE, _PAR = 0, 8, 16, 24, 32, 40, 48, 56  # buffer rows
 _NROWS = 61
 TILE_BUFFER = _NROWS * TILE  #: length of a tile's work buffer

@@ -66,9 +66,10 @@ def tether_geometry(y, p, lij, eps, lam):
 @njit(inline="always", cache=True, error_model="numpy")
 def _tether_pull(a, l0, ll, l, s, sg, C):
     """One tether's contributions (sigma_j a_ij lambda_ij / l_ij, lambda_ij (l + sigma_j a_ij s_i) / l_ij)
-    to M_i and N, with lambda_ij / l_ij = C (1/l_ij0 - 1/l_ij) when taut and 0 when slack."""
+    to M_i and N, with lambda_ij / l_ij = C (l_ij - l_ij0) / (l_ij0 l_ij) when taut and 0 when slack
+    (one division, and l_ij - l_ij0 is exact near the slack point where 1/l_ij0 - 1/l_ij cancels)."""
     r = sqrt(max(a * a + ll + 2.0 * sg * a * l * s, 0.0))
-    T = C * (1.0 / l0 - 1.0 / r)
+    T = C * (r - l0) / (l0 * r)
     T = T if r > l0 else 0.0  # taut: eps = r/l0 - 1 > 0
     return sg * a * T, T * (l + sg * a * s)
 
@@ -82,7 +83,7 @@ def rhs_point(a1, a2, b, l, da1, da2, db, dl, C, k, g, Ir1, Ir2, a11, a12, a21, 
     arrays, and the tile kernels of :mod:`.integrators` call it inside loops over many systems,
     which LLVM vectorizes (branch-free arithmetic, :mod:`.vecmath` sin/cos/sqrt). It uses three
     sin/cos pairs (of alpha1, alpha2, beta; the differences alpha_i - beta by the addition theorems)
-    and writes the tension per length as lambda/l_ij = C (1/l_ij0 - 1/l_ij)."""
+    and writes the tension per length as lambda/l_ij = C (l_ij - l_ij0) / (l_ij0 l_ij)."""
     sa1, ca1 = sincos(a1)
     sa2, ca2 = sincos(a2)
     sb, cb = sincos(b)

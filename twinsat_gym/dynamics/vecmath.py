@@ -20,8 +20,7 @@ operations, so a system integrated alone and inside a batch gives bit-identical 
 
 from __future__ import annotations
 
-import math
-
+import numpy as np
 from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
@@ -44,7 +43,7 @@ _C6 = -1.13596475577881948265e-11
 # pi/2 = _PIO2_1 + _PIO2_2 + _PIO2_3; the first two have 33 significant bits, so q * _PIO2_1 and
 # q * _PIO2_2 are exact for |q| < 2**20 (fdlibm e_rem_pio2.c)
 _PIO2_1 = 1.57079632673412561417e00
-_PIO2_2 = 6.07710050650619224932e-11
+_PIO2_2 = 6.07710050630396597660e-11
 _PIO2_3 = 2.02226624879595063154e-21
 _TWO_OVER_PI = 6.36619772367581382433e-01
 
@@ -69,14 +68,14 @@ def sqrt(x):
 @njit(inline="always", cache=True, error_model="numpy")
 def sincos(x):
     """(sin x, cos x) of a float64 angle in rad, within 1 ulp for |x| <= 1.6e6; vectorizable."""
-    q = math.floor(x * _TWO_OVER_PI + 0.5)
+    q = np.floor(x * _TWO_OVER_PI + 0.5)  # np.floor stays float (math.floor would convert to int64)
     r = ((x - q * _PIO2_1) - q * _PIO2_2) - q * _PIO2_3
     z = r * r
     s = r + r * z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
     hz = 0.5 * z
     w = 1.0 - hz
     c = w + (((1.0 - w) - hz) + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6))))))
-    n = q - 4.0 * math.floor(q * 0.25)  # quadrant 0..3
+    n = q - 4.0 * np.floor(q * 0.25)  # quadrant 0..3
     sn = s if n == 0.0 else (c if n == 1.0 else (-s if n == 2.0 else -c))
     cs = c if n == 0.0 else (-s if n == 1.0 else (-c if n == 2.0 else s))
     return sn, cs

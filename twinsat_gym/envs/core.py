@@ -377,12 +377,13 @@ def start_episodes(rngs, cfg: EnvConfig, setup_for, rates0, angles0, params_opt,
         setups[k] = last = s
         Q[k] = s.q_eq
     Y0 = initial_states(Q, R3, rates0, angles0)
-    for k in range(n):
-        st = check_state(Y0[k], setups[k].p, stop)
-        if st != OK:
-            raise ValueError(f"options: the initial state already violates a stop ({TERMINATION_REASONS[st]}); "
-                             f"options['angles0']={angles0!r} must be inside angle_limit_deg={cfg.angle_limit_deg!r} "
-                             f"and options['rates0']={rates0!r} must keep l > min_separation")
+    if angles0 is not None:  # otherwise the positions are the setup's equilibrium, which episode_setup checked
+        for k in range(n):
+            st = check_state(Y0[k], setups[k].p, stop)
+            if st != OK:
+                raise ValueError(f"options: the initial state already violates a stop ({TERMINATION_REASONS[st]}); "
+                                 f"options['angles0']={angles0!r} must be inside angle_limit_deg="
+                                 f"{cfg.angle_limit_deg!r}")
     return setups, Y0
 
 

@@ -54,7 +54,7 @@ from .twinsat_env import _obs_space, _obs_to_state
 
 #: below this many sub-environments the integration runs on one thread: a parallel launch costs
 #: more than the work (and on a busy machine far more), with bit-identical results either way
-PARALLEL_MIN_ENVS = 64
+PARALLEL_MIN_ENVS = 128
 
 __all__ = ["TwinSatVectorEnv"]
 
@@ -203,16 +203,16 @@ class TwinSatVectorEnv(VectorEnv):
                 self._rngs[i], _ = seeding.np_random(None)
             rngs.append(self._rngs[i])
         setups, Y0 = start_episodes(rngs, self._config, self._setup_for, rates0, angles0, params_opt, self._stop)
+        rows = np.asarray(rows, dtype=np.int64)
         groups = {}
         for k, (i, s) in enumerate(zip(rows, setups)):
             self._setups[i] = s
             groups.setdefault(id(s), (s, []))[1].append(k)
-        rows = np.asarray(rows, dtype=np.int64)
         for s, members in groups.values():
-            sel = rows if len(members) == len(rows) else rows[members]
-            y0 = Y0 if len(members) == len(rows) else Y0[members]
-            kern.install_rows(sel, y0, s.p, s.gnom, s.scale, s.rate, s.nsub, s.l_e, self._Y, self._P, self._Gnom,
-                              self._G, self._Scale, self._Rate, self._Nsub, self._L_e, self._K)
+            whole = len(members) == len(rows)
+            kern.install_rows(rows if whole else rows[members], Y0 if whole else Y0[members], s.p, s.gnom, s.scale,
+                              s.rate, s.nsub, s.l_e, self._Y, self._P, self._Gnom, self._G, self._Scale, self._Rate,
+                              self._Nsub, self._L_e, self._K)
         self._autoreset[rows] = False
         self._ended[rows] = False
 

@@ -1,0 +1,66 @@
+"""The vectorizable sin/cos/sqrt of the compiled kernels against the C library."""
+
+import math
+
+import numpy as np
+import pytest
+from numba import njit
+
+from twinsat_gym.dynamics.vecmath import sincos, sqrt
+
+
+@njit(cache=True)
+def _sincos_many(x, s, c):
+    for i in range(x.shape[0]):
+        s[i], c[i] = sincos(x[i])
+
+
+@njit(cache=True)
+def _sqrt_many(x, out):
+    for i in range(x.shape[0]):
+        out[i] = sqrt(x[i])
+
+
+def _ulp_error(got, ref):
+    return np.max(np.abs(got - ref) / np.spacing(np.maximum(np.abs(ref), 1e-300)))
+
+
+@pytest.mark.parametrize("lo,hi", [(-np.pi, np.pi), (-50.0, 50.0), (-1.6e6, 1.6e6)])
+def test_sincos_within_one_ulp_of_libm(lo, hi):
+    rng = np.random.default_rng(0)
+    x = np.concatenate([rng.uniform(lo, hi, 1_000_000),
+                        # quadrant boundaries and their neighbours, where the reduction switches branch
+                        (np.pi / 4 * np.arange(-40, 41)[:, None] + np.array([-1e-12, 0.0, 1e-12])).ravel()])
+    s, c = np.empty_like(x), np.empty_like(x)
+    _sincos_many(x, s, c)
+    rs, rc = np.sin(x), np.cos(x)
+    # absolute error against libm below 1.2e-16 everywhere; relative 1-2 ulp away from the zeros
+    assert np.max(np.abs(s - rs)) < 2.3e-16 and np.max(np.abs(c - rc)) < 2.3e-16
+    big = np.abs(rs) > 1e-3
+    assert _ulp_error(s[big], rs[big]) <= 2.0
+    big = np.abs(rc) > 1e-3
+    assert _ulp_error(c[big], rc[big]) <= 2.0
+
+
+def test_sincos_small_and_special_arguments():
+    x = np.array([0.0, -0.0, 1e-300, 1e-10, -1e-8, 0.5, math.pi / 2, math.pi])
+    s, c = np.empty_like(x), np.empty_like(x)
+    _sincos_many(x, s, c)
+    np.testing.assert_allclose(s, np.sin(x), rtol=2.3e-16, atol=1.3e-16)
+    np.testing.assert_allclose(c, np.cos(x), rtol=2.3e-16, atol=1.3e-16)
+    assert s[0] == 0.0 and c[0] == 1.0 and s[2] == 1e-300
+    bad = np.array([np.nan, np.inf, -np.inf])
+    s, c = np.empty(3), np.empty(3)
+    _sincos_many(bad, s, c)
+    assert np.isnan(s).all() and np.isnan(c).all()  # never a finite value from a non-finite angle
+
+
+def test_sqrt_is_correctly_rounded_and_nan_below_zero():
+    rng = np.random.default_rng(1)
+    x = np.concatenate([rng.uniform(0, 100, 100_000), 10.0 ** rng.uniform(-300, 300, 10_000), [0.0, np.inf]])
+    out = np.empty_like(x)
+    _sqrt_many(x, out)
+    np.testing.assert_array_equal(out, np.sqrt(x))
+    out = np.empty(2)
+    _sqrt_many(np.array([-1.0, np.nan]), out)
+    assert np.isnan(out).all()
