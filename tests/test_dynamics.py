@@ -220,3 +220,91 @@ def test_rhs_batch_equals_rhs_row_by_row():
         kernel.rhs(0.0, Y[m], P[m], d)
         np.testing.assert_array_equal(dY[m], d)
     assert not np.allclose(dY[0], dY[1])
+
+
+def _mixed_batch(n=37, seed=3):
+    """n rows (not a multiple of the tile width) over three parameter sets, so three substep
+    counts interleave, with actuator ramps of different sizes (and some passive rows)."""
+    rng = np.random.default_rng(seed)
+    ps = [SystemParams(), SystemParams(C=3e4), presets.CLASS2]
+    nsubs = [17, 29, 15]
+    which = rng.integers(0, 3, n)
+    P = np.array([ps[w].as_array() for w in which])
+    Y = np.zeros((n, 8))
+    for m, w in enumerate(which):
+        Y[m, :4] = equilibrium(ps[w])
+        Y[m, 4:7] = rng.uniform(-0.05, 0.05, 3)
+    G0 = P[:, 5:13].copy()
+    Gc = G0 * (1.0 + rng.uniform(-0.03, 0.03, (n, 8)) * (rng.random((n, 1)) < 0.7))
+    Rate = np.full((n, 8), 0.4)
+    return Y, P, G0, Gc, Rate, np.array([nsubs[w] for w in which], dtype=np.int64)
+
+
+def test_tile_rk4_equals_textbook_rk4():
+    """The vectorized tile RK4 against a plain NumPy RK4 over kernel.rhs with the ramp written
+    out here: same scheme, independent code."""
+    Y, P, G0, Gc, Rate, nsub = _mixed_batch()
+    dt = 2 * np.pi / 100
+    Yb = Y.copy()
+    st = np.empty(len(Y), dtype=np.int64)
+    integrators.rk4_control_step_batch(Yb, P, G0, Gc, Rate, dt, nsub, st)
+    assert np.all(st == 0)
+
+    def f(y, p, tau, g0, gc, rate):
+        pw = p.copy()
+        pw[5:13] = g0 + np.clip(gc - g0, -rate * tau, rate * tau)
+        d = np.empty(8)
+        kernel.rhs(0.0, y, pw, d)
+        return d
+
+    for m in range(len(Y)):
+        y, h = Y[m].copy(), dt / nsub[m]
+        args = (P[m], G0[m], Gc[m], Rate[m])
+        for s in range(nsub[m]):
+            t = s * h
+            k1 = f(y, P[m], t, *args[1:])
+            k2 = f(y + h / 2 * k1, P[m], t + h / 2, *args[1:])
+            k3 = f(y + h / 2 * k2, P[m], t + h / 2, *args[1:])
+            k4 = f(y + h * k3, P[m], t + h, *args[1:])
+            y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        np.testing.assert_allclose(Yb[m], y, rtol=1e-13, atol=1e-15)
+    assert np.abs(Yb - Y).max() > 1e-4  # it moved
+
+
+def test_tile_rk4_rows_bitwise_equal_alone_in_any_order_and_any_thread_count():
+    Y, P, G0, Gc, Rate, nsub = _mixed_batch()
+    dt = 2 * np.pi / 100
+    n = len(Y)
+    st = np.empty(n, dtype=np.int64)
+    Yp = Y.copy()
+    integrators.rk4_control_step_batch(Yp, P, G0, Gc, Rate, dt, nsub, st)
+    Ys = Y.copy()
+    integrators.rk4_control_step_rows(Ys, P, G0, Gc, Rate, dt, nsub, st)
+    np.testing.assert_array_equal(Ys, Yp)  # serial tiles = parallel tiles
+    perm = np.random.default_rng(0).permutation(n)
+    Yq = Y[perm].copy()
+    integrators.rk4_control_step_rows(Yq, P[perm], G0[perm], Gc[perm], Rate[perm], dt, nsub[perm], st)
+    np.testing.assert_array_equal(Yq, Yp[perm])  # row order (and so tile membership) does not matter
+    for m in range(n):  # a lone system (one-lane tile) is bit-identical to the same row in the batch
+        y = Y[m].copy()
+        assert integrators.rk4_control_step(y, P[m], G0[m], Gc[m], Rate[m], dt, int(nsub[m])) == 0
+        np.testing.assert_array_equal(y, Yp[m])
+
+
+def test_tiles_group_rows_by_substeps():
+    nsub = np.array([5, 7, 5, 5, 7] + [9] * (integrators.TILE + 3), dtype=np.int64)
+    rows, bounds = integrators._tiles(nsub)
+    assert sorted(rows.tolist()) == list(range(len(nsub)))
+    for lo, hi in zip(bounds[:-1], bounds[1:]):
+        assert 0 < hi - lo <= integrators.TILE and len(set(nsub[rows[lo:hi]])) == 1
+    assert len(bounds) - 1 == 4  # {5 x3}, {7 x2}, {9 x TILE}, {9 x 3}
+
+
+def test_rk4_control_step_flags_nonfinite():
+    p = SystemParams(C=1e8).as_array()
+    y = np.zeros(8)
+    y[:4] = equilibrium(SystemParams(C=1e8))
+    y[7] = 1e-3
+    g = p[5:13].copy()
+    # far beyond RK4's stability limit on purpose: the status says so, the values are not trusted
+    assert integrators.rk4_control_step(y, p, g, g, np.zeros(8), 2 * np.pi, 60) == integrators.NONFINITE

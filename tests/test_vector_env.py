@@ -63,8 +63,9 @@ def test_batched_equals_single_with_next_step_autoreset(kwargs):
     ref = single_rollouts(kwargs, 100, acts)
     n_ends = 0
     for i, (o1, r1, t1, u1) in enumerate(ref):
-        np.testing.assert_allclose(O[:, i], o1, rtol=0, atol=1e-6)
-        np.testing.assert_allclose(R[:, i], r1, rtol=1e-12, atol=1e-12)
+        # the same kernels on one row and on a batch: bit-identical, not merely close
+        np.testing.assert_array_equal(O[:, i], o1)
+        np.testing.assert_array_equal(R[:, i], r1)
         np.testing.assert_array_equal(T[:, i], t1)
         np.testing.assert_array_equal(U[:, i], u1)
         n_ends += int(t1.sum() + u1.sum())
@@ -193,3 +194,29 @@ def test_sb3_ppo_smoke():
     a, _ = model.predict(env.reset(), deterministic=True)
     assert a.shape == (8, 4)
     assert time.perf_counter() - t0 < 20.0
+
+
+def test_sb3_adapter_matches_same_step_vector_env_through_terminations():
+    from twinsat_gym.envs.sb3 import TwinSatSB3VecEnv
+
+    n, steps = 6, 40
+    acts = np.random.default_rng(4).uniform(-1, 1, (steps, n, 4)).astype(np.float32)  # breaks tethers
+    sb = TwinSatSB3VecEnv(n, scenario="nominal")
+    sb.seed(3)
+    sb.reset()
+    venv = TwinSatVectorEnv(n, scenario="nominal", autoreset_mode=AutoresetMode.SAME_STEP)
+    venv.reset(seed=3)
+    ended = 0
+    for t in range(steps):
+        o1, r1, d1, infos = sb.step(acts[t])
+        o2, r2, te, tr, info = venv.step(acts[t])
+        np.testing.assert_array_equal(o1, o2)
+        np.testing.assert_array_equal(r1, r2.astype(np.float32))
+        np.testing.assert_array_equal(d1, te | tr)
+        for i in np.flatnonzero(d1):
+            ended += 1
+            np.testing.assert_array_equal(infos[i]["terminal_observation"], info["final_obs"][i])
+            assert infos[i].get("termination_reason", "") == (info["final_info"]["termination_reason"][i]
+                                                                if te[i] else "")
+            assert infos[i]["TimeLimit.truncated"] == bool(tr[i])
+    assert ended >= n
