@@ -12,7 +12,8 @@ Sections (``--sections``, default all):
 4. cost per simulated orbit and pitch-angle error against C = 1e3 ... 1e11, for each integrator
    path (dop853, rk4, etd4, auto), against a tight DOP853 reference where that can run.
 5. PPO (SB3, MlpPolicy) throughput on the batched env against the same PPO on a trivial VecEnv
-   with the same spaces: the share of training wall time the simulator costs.
+   with the same spaces: the share of training wall time the simulator costs, with the shipped
+   hyperparameters of ``configs/ppo/small-offset.yaml`` (the target) and with a smaller setup.
 6. numba compile time cold (empty cache) and warm, and the import time (fresh subprocesses).
 
 Writes ``benchmark.md`` (docs-ready tables), ``benchmark.csv`` (one row per measurement) and
@@ -592,43 +593,59 @@ def section5(b: Bench) -> None:
             venv.step_wait = step_wait
             venv.reset = reset
 
-    n_envs, n_steps = 16, 128
-    total = 2 * n_envs * n_steps if b.quick else 8 * n_envs * n_steps
-    hp = dict(n_steps=n_steps, batch_size=512, n_epochs=5, learning_rate=3e-4, seed=b.seed, device="cpu", verbose=0,
-              policy_kwargs=dict(net_arch=[64, 64]))
-    torch.set_num_threads(1)
-    tw = TwinSatSB3VecEnv(n_envs)
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.config import load_config, ppo_kwargs
+
+    cfg_path = Path(__file__).resolve().parents[1] / "configs" / "ppo" / "small-offset.yaml"
+    cfg = load_config(cfg_path)
+    torch.set_num_threads(int(cfg.get("torch_threads") or 1))
     ep_len = 500  # TwinSat's default episode: 5 orbits x 100 steps
-    triv = TrivialVecEnv(n_envs, tw.observation_space, tw.action_space, ep_len)
-    tt = Timed(tw)
+    setups = [  # (label, n_envs, env kwargs, PPO kwargs, VecNormalize, is the target)
+        (f"shipped config {cfg_path.relative_to(cfg_path.parents[2])}", cfg["n_envs"], cfg["env_kwargs"],
+         ppo_kwargs(cfg), bool(cfg.get("normalize")), True),
+        ("16 envs, nominal/length, batch 512, 5 epochs, lr 3e-4, [64, 64]", 16, {},
+         dict(n_steps=128, batch_size=512, n_epochs=5, learning_rate=3e-4, policy_kwargs=dict(net_arch=[64, 64])),
+         False, False),
+    ]
+    for label, n_envs, env_kwargs, kw, normalize, is_target in setups:
+        n_steps = kw.get("n_steps", 2048)
+        total = 2 * n_envs * n_steps if b.quick else 8 * n_envs * n_steps
+        hp = dict(kw, seed=b.seed, device="cpu", verbose=0)
+        tw = TwinSatSB3VecEnv(n_envs, **env_kwargs)
+        triv = TrivialVecEnv(n_envs, tw.observation_space, tw.action_space, ep_len)
+        tt = Timed(tw)
 
-    def learn(venv):
-        model = PPO("MlpPolicy", venv, **hp)
-        model.learn(total_timesteps=total)
+        def learn(venv, normalize=normalize, hp=hp, total=total):
+            env = VecNormalize(venv, gamma=hp.get("gamma", 0.99)) if normalize else venv
+            PPO("MlpPolicy", env, **hp).learn(total_timesteps=total)
 
-    walls = {"twinsat": [], "trivial": []}
-    env_share = []
-    learn(tw)  # warm-up (compilation, torch init)
-    learn(triv)
-    for _ in range(max(1, min(b.repeats, 3))):
-        tt.t = 0.0
-        t, _ = _timed(lambda: learn(tw))
-        walls["twinsat"].append(t)
-        env_share.append(tt.t / t)
-        t, _ = _timed(lambda: learn(triv))
-        walls["trivial"].append(t)
-    wt, wv = statistics.median(walls["twinsat"]), statistics.median(walls["trivial"])
-    share_direct = statistics.median(env_share)
-    share_diff = max(0.0, (wt - wv) / wt)
-    cfg = (f"PPO MlpPolicy [64, 64], {n_envs} envs, n_steps {n_steps}, batch 512, 5 epochs, {total} timesteps, "
-           f"torch threads 1 (configs/ppo/small-offset.yaml hyperparameters)")
-    b.add(5, "PPO on TwinSat (batched env) steps/s", total / wt, "steps/s", note=cfg)
-    b.add(5, "PPO on trivial VecEnv (same spaces) steps/s", total / wv, "steps/s", baseline="", ratio=wt / wv)
-    b.add(5, "simulator share of PPO wall time (time in step_wait/reset)", share_direct * 100, "%",
-          note=f"difference method: {share_diff * 100:.1f}%")
-    share = max(share_direct, share_diff)
-    b.add(5, "TARGET simulator <= 10% of PPO wall time", share * 100, "%", target="<= 10% (worse of the two methods)",
-          passed=share <= 0.10)
+        walls = {"twinsat": [], "trivial": []}
+        env_share = []
+        learn(tw)  # warm-up (compilation, torch init)
+        learn(triv)
+        for _ in range(max(1, min(b.repeats, 3))):
+            tt.t = 0.0
+            t, _ = _timed(lambda venv=tw: learn(venv))
+            walls["twinsat"].append(t)
+            env_share.append(tt.t / t)
+            t, _ = _timed(lambda venv=triv: learn(venv))
+            walls["trivial"].append(t)
+        wt, wv = statistics.median(walls["twinsat"]), statistics.median(walls["trivial"])
+        share_direct = statistics.median(env_share)
+        share_diff = max(0.0, (wt - wv) / wt)
+        note = (f"{label}: PPO MlpPolicy, {n_envs} envs, {total} timesteps, torch threads "
+                f"{torch.get_num_threads()}{', VecNormalize' if normalize else ''}; "
+                f"{wt / total * 1e6:.1f} vs {wv / total * 1e6:.1f} us per sample")
+        b.add(5, f"PPO on TwinSat (batched env) steps/s [{n_envs} envs]", total / wt, "steps/s", note=note)
+        b.add(5, f"PPO on trivial VecEnv (same spaces) steps/s [{n_envs} envs]", total / wv, "steps/s",
+              baseline="", ratio=wt / wv)
+        b.add(5, f"simulator share of PPO wall time (time in step_wait/reset) [{n_envs} envs]", share_direct * 100,
+              "%", note=f"difference method: {share_diff * 100:.1f}%")
+        share = max(share_direct, share_diff)
+        if is_target:
+            b.add(5, "TARGET simulator <= 10% of PPO wall time", share * 100, "%",
+                  target="<= 10% (worse of the two methods)", passed=share <= 0.10, note=label)
 
 
 # ------------------------------------------------------------------------------ section 6

@@ -295,7 +295,7 @@ def test_tiles_group_rows_by_substeps():
     nsub = np.array([5, 7, 5, 5, 7] + [9] * (integrators.TILE + 3), dtype=np.int64)
     rows, bounds = integrators._tiles(nsub)
     assert sorted(rows.tolist()) == list(range(len(nsub)))
-    for lo, hi in zip(bounds[:-1], bounds[1:]):
+    for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
         assert 0 < hi - lo <= integrators.TILE and len(set(nsub[rows[lo:hi]])) == 1
     assert len(bounds) - 1 == 4  # {5 x3}, {7 x2}, {9 x TILE}, {9 x 3}
 

@@ -9,9 +9,10 @@ The two functions here are plain arithmetic that LLVM turns into SIMD instructio
   ``math.sqrt`` for every non-negative argument (NaN for negative ones, without ``errno``).
 * :func:`sincos` -- (sin x, cos x) by Cody-Waite reduction modulo pi/2 (pi/2 split in three
   parts) and the minimax polynomials of fdlibm's ``__kernel_sin``/``__kernel_cos`` on
-  [-pi/4, pi/4] (as in musl). Within 1 ulp of ``math.sin``/``math.cos`` for ``|x| <= 1.6e6`` rad
-  (the reduction is exact there; ``tests/test_vecmath.py`` checks millions of arguments). Beyond that the reduction loses ``|x| * 2**-53`` absolute; the
-  model's angles never get there in a run that has not already tumbled for 10^5 orbits.
+  [-pi/4, pi/4] (as in musl). Against ``math.sin``/``math.cos``: absolute error <= 1.2e-16 for
+  ``|x| <= 1.6e6`` rad, where the reduction is exact (1 ulp for |x| <= pi, 2 ulp beyond;
+  ``tests/test_vecmath.py`` checks millions of arguments). Beyond 1.6e6 rad the reduction loses
+  about ``|x| * 2**-53``; the model's angles get there only after tumbling for 10^5 orbits.
   NaN and +-inf give NaN, which the integrators' finiteness checks catch.
 
 No fast-math flags anywhere: the scalar and the vectorized code perform the same IEEE
@@ -67,7 +68,7 @@ def sqrt(x):
 
 @njit(inline="always", cache=True, error_model="numpy")
 def sincos(x):
-    """(sin x, cos x) of a float64 angle in rad, within 1 ulp for |x| <= 1.6e6; vectorizable."""
+    """(sin x, cos x) of a float64 angle in rad, abs. error <= 1.2e-16 for |x| <= 1.6e6; vectorizable."""
     q = np.floor(x * _TWO_OVER_PI + 0.5)  # np.floor stays float (math.floor would convert to int64)
     r = ((x - q * _PIO2_1) - q * _PIO2_2) - q * _PIO2_3
     z = r * r

@@ -227,7 +227,7 @@ def step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd
               Rew, Term, Trunc):
     """One control step of every row of the vector env, on one thread: per tile of rows with equal
     substep counts, :func:`command`, the vectorized RK4 of :mod:`~twinsat_gym.dynamics.integrators`
-    and :func:`post` -- the ops of :func:`env_step`, so each row equals the single env bitwise --
+    and :func:`post_row` -- the single env is one row of this call, so each row equals it bitwise --
     then ``K`` += 1 and the reward with termination penalty ``Rew``, ``Term``, ``Trunc`` (n,) and
     the stop codes in ``Status``. Returns -1, or the first row whose action is not finite (then
     nothing has changed)."""

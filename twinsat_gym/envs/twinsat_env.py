@@ -8,7 +8,6 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..dynamics.integrators import OK
 from ..params import SystemParams
 from . import _kernels as kern
 from .core import (
@@ -62,8 +61,9 @@ class TwinSatEnv(gym.Env):
     angles alpha1, alpha2 and whose separation line (swing beta, length l) move under the gravity
     gradient and the tensions of four tethers, each running from an offset point on one satellite's
     roll axis to the other's mass centre. The full nonlinear model (``EQUATIONS.md``) is integrated
-    by compiled classical RK4 (:func:`twinsat_gym.dynamics.integrators.rk4_control_step`) with
-    ``nsub`` substeps per control step, chosen from the fastest linear mode (the tether-stretch
+    by compiled classical RK4 (the vectorized tile kernels of
+    :mod:`twinsat_gym.dynamics.integrators`, through :func:`twinsat_gym.envs._kernels.step_rows`)
+    with ``nsub`` substeps per control step, chosen from the fastest linear mode (the tether-stretch
     mode) so that omega_max h <= ``omega_h``. Time is the orbit angle theta (rad).
 
     Optionally the agent modulates the unstretched tether lengths l_ij0 and/or the offsets a_ij

@@ -2,13 +2,14 @@
 
 ``gym.make_vec("TwinSat-v0", num_envs=N, vectorization_mode="vector_entry_point", **kwargs)`` or
 ``TwinSatVectorEnv(N, **kwargs)`` with the keyword arguments of
-:class:`~twinsat_gym.envs.twinsat_env.TwinSatEnv`. One ``step`` is three compiled calls over all
-rows (no Python loop over environments or substeps): the action-to-command kernel,
-:func:`twinsat_gym.dynamics.integrators.rk4_control_step_batch` (``prange`` over rows, both cores;
-this is where the time goes), and the post-processing kernel (actuators, stops, strains, reward,
-observation; serial, since it costs less than a parallel launch) -- the same numba functions the
-single environment runs, so sub-environment i behaves like the single env step for step (the
-tests find them bitwise equal).
+:class:`~twinsat_gym.envs.twinsat_env.TwinSatEnv`. One ``step`` is one compiled call over all rows
+(no Python loop over environments or substeps): :func:`~twinsat_gym.envs._kernels.step_rows`
+cuts the rows into tiles of systems with equal substep counts and runs, per tile, the commands,
+the vectorized (SIMD) RK4 of :mod:`twinsat_gym.dynamics.integrators` and the post-processing
+(actuators, stops, strains, reward, observation); from :data:`PARALLEL_MIN_ENVS` rows on the tiles
+are spread over the cores (``prange``). The single environment is one row of the same kernels, so
+sub-environment i behaves like the single env step for step, bit for bit (tested).
+:meth:`TwinSatVectorEnv.step_arrays` is ``step`` without the info dicts (the SB3 adapter's path).
 
 Seeding follows Gymnasium: ``reset(seed=s)`` seeds sub-environment i with ``s + i`` (each has its
 own ``np.random.Generator`` from :func:`gymnasium.utils.seeding.np_random`), so sub-env i equals
@@ -52,8 +53,9 @@ from .core import (
 from .rendering import FRAME_SIZE, render_frame
 from .twinsat_env import _obs_space, _obs_to_state
 
-#: below this many sub-environments the integration runs on one thread: a parallel launch costs
-#: more than the work (and on a busy machine far more), with bit-identical results either way
+#: below this many sub-environments the step runs on one thread: a parallel launch costs more than
+#: the work (70-90 us per launch here with the package's default OMP_WAIT_POLICY=PASSIVE, ~25 us of
+#: work per 16 rows; on a busy machine far more), with bit-identical results either way
 PARALLEL_MIN_ENVS = 128
 
 __all__ = ["TwinSatVectorEnv"]
@@ -205,7 +207,7 @@ class TwinSatVectorEnv(VectorEnv):
         setups, Y0 = start_episodes(rngs, self._config, self._setup_for, rates0, angles0, params_opt, self._stop)
         rows = np.asarray(rows, dtype=np.int64)
         groups = {}
-        for k, (i, s) in enumerate(zip(rows, setups)):
+        for k, (i, s) in enumerate(zip(rows, setups, strict=True)):
             self._setups[i] = s
             groups.setdefault(id(s), (s, []))[1].append(k)
         for s, members in groups.values():
@@ -306,7 +308,8 @@ class TwinSatVectorEnv(VectorEnv):
         A = np.ascontiguousarray(A)
         bad = kern.first_bad_row(A)
         if bad >= 0:
-            raise ValueError(f"actions[{bad}]={A[bad]!r} holds NaN or inf; allowed are finite values (clipped to [-1, 1])")
+            raise ValueError(f"actions[{bad}]={A[bad]!r} holds NaN or inf; allowed are finite values "
+                             "(clipped to [-1, 1])")
         reset_rows = np.flatnonzero(self._autoreset) if self.autoreset_mode is AutoresetMode.NEXT_STEP else ()
         if len(reset_rows):
             self._reset_rows(reset_rows, None, None, None)
