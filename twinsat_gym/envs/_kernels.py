@@ -243,6 +243,20 @@ def step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd
     return -1
 
 
+@njit(cache=True, error_model="numpy")
+def step_one(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out, Obs, K,
+             Rew, Term, Trunc, row0, buf, scratch):
+    """:func:`step_rows` for arrays of exactly one row, with the caller's work space (``row0`` =
+    [0], ``buf`` of TILE_BUFFER, ``scratch`` of SCRATCH_SIZE): the single environment's step, the
+    same operations as row 0 of any batch."""
+    bad = first_bad_row(A)
+    if bad >= 0:
+        return bad
+    _step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out, Obs, K,
+               Rew, Term, Trunc, row0, 0, 1, buf, scratch)
+    return -1
+
+
 @njit(cache=True, parallel=True, error_model="numpy")
 def step_rows_parallel(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out,
                        Obs, K, Rew, Term, Trunc):
@@ -279,4 +293,5 @@ def install_rows(rows, Y0, p, gnom, scale, rate, nsub, l_e, Y, P, Gnom, G, Scale
 
 
 __all__ = ["CFG_SIZE", "OK", "OUT_SIZE", "SCRATCH_SIZE", "command_row", "first_bad_row", "install_rows",
-           "observe_row", "observe_rows", "post_row", "refresh_rows", "step_rows", "step_rows_parallel"]
+           "observe_row", "observe_rows", "post_row", "refresh_rows", "step_one", "step_rows",
+           "step_rows_parallel"]

@@ -277,8 +277,10 @@ class TwinSatEnv(gym.Env):
         self._Scale = np.ones((1, m))
         self._Nsub, self._K = np.ones(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
         self._L_e = np.ones(1)
+        # kernel work space: G0, Gcmd, Aclip, Yprev, Status, reward, terminated, truncated, row index, tile, post
         self._work = (np.empty((1, 8)), np.empty((1, 8)), np.empty((1, m)), np.empty((1, 8)),
-                      np.zeros(1, dtype=np.int64))  # G0, Gcmd, Aclip, Yprev, Status
+                      np.zeros(1, dtype=np.int64), np.empty(1), np.empty(1, dtype=bool), np.empty(1, dtype=bool),
+                      np.zeros(1, dtype=np.int64), np.empty(kern.TILE_BUFFER), np.empty(kern.SCRATCH_SIZE))
 
     def _install(self, setup: EpisodeSetup, y0: np.ndarray):
         self._setup = setup
@@ -357,17 +359,13 @@ class TwinSatEnv(gym.Env):
             raise ValueError(f"action must be {self.action_dim} real numbers, got {action!r}") from None
         if a.shape != (self.action_dim,):
             raise ValueError(f"action must have shape ({self.action_dim},), got shape {a.shape}")
-        if not np.isfinite(a).all():
-            raise ValueError(f"action={action!r} holds NaN or inf; allowed are finite values (clipped to [-1, 1])")
         out = np.empty((1, kern.OUT_SIZE))
         obs = np.empty((1, 8 + self.action_dim), dtype=np.float32)
-        rew = np.empty(1)
-        term = np.empty(1, dtype=bool)
-        trunc = np.empty(1, dtype=bool)
-        g0, gcmd, aclip, yprev, status = self._work
-        kern.step_rows(np.ascontiguousarray(a[None, :]), self._Y, self._P, self._G, self._Gnom, self._idx, self._Scale,
-                       self._Rate, self._Nsub, self._stop, self._cfg, self._L_e, g0, gcmd, aclip, yprev, status, out,
-                       obs, self._K, rew, term, trunc)
+        g0, gcmd, aclip, yprev, status, rew, term, trunc, row0, buf, scratch = self._work
+        if kern.step_one(np.ascontiguousarray(a[None, :]), self._Y, self._P, self._G, self._Gnom, self._idx,
+                         self._Scale, self._Rate, self._Nsub, self._stop, self._cfg, self._L_e, g0, gcmd, aclip, yprev,
+                         status, out, obs, self._K, rew, term, trunc, row0, buf, scratch) >= 0:
+            raise ValueError(f"action={action!r} holds NaN or inf; allowed are finite values (clipped to [-1, 1])")
         out, obs = out[0], obs[0]
         st = int(status[0])
         reward = float(rew[0])
