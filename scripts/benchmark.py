@@ -535,6 +535,7 @@ def section5(b: Bench) -> None:
         """Same spaces, no physics: zero observations, zero reward, episodes of ``ep_len`` steps."""
 
         def __init__(self, num_envs, observation_space, action_space, ep_len):
+            self.render_mode = None
             super().__init__(num_envs, observation_space, action_space)
             self.ep_len = ep_len
             self.t = 0

@@ -66,3 +66,17 @@ def test_missing_layers_give_not_available_rows(tmp_path, monkeypatch):
 def test_bad_arguments_raise_value_error(tmp_path, bad):
     with pytest.raises(ValueError):
         benchmark.run(_args(tmp_path, *bad))
+
+
+def test_ppo_share_section_runs_on_the_shipped_config():
+    """Section 5 trains PPO (tiny budget) with the hyperparameters of configs/ppo/small-offset.yaml
+    and reports both share estimates and the target verdict."""
+    b = benchmark.Bench(quick=True, repeats=1, seed=0, progress=False)
+    benchmark.section5(b)
+    by = {r.name: r for r in b.rows}
+    tgt = by["TARGET simulator <= 10% of PPO wall time"]
+    assert tgt.passed in (True, False) and 0.0 <= tgt.value <= 100.0
+    assert "small-offset.yaml" in tgt.note
+    assert "32 envs" in by["PPO on TwinSat (batched env) steps/s [32 envs]"].note
+    share = by["simulator share of PPO wall time (time in step_wait/reset) [32 envs]"]
+    assert 0.0 < share.value < 100.0 and "difference method" in share.note

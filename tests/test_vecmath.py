@@ -9,13 +9,13 @@ from numba import njit
 from twinsat_gym.dynamics.vecmath import sincos, sqrt
 
 
-@njit(cache=True)
+@njit
 def _sincos_many(x, s, c):
     for i in range(x.shape[0]):
         s[i], c[i] = sincos(x[i])
 
 
-@njit(cache=True)
+@njit
 def _sqrt_many(x, out):
     for i in range(x.shape[0]):
         out[i] = sqrt(x[i])
@@ -64,3 +64,39 @@ def test_sqrt_is_correctly_rounded_and_nan_below_zero():
     out = np.empty(2)
     _sqrt_many(np.array([-1.0, np.nan]), out)
     assert np.isnan(out).all()
+
+
+def test_kernel_cache_refresh_on_source_change(tmp_path):
+    """Changed kernel sources get a new mtime (numba then recompiles every dependent kernel)."""
+    import os
+
+    from twinsat_gym import _kernel_cache as kc
+
+    a, b = tmp_path / "a.py", tmp_path / "b.py"
+    a.write_text("x = 1\n")
+    b.write_text("y = 2\n")
+    for f in (a, b):
+        os.utime(f, (1_000_000, 1_000_000))
+    stamp = tmp_path / "cache" / "stamp"
+    assert kc.refresh_stale_caches([a, b], stamp) is True  # first run: no stamp yet
+    assert a.stat().st_mtime > 1_000_000 and b.stat().st_mtime > 1_000_000
+    for f in (a, b):
+        os.utime(f, (1_000_000, 1_000_000))
+    assert kc.refresh_stale_caches([a, b], stamp) is False  # unchanged sources: untouched
+    assert a.stat().st_mtime == 1_000_000
+    a.write_text("x = 3\n")  # an edit of one file refreshes both (b's kernels may inline a's)
+    os.utime(a, (1_000_000, 1_000_000))
+    assert kc.refresh_stale_caches([a, b], stamp) is True
+    assert b.stat().st_mtime > 1_000_000
+    assert set(kc.KERNEL_SOURCES) >= {"dynamics/kernel.py", "dynamics/integrators.py", "envs/_kernels.py"}
+
+
+def test_every_cached_kernel_module_is_watched():
+    from pathlib import Path
+
+    from twinsat_gym import _kernel_cache as kc
+
+    pkg = Path(kc.__file__).parent
+    cached = {str(p.relative_to(pkg)) for p in pkg.rglob("*.py")
+              if "@njit(" in p.read_text() and "cache=True" in p.read_text() and p.name != "_kernel_cache.py"}
+    assert cached and cached <= set(kc.KERNEL_SOURCES)

@@ -17,6 +17,10 @@ import os
 # only takes effect when the OpenMP runtime is not yet loaded (import twinsat_gym first).
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
+from ._kernel_cache import refresh_stale_caches  # noqa: E402
+
+refresh_stale_caches()  # before any kernel module is imported: numba must not load a stale cache
+
 from . import presets  # noqa: E402
 from .params import SystemParams  # noqa: E402
 from .simulate import Trajectory, simulate  # noqa: E402

@@ -1,0 +1,50 @@
+"""Keep numba's on-disk caches of the compiled kernels consistent with their sources.
+
+numba's ``cache=True`` keys a compiled function on the modification time and size of *its own*
+source file. The kernels inline functions from other modules (every RK4 tile stage inlines
+``kernel.rhs_point``, which uses ``vecmath.sincos``), so after an edit or a ``git pull`` that
+changes only ``kernel.py``, the cached tile kernel of ``integrators.py`` would keep running the old
+right-hand side (numba issue 6845; seen here while developing). At import we hash the kernel
+sources together; when the hash differs from the one stored beside the cache, every kernel
+source file's modification time is refreshed, which makes numba recompile all of them once.
+Nothing happens when the sources are unchanged (a hash of ~100 KB, well under a millisecond), and
+nothing fails when the installation is read-only (numba then caches elsewhere, under the same
+file-stamp rule; delete that cache after editing a kernel).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+_PKG = Path(__file__).resolve().parent
+#: every module that holds ``@njit(cache=True)`` kernels or functions they inline
+KERNEL_SOURCES = ("dynamics/vecmath.py", "dynamics/kernel.py", "dynamics/integrators.py", "dynamics/stiff.py",
+                  "envs/_kernels.py")
+
+
+def sources_digest(files) -> str:
+    """SHA-256 over the contents of ``files`` (in order)."""
+    h = hashlib.sha256()
+    for f in files:
+        h.update(Path(f).read_bytes())
+    return h.hexdigest()
+
+
+def refresh_stale_caches(files=None, stamp=None) -> bool:
+    """Invalidate numba's caches of ``files`` when their joint content changed since the last call
+    (stored in ``stamp``). Returns True when it refreshed them."""
+    files = [_PKG / f for f in KERNEL_SOURCES] if files is None else [Path(f) for f in files]
+    stamp = _PKG / "__pycache__" / "kernel_sources.sha256" if stamp is None else Path(stamp)
+    try:
+        digest = sources_digest(files)
+        if stamp.is_file() and stamp.read_text().strip() == digest:
+            return False
+        for f in files:
+            os.utime(f)  # a new mtime: numba treats every cache of this file as stale
+        stamp.parent.mkdir(parents=True, exist_ok=True)
+        stamp.write_text(digest + "\n")
+        return True
+    except OSError:  # read-only installation: leave numba's own rule in charge
+        return False
