@@ -390,3 +390,10 @@ def test_pickle_and_deepcopy_continue_identically():
     ref = [env.step(a)[0] for a in acts]
     for c in clones:
         np.testing.assert_array_equal([c.step(a)[0] for a in acts], ref)
+
+
+def test_reset_info_names_the_integration_path():
+    env = TwinSatEnv(scenario="soft-tether")
+    _, info = env.reset(seed=0)
+    assert info["integrator"] == env.integrator == "rk4" and info["substeps"] == env.nsub
+    assert TwinSatEnv().reset(seed=0)[1]["substeps"] > info["substeps"]  # stiffer tethers, more substeps

@@ -239,6 +239,13 @@ class TwinSatEnv(gym.Env):
         return self._nsub
 
     @property
+    def integrator(self) -> str:
+        """The integration path of every step: ``"rk4"`` (classical RK4 with :attr:`nsub` substeps
+        resolving the fastest mode; the stiff ETDRK4 path of ``simulate`` needs a fixed geometry
+        and taut tethers, which an actuated episode does not guarantee). Also in the reset info."""
+        return "rk4"
+
+    @property
     def theta(self) -> float:
         """Orbit angle now, rad."""
         return 2.0 * math.pi * self._k / self._config.steps_per_orbit
@@ -337,7 +344,8 @@ class TwinSatEnv(gym.Env):
 
     # ------------------------------------------------------------------ Gymnasium API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        """Start an episode (see Starting State). Returns ``(obs, info)`` with info ``theta``, ``state``."""
+        """Start an episode (see Starting State). Returns ``(obs, info)`` with info ``theta``, ``state``,
+        ``integrator`` and ``substeps`` (RK4 substeps per control step for this episode)."""
         super().reset(seed=seed)
         rates0, angles0, params_opt = parse_reset_options(options)
         setup, y0 = start_episode(self.np_random, self._config, self._setup_for, rates0, angles0, params_opt,
@@ -347,7 +355,8 @@ class TwinSatEnv(gym.Env):
         self._done = False
         if self.render_mode == "human":
             self.render()
-        return self._observe(), {"theta": 0.0, "state": y0.copy()}
+        return self._observe(), {"theta": 0.0, "state": y0.copy(), "integrator": self.integrator,
+                                 "substeps": self._nsub}
 
     def step(self, action):
         """Advance one control step (``dt`` = 2 pi / steps_per_orbit rad of theta)."""
