@@ -4,7 +4,9 @@ All functions are numba ``njit(cache=True, error_model="numpy")`` over plain flo
 numpy error model makes a float division by zero give inf/NaN instead of raising; under the
 default ("python") every division carries a zero test that costs up to 8x in small kernels. No
 NaN escapes unnoticed this way: every integrator and environment step checks the state for
-finiteness and stops with a stated reason.
+finiteness and stops with a stated reason. Kernels that allocate nothing and are called per row
+or per stage are compiled with ``_nrt=False``: without numba's runtime their array arguments are
+not reference-counted, which saves an atomic increment/decrement pair per array and call.
 
 State ``y`` (8,): ``[alpha1, alpha2, beta, l, alpha1', alpha2', beta', l']`` -- angles in rad,
 ``l = L/L_ref`` dimensionless, ``' = d/dtheta`` with theta = Omega t (rad of orbit).

@@ -3,8 +3,9 @@
 floating-point operations.
 
 Both environments keep their systems as rows of 2-D arrays (the single env has one row) and step
-them with :func:`step_rows` / :func:`step_rows_parallel`, so a system gives bit-identical results
-alone and inside any batch. Per tile of rows (:func:`twinsat_gym.dynamics.integrators._tiles`) one
+them with :func:`step_one` (single) or :func:`step_rows` / :func:`step_rows_parallel` (batched),
+which all run :func:`_step_rows` per tile, so a system gives bit-identical results alone and
+inside any batch. Per tile of rows (:func:`twinsat_gym.dynamics.integrators._tiles`) one
 control step is three parts:
 
 1. :func:`command_row` -- clip the action, turn it into the commanded actuator geometry ``Gcmd``
@@ -17,7 +18,9 @@ control step is three parts:
 
 The per-row functions take the 2-D arrays and a row index rather than row views: creating a view
 costs a reference-count round trip, and a dozen of them per row cost more than the row's
-post-processing (measured 200 ns against 30 ns per call).
+post-processing (measured 200 ns against 30 ns per call). For the same reason the functions that
+allocate nothing are compiled with ``_nrt=False`` (no reference counting of their array
+arguments; numba's runtime is needed only to allocate).
 
 Layouts
 -------
@@ -226,7 +229,7 @@ def first_bad_row(A):
 def step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out, Obs, K,
               Rew, Term, Trunc):
     """One control step of every row of the vector env, on one thread: per tile of rows with equal
-    substep counts, :func:`command`, the vectorized RK4 of :mod:`~twinsat_gym.dynamics.integrators`
+    substep counts, :func:`command_row`, the vectorized RK4 of :mod:`~twinsat_gym.dynamics.integrators`
     and :func:`post_row` -- the single env is one row of this call, so each row equals it bitwise --
     then ``K`` += 1 and the reward with termination penalty ``Rew``, ``Term``, ``Trunc`` (n,) and
     the stop codes in ``Status``. Returns -1, or the first row whose action is not finite (then
