@@ -338,12 +338,18 @@ def _alternate_rates(fns: dict, repeats: int) -> dict:
     return {k: statistics.median(v) for k, v in rates.items()}
 
 
+def _not_available(b: Bench, section: int, name: str, unit: str, target_name: str, target_unit: str, target: str,
+                   why: str) -> None:
+    """The rows of a section whose dependencies are missing: its measurement and its target."""
+    b.add(section, name, None, unit, note=f"not available: {why}")
+    b.add(section, target_name, None, target_unit, target=target, passed=None, note="not available")
+
+
 def section2(b: Bench) -> None:
     why = _env_available()
     if why:
-        b.add(2, "single TwinSat-v0 steps/s", None, "steps/s", note=f"not available: {why}")
-        b.add(2, "TARGET single env >= 0.5x Pendulum-v1", None, "x", target=">= 0.5x", passed=None,
-              note="not available")
+        _not_available(b, 2, "single TwinSat-v0 steps/s", "steps/s", "TARGET single env >= 0.5x Pendulum-v1", "x",
+                       ">= 0.5x", why)
         return
     import gymnasium as gym
 
@@ -378,9 +384,8 @@ def section2(b: Bench) -> None:
 def section3(b: Bench) -> None:
     why = _env_available()
     if why:
-        b.add(3, "batched env-steps/s", None, "env-steps/s", note=f"not available: {why}")
-        b.add(3, "TARGET batched N=1024 >= 5x Pendulum-v1 single", None, "x", target=">= 5x", passed=None,
-              note="not available")
+        _not_available(b, 3, "batched env-steps/s", "env-steps/s", "TARGET batched N=1024 >= 5x Pendulum-v1 single",
+                       "x", ">= 5x", why)
         return
     import numba
 
@@ -523,9 +528,8 @@ def section5(b: Bench) -> None:
     except Exception as exc:
         why = why or f"{type(exc).__name__}: {exc}"
     if why:
-        b.add(5, "PPO throughput", None, "steps/s", note=f"not available: {why}")
-        b.add(5, "TARGET simulator <= 10% of PPO wall time", None, "%", target="<= 10%", passed=None,
-              note="not available")
+        _not_available(b, 5, "PPO throughput", "steps/s", "TARGET simulator <= 10% of PPO wall time", "%", "<= 10%",
+                       why)
         return
     import torch
     from stable_baselines3 import PPO

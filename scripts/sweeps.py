@@ -153,6 +153,20 @@ def _valid_ranges(name: str, v: np.ndarray) -> np.ndarray:
     return np.isfinite(v) & (v > 0.0)
 
 
+def _row_values(base: SystemParams, values: dict, who: str):
+    """Validated inputs of the row-wise stability functions: ``({field: 1-D array}, n rows)``."""
+    if base.offsets is not None or base.lengths is not None:
+        raise ValueError(f"base: {who} needs the paper's common geometry (offsets=None, lengths=None)")
+    bad = sorted(set(values) - set(SCALAR_FIELDS))
+    if bad:
+        raise ValueError(f"values: unknown field(s) {bad}; allowed are {SCALAR_FIELDS}")
+    arrs = {k: np.asarray(v, dtype=float).ravel() for k, v in values.items()}
+    sizes = {a.size for a in arrs.values()}
+    if len(sizes) != 1:
+        raise ValueError(f"values: arrays must have equal lengths, got sizes {sorted(sizes)}")
+    return arrs, sizes.pop()
+
+
 def stability_rows(base: SystemParams, values: dict, tol: float = STABILITY_TOL) -> dict:
     """Exact stability of ``base`` with some scalar fields replaced, row by row.
 
@@ -161,16 +175,7 @@ def stability_rows(base: SystemParams, values: dict, tol: float = STABILITY_TOL)
     are not a valid system (out of range, l_t0 <= a_hat, or no taut equilibrium) -- the same
     points :class:`SystemParams` rejects; there ``stable`` is False and ``growth`` NaN.
     """
-    if base.offsets is not None or base.lengths is not None:
-        raise ValueError("base: stability_rows needs the paper's common geometry (offsets=None, lengths=None)")
-    bad = sorted(set(values) - set(SCALAR_FIELDS))
-    if bad:
-        raise ValueError(f"values: unknown field(s) {bad}; allowed are {SCALAR_FIELDS}")
-    arrs = {k: np.asarray(v, dtype=float).ravel() for k, v in values.items()}
-    sizes = {a.size for a in arrs.values()}
-    if len(sizes) != 1:
-        raise ValueError(f"values: arrays must have equal lengths, got sizes {sorted(sizes)}")
-    n = sizes.pop()
+    arrs, n = _row_values(base, values, "stability_rows")
     P = np.tile(base.as_array(), (n, 1))
     valid = np.ones(n, dtype=bool)
     for k, v in arrs.items():
@@ -331,16 +336,7 @@ def stability_rows_engine(base: SystemParams, values: dict, engine: dict | None 
     a row whose parameters are rejected (the task's ``ValueError``: out of range, l_t0 <= a_hat,
     no taut equilibrium) is ``valid = False``, ``stable = False``, ``growth = NaN``, as in
     :func:`stability_rows`; any other failure raises ``RuntimeError``."""
-    if base.offsets is not None or base.lengths is not None:
-        raise ValueError("base: stability_rows_engine needs the paper's common geometry (offsets=None, lengths=None)")
-    bad = sorted(set(values) - set(SCALAR_FIELDS))
-    if bad:
-        raise ValueError(f"values: unknown field(s) {bad}; allowed are {SCALAR_FIELDS}")
-    arrs = {k: np.asarray(v, dtype=float).ravel() for k, v in values.items()}
-    sizes = {a.size for a in arrs.values()}
-    if len(sizes) != 1:
-        raise ValueError(f"values: arrays must have equal lengths, got sizes {sorted(sizes)}")
-    n = sizes.pop()
+    arrs, n = _row_values(base, values, "stability_rows_engine")
     d0 = base.to_dict()
     kw = []
     for i in range(n):

@@ -75,7 +75,7 @@ def test_ppo_share_section_runs_on_the_shipped_config():
     benchmark.section5(b)
     by = {r.name: r for r in b.rows}
     tgt = by["TARGET simulator <= 10% of PPO wall time"]
-    assert tgt.passed in (True, False) and 0.0 <= tgt.value <= 100.0
+    assert tgt.passed is (tgt.value <= 10.0)
     assert "small-offset.yaml" in tgt.note
     assert "32 envs" in by["PPO on TwinSat (batched env) steps/s [32 envs]"].note
     share = by["simulator share of PPO wall time (time in step_wait/reset) [32 envs]"]

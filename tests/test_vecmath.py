@@ -88,7 +88,6 @@ def test_kernel_cache_refresh_on_source_change(tmp_path):
     os.utime(a, (1_000_000, 1_000_000))
     assert kc.refresh_stale_caches([a, b], stamp) is True
     assert b.stat().st_mtime > 1_000_000
-    assert set(kc.KERNEL_SOURCES) >= {"dynamics/kernel.py", "dynamics/integrators.py", "envs/_kernels.py"}
 
 
 def test_every_cached_kernel_module_is_watched():

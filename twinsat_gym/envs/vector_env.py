@@ -306,28 +306,22 @@ class TwinSatVectorEnv(VectorEnv):
             raise RuntimeError("step() with ended sub-environments and autoreset disabled; reset them with "
                                "reset(options={'reset_mask': mask})")
         A = np.ascontiguousarray(A)
-        bad = kern.first_bad_row(A)
-        if bad >= 0:
-            raise ValueError(f"actions[{bad}]={A[bad]!r} holds NaN or inf; allowed are finite values "
-                             "(clipped to [-1, 1])")
-        reset_rows = np.flatnonzero(self._autoreset) if self.autoreset_mode is AutoresetMode.NEXT_STEP else ()
-        if len(reset_rows):
-            self._reset_rows(reset_rows, None, None, None)
-            y_saved = self._Y[reset_rows].copy()
         out = np.empty((n, kern.OUT_SIZE))
         obs = np.empty((n, 8 + m), dtype=np.float32)
         rewards = np.empty(n)
         terminated = np.empty(n, dtype=bool)
         truncated = np.empty(n, dtype=bool)
         step = kern.step_rows_parallel if n >= PARALLEL_MIN_ENVS else kern.step_rows
-        step(A, self._Y, self._P, self._G, self._Gnom, self._idx, self._Scale, self._Rate, self._Nsub, self._stop,
-             self._cfg, self._L_e, self._G0, self._Gcmd, self._Aclip, self._Yprev, self._status, out, obs, self._K,
-             rewards, terminated, truncated)
+        bad = step(A, self._Y, self._P, self._G, self._Gnom, self._idx, self._Scale, self._Rate, self._Nsub,
+                   self._stop, self._cfg, self._L_e, self._G0, self._Gcmd, self._Aclip, self._Yprev, self._status, out,
+                   obs, self._K, rewards, terminated, truncated)
+        if bad >= 0:  # checked before anything moved: nothing has changed
+            raise ValueError(f"actions[{bad}]={A[bad]!r} holds NaN or inf; allowed are finite values "
+                             "(clipped to [-1, 1])")
         status = self._status.copy()
-        if len(reset_rows):  # NEXT_STEP: these rows were reset instead of stepped
-            self._Y[reset_rows] = y_saved
-            self._G[reset_rows] = self._Gnom[reset_rows]
-            self._K[reset_rows] = 0
+        reset_rows = np.flatnonzero(self._autoreset) if self.autoreset_mode is AutoresetMode.NEXT_STEP else ()
+        if len(reset_rows):  # NEXT_STEP: these rows start a new episode; the step just taken there is discarded
+            self._reset_rows(reset_rows, None, None, None)
             self._observe_rows(reset_rows, obs)
             rewards[reset_rows] = 0.0
             terminated[reset_rows] = False
