@@ -72,6 +72,41 @@ def test_batched_equals_single_with_next_step_autoreset(kwargs):
     assert n_ends >= N  # autoreset was exercised
 
 
+@pytest.mark.parametrize("kwargs", [dict(scenario="short-tether", action_mode="offset", max_orbits=0.5),
+                                    dict(scenario="nominal-dr", action_mode="offset", max_orbits=0.3)])
+def test_batched_equals_single_with_same_step_autoreset(kwargs):
+    """SAME_STEP: an ending sub-env's last observation, record and episode length go to the final
+    info and the new episode starts in the same step, exactly as a single env reset right away (the
+    autoreset's own path for a fixed scenario, the general one for a randomized scenario)."""
+    steps, seed = 140, 40
+    acts = np.random.default_rng(1).uniform(-1, 1, (steps, N, 4))
+    venv = TwinSatVectorEnv(N, autoreset_mode=AutoresetMode.SAME_STEP, **kwargs)
+    o, _ = venv.reset(seed=seed)
+    singles = [TwinSatEnv(**kwargs) for _ in range(N)]
+    ref = [env.reset(seed=seed + i)[0] for i, env in enumerate(singles)]
+    np.testing.assert_array_equal(o, np.array(ref))
+    n_ends = 0
+    for t in range(steps):
+        o, r, te, tr, info = venv.step(acts[t])
+        for i, env in enumerate(singles):
+            o1, r1, te1, tr1, info1 = env.step(acts[t, i])
+            assert (r[i], te[i], tr[i]) == (r1, te1, tr1)
+            if te1 or tr1:
+                n_ends += 1
+                assert info["_final_obs"][i] and info["_final_info"][i]
+                np.testing.assert_array_equal(info["final_obs"][i], o1)
+                fin = info["final_info"]
+                np.testing.assert_array_equal(fin["state"][i], info1["state"])
+                assert fin["theta"][i] == info1["theta"] and fin["jacobi"][i] == info1["jacobi"]
+                o1, reset_info = env.reset()
+                np.testing.assert_array_equal(info["state"][i], reset_info["state"])
+                assert info["theta"][i] == 0.0
+            else:
+                assert not info.get("_final_obs", np.zeros(N, bool))[i]
+            np.testing.assert_array_equal(o[i], o1)
+    assert n_ends >= N  # autoreset was exercised
+
+
 def test_same_step_autoreset_and_final_obs():
     kw = dict(scenario="short-tether", max_orbits=0.2)  # 20 steps
     venv = TwinSatVectorEnv(2, autoreset_mode="SameStep", **kw)

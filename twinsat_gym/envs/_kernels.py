@@ -164,24 +164,31 @@ def observe_rows(rows, Y, G, Gnom, idx, Scale, cfg, L_e, Obs):
         observe_row(r, Y, G, Gnom, idx, Scale, cfg, L_e, Obs)
 
 
+@njit(cache=True, error_model="numpy", _nrt=False)
+def refresh_row(r, Y, P, G, Out, lij, eps, lam):
+    """``Out[r]`` of a freshly reset row: state, actuators, strains, tensions and Jacobi integral of
+    the new state, cost terms zero (the reward entries are left to the caller). ``lij``, ``eps``,
+    ``lam`` (4,) are work space."""
+    tether_geometry(Y[r], P[r], lij, eps, lam)
+    for i in range(8):
+        Out[r, O_STATE + i] = Y[r, i]
+        Out[r, O_ACT + i] = G[r, i]
+    for i in range(4):
+        Out[r, O_STRAIN + i] = eps[i]
+        Out[r, O_TENSION + i] = lam[i]
+    Out[r, O_JACOBI] = jacobi(Y[r], P[r])
+    for i in range(3):
+        Out[r, O_TERMS + i] = 0.0
+
+
 @njit(cache=True, error_model="numpy")
 def refresh_rows(rows, Y, P, G, Out):
-    """``Out`` rows of freshly reset rows: state, actuators, strains, tensions and Jacobi integral
-    of the new state, cost terms zero (the reward entries are left to the caller)."""
+    """:func:`refresh_row` of the listed rows."""
     lij = np.empty(4)
     eps = np.empty(4)
     lam = np.empty(4)
     for r in rows:
-        tether_geometry(Y[r], P[r], lij, eps, lam)
-        for i in range(8):
-            Out[r, O_STATE + i] = Y[r, i]
-            Out[r, O_ACT + i] = G[r, i]
-        for i in range(4):
-            Out[r, O_STRAIN + i] = eps[i]
-            Out[r, O_TENSION + i] = lam[i]
-        Out[r, O_JACOBI] = jacobi(Y[r], P[r])
-        for i in range(3):
-            Out[r, O_TERMS + i] = 0.0
+        refresh_row(r, Y, P, G, Out, lij, eps, lam)
 
 
 @njit(cache=True, error_model="numpy")
@@ -216,6 +223,16 @@ def _step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcm
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
+def _ended(Term, Trunc):
+    """Number of rows that terminated or were truncated."""
+    n = 0
+    for r in range(Term.shape[0]):
+        if Term[r] or Trunc[r]:
+            n += 1
+    return n
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
 def first_bad_row(A):
     """Index of the first row of ``A`` holding NaN or inf, or -1."""
     for r in range(A.shape[0]):
@@ -232,18 +249,18 @@ def step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd
     substep counts, :func:`command_row`, the vectorized RK4 of :mod:`~twinsat_gym.dynamics.integrators`
     and :func:`post_row` -- the single env is one row of this call, so each row equals it bitwise --
     then ``K`` += 1 and the reward with termination penalty ``Rew``, ``Term``, ``Trunc`` (n,) and
-    the stop codes in ``Status``. Returns -1, or the first row whose action is not finite (then
-    nothing has changed)."""
+    the stop codes in ``Status``. Returns the number of rows that ended (terminated or truncated),
+    or -1 - r for the first row r whose action is not finite (then nothing has changed)."""
     bad = first_bad_row(A)
     if bad >= 0:
-        return bad
+        return -1 - bad
     rows, bounds = _tiles(Nsub)
     buf = np.empty(TILE_BUFFER)
     scratch = np.empty(SCRATCH_SIZE)
     for t in range(bounds.shape[0] - 1):
         _step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out,
                    Obs, K, Rew, Term, Trunc, rows, bounds[t], bounds[t + 1], buf, scratch)
-    return -1
+    return _ended(Term, Trunc)
 
 
 @njit(cache=True, error_model="numpy")
@@ -251,13 +268,13 @@ def step_one(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd,
              Rew, Term, Trunc, row0, buf, scratch):
     """:func:`step_rows` for arrays of exactly one row, with the caller's work space (``row0`` =
     [0], ``buf`` of TILE_BUFFER, ``scratch`` of SCRATCH_SIZE): the single environment's step, the
-    same operations as row 0 of any batch."""
+    same operations as row 0 of any batch. Returns as :func:`step_rows` (0, 1 or -1)."""
     bad = first_bad_row(A)
     if bad >= 0:
-        return bad
+        return -1 - bad
     _step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out, Obs, K,
                Rew, Term, Trunc, row0, 0, 1, buf, scratch)
-    return -1
+    return _ended(Term, Trunc)
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
@@ -266,35 +283,55 @@ def step_rows_parallel(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e,
     """:func:`step_rows` with the tiles distributed over threads (``prange``); same results."""
     bad = first_bad_row(A)
     if bad >= 0:
-        return bad
+        return -1 - bad
     rows, bounds = _tiles(Nsub)
     for t in prange(bounds.shape[0] - 1):
         _step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out,
                    Obs, K, Rew, Term, Trunc, rows, bounds[t], bounds[t + 1], np.empty(TILE_BUFFER),
                    np.empty(SCRATCH_SIZE))
-    return -1
+    return _ended(Term, Trunc)
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def install_row(r, y0, p, gnom, scale, rate, nsub, l_e, Y, P, Gnom, G, Scale, Rate, Nsub, L_e, K):
+    """Start an episode in row ``r``: initial state ``y0`` (8,), the setup's parameter vector,
+    geometry, action scales, slew rates, substeps and l_e; K = 0."""
+    for i in range(8):
+        Y[r, i] = y0[i]
+        Gnom[r, i] = gnom[i]
+        G[r, i] = gnom[i]
+        Rate[r, i] = rate[i]
+    for i in range(13):
+        P[r, i] = p[i]
+    for i in range(scale.shape[0]):
+        Scale[r, i] = scale[i]
+    Nsub[r] = nsub
+    L_e[r] = l_e
+    K[r] = 0
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def install_rows(rows, Y0, p, gnom, scale, rate, nsub, l_e, Y, P, Gnom, G, Scale, Rate, Nsub, L_e, K):
-    """Start episodes in ``rows`` that share one setup: initial states ``Y0`` (len(rows), 8), the
-    setup's parameter vector, geometry, action scales, slew rates, substeps and l_e; K = 0."""
+    """:func:`install_row` for ``rows`` that share one setup, initial states ``Y0`` (len(rows), 8)."""
+    for k in range(rows.shape[0]):
+        install_row(rows[k], Y0[k], p, gnom, scale, rate, nsub, l_e, Y, P, Gnom, G, Scale, Rate, Nsub, L_e, K)
+
+
+@njit(cache=True, error_model="numpy")
+def restart_rows(rows, Y0, p, gnom, scale, rate, nsub, l_e, Y, P, Gnom, G, Scale, Rate, Nsub, L_e, K, idx, cfg,
+                 Obs, Out):
+    """:func:`install_rows`, then the new episodes' observations into ``Obs`` and their
+    :func:`refresh_row` into ``Out``: an autoreset in one compiled call."""
+    lij = np.empty(4)
+    eps = np.empty(4)
+    lam = np.empty(4)
     for k in range(rows.shape[0]):
         r = rows[k]
-        for i in range(8):
-            Y[r, i] = Y0[k, i]
-            Gnom[r, i] = gnom[i]
-            G[r, i] = gnom[i]
-            Rate[r, i] = rate[i]
-        for i in range(13):
-            P[r, i] = p[i]
-        for i in range(scale.shape[0]):
-            Scale[r, i] = scale[i]
-        Nsub[r] = nsub
-        L_e[r] = l_e
-        K[r] = 0
+        install_row(r, Y0[k], p, gnom, scale, rate, nsub, l_e, Y, P, Gnom, G, Scale, Rate, Nsub, L_e, K)
+        observe_row(r, Y, G, Gnom, idx, Scale, cfg, L_e, Obs)
+        refresh_row(r, Y, P, G, Out, lij, eps, lam)
 
 
-__all__ = ["CFG_SIZE", "OK", "OUT_SIZE", "SCRATCH_SIZE", "command_row", "first_bad_row", "install_rows",
-           "observe_row", "observe_rows", "post_row", "refresh_rows", "step_one", "step_rows",
-           "step_rows_parallel"]
+__all__ = ["CFG_SIZE", "OK", "OUT_SIZE", "SCRATCH_SIZE", "command_row", "first_bad_row", "install_row",
+           "install_rows", "observe_row", "observe_rows", "post_row", "refresh_row", "refresh_rows", "restart_rows",
+           "step_one", "step_rows", "step_rows_parallel"]

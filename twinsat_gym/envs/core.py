@@ -325,10 +325,19 @@ def parse_reset_options(options, allow_reset_mask: bool = False):
 
 def draw_episode(rng: np.random.Generator, cfg: EnvConfig):
     """Random part of a reset, in a fixed order: the scenario's randomized parameters (sorted
-    fields, one draw each), then the three initial pitch rates U(-rate_range, rate_range)."""
+    fields, one draw each), then the three initial pitch rates (:func:`draw_rates`)."""
     params = cfg.scenario.sample_params(rng) if cfg.scenario is not None else cfg.params
-    rates = rng.uniform(-cfg.rate_range, cfg.rate_range, size=3)
-    return params, rates
+    return params, draw_rates(rng, cfg)
+
+
+def draw_rates(rng: np.random.Generator, cfg: EnvConfig) -> np.ndarray:
+    """The three initial pitch rates (alpha1', alpha2', beta'), each U(-rate_range, rate_range)."""
+    return rng.uniform(-cfg.rate_range, cfg.rate_range, size=3)
+
+
+def randomized(cfg: EnvConfig) -> bool:
+    """Whether a reset draws parameters (a domain-randomized scenario), not only the rates."""
+    return cfg.scenario is not None and bool(cfg.scenario.randomize)
 
 
 def initial_state(setup: EpisodeSetup, rates3, rates0, angles0) -> np.ndarray:

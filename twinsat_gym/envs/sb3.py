@@ -23,7 +23,8 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from .vector_env import TwinSatVectorEnv, reason_names
+from .core import TERMINATION_REASONS
+from .vector_env import TwinSatVectorEnv
 
 __all__ = ["TwinSatSB3VecEnv"]
 
@@ -37,7 +38,6 @@ class TwinSatSB3VecEnv(VecEnv):
         self.venv = TwinSatVectorEnv(num_envs, autoreset_mode=AutoresetMode.SAME_STEP, **kwargs)
         self._actions = None
         self._ep_ret = np.zeros(num_envs)
-        self._ep_len = np.zeros(num_envs, dtype=np.int64)
         self._t0 = time.perf_counter()
         super().__init__(num_envs, self.venv.single_observation_space, self.venv.single_action_space)
 
@@ -55,7 +55,6 @@ class TwinSatSB3VecEnv(VecEnv):
         self._reset_seeds()
         self._reset_options()
         self._ep_ret[:] = 0.0
-        self._ep_len[:] = 0
         self.reset_infos = [{"theta": 0.0, "state": info["state"][i]} for i in range(self.num_envs)]
         return obs
 
@@ -63,24 +62,21 @@ class TwinSatSB3VecEnv(VecEnv):
         self._actions = actions
 
     def step_wait(self):
-        obs, rew, term, trunc, _, _, final = self.venv.step_arrays(self._actions)
+        obs, rew, term, trunc, _, status, final = self.venv.step_arrays(self._actions)
         self._ep_ret += rew
-        self._ep_len += 1
         infos = [{} for _ in range(self.num_envs)]
         if final is None:
             return obs, rew.astype(np.float32), term | trunc, infos
-        done, last_obs, _, last_status, last_term, _ = final
+        done, last_obs, _, last_k = final
         t = round(time.perf_counter() - self._t0, 6)
-        reasons = reason_names(last_status)
-        for k, i in enumerate(np.flatnonzero(done)):
+        for i in np.flatnonzero(done):
             d = infos[i]
-            d["terminal_observation"] = last_obs[k]
+            d["terminal_observation"] = last_obs[i]
             d["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
-            d["episode"] = {"r": float(self._ep_ret[i]), "l": int(self._ep_len[i]), "t": t}
-            if last_term[k]:
-                d["termination_reason"] = reasons[k]
-        self._ep_ret[done] = 0.0
-        self._ep_len[done] = 0
+            d["episode"] = {"r": float(self._ep_ret[i]), "l": int(last_k[i]), "t": t}
+            if term[i]:
+                d["termination_reason"] = TERMINATION_REASONS[int(status[i])]
+            self._ep_ret[i] = 0.0
         return obs, rew.astype(np.float32), done, infos
 
     def close(self) -> None:

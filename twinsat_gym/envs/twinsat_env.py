@@ -373,7 +373,7 @@ class TwinSatEnv(gym.Env):
         g0, gcmd, aclip, yprev, status, rew, term, trunc, row0, buf, scratch = self._work
         if kern.step_one(np.ascontiguousarray(a[None, :]), self._Y, self._P, self._G, self._Gnom, self._idx,
                          self._Scale, self._Rate, self._Nsub, self._stop, self._cfg, self._L_e, g0, gcmd, aclip, yprev,
-                         status, out, obs, self._K, rew, term, trunc, row0, buf, scratch) >= 0:
+                         status, out, obs, self._K, rew, term, trunc, row0, buf, scratch) < 0:
             raise ValueError(f"action={action!r} holds NaN or inf; allowed are finite values (clipped to [-1, 1])")
         out, obs = out[0], obs[0]
         st = int(status[0])

@@ -45,9 +45,11 @@ from .core import (
     TERMINATION_REASONS,
     EpisodeSetup,
     episode_setup,
+    draw_rates,
     initial_state,
     make_config,
     parse_reset_options,
+    randomized,
     start_episodes,
 )
 from .rendering import FRAME_SIZE, render_frame
@@ -124,6 +126,8 @@ class TwinSatVectorEnv(VectorEnv):
         self._setups: list[EpisodeSetup] = [self._nominal_setup] * n
         s = self._nominal_setup
         self._Y = np.tile(initial_state(s, np.zeros(3), None, None), (n, 1))
+        self._Y0 = self._Y.copy()  # autoreset initial states: equilibrium, l' = 0; the drawn rates go in 4:7
+        self._randomized = randomized(c)
         self._P = np.tile(s.p, (n, 1))
         self._Gnom = np.tile(s.gnom, (n, 1))
         self._G = self._Gnom.copy()
@@ -197,26 +201,45 @@ class TwinSatVectorEnv(VectorEnv):
             return self._nominal_setup
         return episode_setup(params, self._config, name)
 
-    def _reset_rows(self, rows, rates0, angles0, params_opt):
-        """Start a new episode in each of ``rows`` (int array), every row drawing from its own generator."""
+    def _reset_rows(self, rows, rates0, angles0, params_opt, obs, out):
+        """Start a new episode in each of ``rows`` (int64 array), every row drawing from its own
+        generator, and write the new episodes' observations into ``obs`` and their
+        :func:`~._kernels.refresh_row` records into ``out`` (one compiled call per parameter set)."""
         rngs = []
         for i in rows:
             if self._rngs[i] is None:
                 self._rngs[i], _ = seeding.np_random(None)
             rngs.append(self._rngs[i])
         setups, Y0 = start_episodes(rngs, self._config, self._setup_for, rates0, angles0, params_opt, self._stop)
-        rows = np.asarray(rows, dtype=np.int64)
-        groups = {}
-        for k, (i, s) in enumerate(zip(rows, setups, strict=True)):
+        first = setups[0]
+        if all(s is first for s in setups):  # the common case: one parameter set
+            groups = [(first, rows, Y0)]
+        else:
+            members = {}
+            for k, s in enumerate(setups):
+                members.setdefault(id(s), (s, []))[1].append(k)
+            groups = [(s, rows[ks], Y0[ks]) for s, ks in members.values()]
+        for s, r, y0 in groups:
+            kern.restart_rows(r, y0, s.p, s.gnom, s.scale, s.rate, s.nsub, s.l_e, self._Y, self._P, self._Gnom,
+                              self._G, self._Scale, self._Rate, self._Nsub, self._L_e, self._K, self._idx, self._cfg,
+                              obs, out)
+        for i, s in zip(rows, setups, strict=True):
             self._setups[i] = s
-            groups.setdefault(id(s), (s, []))[1].append(k)
-        for s, members in groups.values():
-            whole = len(members) == len(rows)
-            kern.install_rows(rows if whole else rows[members], Y0 if whole else Y0[members], s.p, s.gnom, s.scale,
-                              s.rate, s.nsub, s.l_e, self._Y, self._P, self._Gnom, self._G, self._Scale, self._Rate,
-                              self._Nsub, self._L_e, self._K)
-        self._autoreset[rows] = False
-        self._ended[rows] = False
+
+    def _autoreset_rows(self, rows, obs, out):
+        """:meth:`_reset_rows` without options, for the autoresets. When the scenario is not
+        randomized every new episode has the nominal setup and draws only its rates
+        (:func:`~.core.draw_rates`, what :func:`~.core.start_episodes` draws then), so the draws go
+        straight into the initial states and one compiled call does the rest."""
+        if self._randomized:
+            self._reset_rows(rows, None, None, None, obs, out)
+            return
+        s, c, Y0, rngs, setups = self._nominal_setup, self._config, self._Y0, self._rngs, self._setups
+        for k, i in enumerate(rows):
+            Y0[k, 4:7] = draw_rates(rngs[i], c)
+            setups[i] = s
+        kern.restart_rows(rows, Y0, s.p, s.gnom, s.scale, s.rate, s.nsub, s.l_e, self._Y, self._P, self._Gnom, self._G,
+                          self._Scale, self._Rate, self._Nsub, self._L_e, self._K, self._idx, self._cfg, obs, out)
 
     def _observe_rows(self, rows, obs):
         kern.observe_rows(rows, self._Y, self._G, self._Gnom, self._idx, self._Scale, self._cfg, self._L_e, obs)
@@ -250,9 +273,11 @@ class TwinSatVectorEnv(VectorEnv):
         for i in rows:
             if seeds[i] is not None:
                 self._rngs[i], _ = seeding.np_random(int(seeds[i]))
-        self._reset_rows(rows, rates0, angles0, params_opt)
-        self._started = True
         obs = np.empty((n, 8 + self.action_dim), dtype=np.float32)
+        self._reset_rows(rows, rates0, angles0, params_opt, obs, np.empty((n, kern.OUT_SIZE)))
+        self._autoreset[rows] = False
+        self._ended[rows] = False
+        self._started = True
         self._observe_rows(np.arange(n), obs)
         info = {"theta": self.theta, "_theta": mask.copy(), "state": self._Y.copy(), "_state": mask.copy()}
         return obs, info
@@ -262,21 +287,13 @@ class TwinSatVectorEnv(VectorEnv):
         obs, rewards, terminated, truncated, out, status, final = self.step_arrays(actions)
         info = self._info(out, status, terminated)
         if final is not None:
-            done, final_obs, final_out, final_status, final_term, final_k = final
+            done, last_obs, last_out, last_k = final
             fo = np.empty(self.num_envs, dtype=object)
-            for k, i in enumerate(np.flatnonzero(done)):
-                fo[i] = final_obs[k]
-            full_out = out.copy()
-            full_out[done] = final_out
-            full_status = status.copy()
-            full_status[done] = final_status
-            full_term = terminated.copy()
-            full_term[done] = final_term
-            full_k = self._K.copy()
-            full_k[done] = final_k
+            for i in np.flatnonzero(done):
+                fo[i] = last_obs[i]
             info["final_obs"] = fo
             info["_final_obs"] = done.copy()
-            info["final_info"] = self._info(full_out, full_status, full_term, full_k)
+            info["final_info"] = self._info(last_out, status, terminated, last_k)
             info["_final_info"] = done.copy()
         return obs, rewards, terminated, truncated, info
 
@@ -286,62 +303,64 @@ class TwinSatVectorEnv(VectorEnv):
         Returns ``(obs, rewards, terminated, truncated, out, status, final)``: ``out`` (n,
         ``_kernels.OUT_SIZE``) is the kernels' per-step record (state, strains, tensions,
         actuators, Jacobi integral, cost terms), ``status`` (n,) the stop codes, and ``final`` is
-        None unless sub-envs ended under SAME_STEP autoreset, then ``(rows, last_obs, last_out,
-        last_status, last_terminated, last_step_count)`` for the ended rows (bool mask ``rows``;
-        the other arrays hold only those rows, in order).
+        None unless sub-envs ended under SAME_STEP autoreset, then ``(done, last_obs, last_out,
+        last_step_count)``: the bool mask of the ended rows and arrays shaped like ``obs``, ``out``
+        and (n,) whose ended rows hold the last observation, step record and episode length (the
+        returned ``obs``/``out`` hold the new episodes' first ones there).
         """
         if not self._started:
             raise RuntimeError("step() called before reset()")
         n, m = self.num_envs, self.action_dim
-        try:
-            A = np.asarray(actions, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"actions must be an array of shape ({n}, {m}) of real numbers") from None
+        A = actions
+        if type(A) is not np.ndarray or A.dtype != np.float64:
+            try:
+                A = np.asarray(actions, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise ValueError(f"actions must be an array of shape ({n}, {m}) of real numbers") from None
         if A.shape != (n, m):
             if n == 1 and A.shape == (m,):
                 A = A[None, :]
             else:
                 raise ValueError(f"actions must have shape ({n}, {m}), got shape {A.shape}")
-        if self.autoreset_mode is AutoresetMode.DISABLED and self._ended.any():
+        if not A.flags.c_contiguous:
+            A = np.ascontiguousarray(A)
+        mode = self.autoreset_mode
+        if mode is AutoresetMode.DISABLED and self._ended.any():
             raise RuntimeError("step() with ended sub-environments and autoreset disabled; reset them with "
                                "reset(options={'reset_mask': mask})")
-        A = np.ascontiguousarray(A)
         out = np.empty((n, kern.OUT_SIZE))
         obs = np.empty((n, 8 + m), dtype=np.float32)
         rewards = np.empty(n)
         terminated = np.empty(n, dtype=bool)
         truncated = np.empty(n, dtype=bool)
         step = kern.step_rows_parallel if n >= PARALLEL_MIN_ENVS else kern.step_rows
-        bad = step(A, self._Y, self._P, self._G, self._Gnom, self._idx, self._Scale, self._Rate, self._Nsub,
-                   self._stop, self._cfg, self._L_e, self._G0, self._Gcmd, self._Aclip, self._Yprev, self._status, out,
-                   obs, self._K, rewards, terminated, truncated)
-        if bad >= 0:  # checked before anything moved: nothing has changed
+        ended = step(A, self._Y, self._P, self._G, self._Gnom, self._idx, self._Scale, self._Rate, self._Nsub,
+                     self._stop, self._cfg, self._L_e, self._G0, self._Gcmd, self._Aclip, self._Yprev, self._status,
+                     out, obs, self._K, rewards, terminated, truncated)
+        if ended < 0:  # checked before anything moved: nothing has changed
+            bad = -1 - ended
             raise ValueError(f"actions[{bad}]={A[bad]!r} holds NaN or inf; allowed are finite values "
                              "(clipped to [-1, 1])")
         status = self._status.copy()
-        reset_rows = np.flatnonzero(self._autoreset) if self.autoreset_mode is AutoresetMode.NEXT_STEP else ()
-        if len(reset_rows):  # NEXT_STEP: these rows start a new episode; the step just taken there is discarded
-            self._reset_rows(reset_rows, None, None, None)
-            self._observe_rows(reset_rows, obs)
-            rewards[reset_rows] = 0.0
-            terminated[reset_rows] = False
-            truncated[reset_rows] = False
-            status[reset_rows] = OK
-            kern.refresh_rows(reset_rows, self._Y, self._P, self._G, out)
-        done = terminated | truncated
         final = None
-        if self.autoreset_mode is AutoresetMode.NEXT_STEP:
-            self._autoreset = done
-            self._ended = done.copy()
-        elif self.autoreset_mode is AutoresetMode.SAME_STEP:
-            if done.any():
-                rows = np.flatnonzero(done)
-                final = (done, obs[rows], out[rows], status[rows], terminated[rows], self._K[rows].copy())
-                self._reset_rows(rows, None, None, None)
-                self._observe_rows(rows, obs)
-                kern.refresh_rows(rows, self._Y, self._P, self._G, out)
+        if mode is AutoresetMode.SAME_STEP:
+            if ended:  # these rows start a new episode now; the last observation and record go to final
+                done = terminated | truncated
+                final = (done, obs, out, self._K.copy())
+                obs, out = obs.copy(), out.copy()
+                self._autoreset_rows(np.flatnonzero(done), obs, out)
+        elif mode is AutoresetMode.NEXT_STEP:
+            reset_rows = np.flatnonzero(self._autoreset)
+            if len(reset_rows):  # these rows start a new episode; the step just taken there is discarded
+                self._autoreset_rows(reset_rows, obs, out)
+                rewards[reset_rows] = 0.0
+                terminated[reset_rows] = False
+                truncated[reset_rows] = False
+                status[reset_rows] = OK
+            self._autoreset = terminated | truncated
+            self._ended = self._autoreset.copy()
         else:
-            self._ended = done.copy()
+            self._ended = terminated | truncated
         return obs, rewards, terminated, truncated, out, status, final
 
     def _info(self, out, status, terminated, k=None):
