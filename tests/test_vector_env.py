@@ -3,6 +3,8 @@ bad input, and the stable-baselines3 adapter."""
 
 from __future__ import annotations
 
+import copy
+import pickle
 import time
 
 import gymnasium as gym
@@ -105,6 +107,44 @@ def test_batched_equals_single_with_same_step_autoreset(kwargs):
                 assert not info.get("_final_obs", np.zeros(N, bool))[i]
             np.testing.assert_array_equal(o[i], o1)
     assert n_ends >= N  # autoreset was exercised
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.SAME_STEP, AutoresetMode.NEXT_STEP])
+def test_pickle_and_deepcopy_continue_identically_with_own_generators(mode):
+    """The compiled autoreset draws through addresses of the sub-envs' generators: a copy must
+    draw from its own generators (same numbers), never from the original's."""
+    kw = dict(scenario="short-tether", action_mode="offset", max_orbits=0.1)  # 10-step episodes
+    acts = np.random.default_rng(3).uniform(-1, 1, (30, 3, 4))
+    venv = TwinSatVectorEnv(3, autoreset_mode=mode, **kw)
+    venv.reset(seed=2)
+    for t in range(5):
+        venv.step(acts[t])
+    clones = [pickle.loads(pickle.dumps(venv)), copy.deepcopy(venv)]
+    before = [g.bit_generator.state for g in venv.np_random_generators]
+    runs = []
+    for env in clones:
+        runs.append([env.step(acts[t])[0] for t in range(5, 30)])
+    assert [g.bit_generator.state for g in venv.np_random_generators] == before
+    ref = [venv.step(acts[t])[0] for t in range(5, 30)]
+    for run in runs:
+        np.testing.assert_array_equal(np.array(run), np.array(ref))
+    assert venv.np_random_generators[0].bit_generator.state != before[0]  # autoresets drew
+
+
+def test_autoreset_after_a_params_option_returns_to_the_scenario():
+    kw = dict(max_orbits=0.05)  # 5-step episodes
+    venv = TwinSatVectorEnv(2, autoreset_mode=AutoresetMode.SAME_STEP, **kw)
+    other = venv.nominal_params.replace(C=2e4)
+    venv.reset(seed=0, options={"params": other})
+    assert venv.params == [other, other]
+    single = TwinSatEnv(**kw)
+    single.reset(seed=1, options={"params": other})
+    for _ in range(5):
+        obs, _, _, tr, _ = venv.step(np.zeros((2, 4)))
+        single.step(np.zeros(4))
+    assert tr.all() and venv.params == [venv.nominal_params] * 2
+    np.testing.assert_array_equal(obs[1], single.reset()[0])
+    np.testing.assert_array_equal(venv.nsub, [single.unwrapped._nsub] * 2)
 
 
 def test_same_step_autoreset_and_final_obs():

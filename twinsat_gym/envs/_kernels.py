@@ -29,6 +29,12 @@ Layouts
 reward (rad), 8-15 observation scales of the 8 state entries, 16 steps per episode (truncation),
 17 termination penalty weight per remaining step.
 
+``nom`` (float64, :data:`NOM_SIZE` + m): a fixed scenario's episode setup for the compiled
+autoreset, 0-12 the parameter vector, 13-20 nominal geometry, 21-28 slew rates, 29-32 equilibrium
+(alpha1, alpha2, beta, l), 33 l_e, 34 substeps, 35.. the m action scales. ``rng`` (int64, (n, 2)):
+per row the addresses of its generator's ``next_double`` function and state
+(``bit_generator.ctypes``); ``draw`` (2,): lo, span of the initial rates.
+
 ``out`` (float64, :data:`OUT_SIZE`) per step: 0 reward (per-step cost part, in [-1, 0]),
 1 status, 2-9 state, 10-13 strains eps_ij, 14-17 tensions lambda_ij, 18-25 actuator geometry
 ``[a11..a22, l110..l220]``, 26 Jacobi integral, 27-29 the cost terms (angle, effort, slew), each
@@ -40,7 +46,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from llvmlite import ir
+from numba import njit, prange, types
+from numba.extending import intrinsic
 
 from ..dynamics.integrators import NONFINITE, OK, TILE_BUFFER, _rk4_rows, _tiles, check_state_into, ramp
 from ..dynamics.kernel import jacobi, tether_geometry
@@ -191,6 +199,62 @@ def refresh_rows(rows, Y, P, G, Out):
         refresh_row(r, Y, P, G, Out, lij, eps, lam)
 
 
+NOM_P, NOM_GNOM, NOM_RATE, NOM_Q, NOM_LE, NOM_NSUB, NOM_SCALE = 0, 13, 21, 29, 33, 34, 35
+NOM_SIZE = NOM_SCALE  #: length of ``nom`` without the action scales
+
+
+@intrinsic
+def _next_double(typingctx, fn, state):
+    """``fn(state)`` for the integer addresses of a NumPy BitGenerator's ``next_double`` and state
+    (its ``ctypes`` interface): the generator's next U[0, 1) double, advancing its state exactly as
+    ``Generator.random()`` does. The addresses are arguments, not constants, so the kernels that use
+    this stay cacheable."""
+    sig = types.float64(types.int64, types.int64)
+
+    def codegen(context, builder, signature, args):
+        vp = ir.IntType(8).as_pointer()
+        f = builder.inttoptr(args[0], ir.FunctionType(ir.DoubleType(), [vp]).as_pointer())
+        return builder.call(f, [builder.inttoptr(args[1], vp)])
+
+    return sig, codegen
+
+
+@njit(cache=True, error_model="numpy")
+def autoreset_rows(mask, rng, draw, nom, Y, P, Gnom, G, Scale, Rate, Nsub, L_e, K, idx, cfg, Obs, Out):
+    """Start a new episode of a fixed scenario in every row with ``mask[r]``: the equilibrium with
+    the three initial rates ``draw[0] + draw[1] * u`` (u from the row's own generator, in the order
+    alpha1', alpha2', beta', as :func:`twinsat_gym.envs.core.draw_rates` draws them), l' = 0, the
+    setup ``nom``, K = 0; then its observation into ``Obs`` and :func:`refresh_row` into ``Out``.
+    Returns the number of rows reset."""
+    lij = np.empty(4)
+    eps = np.empty(4)
+    lam = np.empty(4)
+    count = 0
+    for r in range(mask.shape[0]):
+        if not mask[r]:
+            continue
+        count += 1
+        for i in range(4):
+            Y[r, i] = nom[NOM_Q + i]
+        for i in range(3):
+            Y[r, 4 + i] = draw[0] + draw[1] * _next_double(rng[r, 0], rng[r, 1])
+        Y[r, 7] = 0.0
+        for i in range(8):
+            Gnom[r, i] = nom[NOM_GNOM + i]
+            G[r, i] = nom[NOM_GNOM + i]
+            Rate[r, i] = nom[NOM_RATE + i]
+        for i in range(13):
+            P[r, i] = nom[NOM_P + i]
+        for i in range(Scale.shape[1]):
+            Scale[r, i] = nom[NOM_SCALE + i]
+        Nsub[r] = np.int64(nom[NOM_NSUB])
+        L_e[r] = nom[NOM_LE]
+        K[r] = 0
+        observe_row(r, Y, G, Gnom, idx, Scale, cfg, L_e, Obs)
+        refresh_row(r, Y, P, G, Out, lij, eps, lam)
+    return count
+
+
 @njit(cache=True, error_model="numpy")
 def _step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out, Obs, K,
                Rew, Term, Trunc, rows, lo, hi, buf, scratch):
@@ -332,6 +396,6 @@ def restart_rows(rows, Y0, p, gnom, scale, rate, nsub, l_e, Y, P, Gnom, G, Scale
         refresh_row(r, Y, P, G, Out, lij, eps, lam)
 
 
-__all__ = ["CFG_SIZE", "OK", "OUT_SIZE", "SCRATCH_SIZE", "command_row", "first_bad_row", "install_row",
+__all__ = ["CFG_SIZE", "NOM_SIZE", "OK", "OUT_SIZE", "SCRATCH_SIZE", "autoreset_rows", "command_row", "first_bad_row", "install_row",
            "install_rows", "observe_row", "observe_rows", "post_row", "refresh_row", "refresh_rows", "restart_rows",
            "step_one", "step_rows", "step_rows_parallel"]

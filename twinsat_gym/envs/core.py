@@ -331,8 +331,19 @@ def draw_episode(rng: np.random.Generator, cfg: EnvConfig):
 
 
 def draw_rates(rng: np.random.Generator, cfg: EnvConfig) -> np.ndarray:
-    """The three initial pitch rates (alpha1', alpha2', beta'), each U(-rate_range, rate_range)."""
-    return rng.uniform(-cfg.rate_range, cfg.rate_range, size=3)
+    """The three initial pitch rates (alpha1', alpha2', beta') in rad/rad, each
+    U(-rate_range, rate_range): ``lo + span * u`` for three consecutive ``rng.random()`` draws u
+    (:func:`rate_bounds`). That is NumPy's own ``uniform`` arithmetic, written out so that the
+    vector env's compiled autoreset (which draws the same doubles from the same generator) gives
+    bit-identical rates on every platform."""
+    lo, span = rate_bounds(cfg)
+    return lo + span * rng.random(3)
+
+
+def rate_bounds(cfg: EnvConfig) -> tuple[float, float]:
+    """(lo, span) of the initial-rate draw: -rate_range and rate_range - (-rate_range)."""
+    lo = -cfg.rate_range
+    return lo, cfg.rate_range - lo
 
 
 def randomized(cfg: EnvConfig) -> bool:

@@ -30,6 +30,7 @@ within the same step: the returned observation is the reset one, and ``info["fin
 
 from __future__ import annotations
 
+import ctypes
 import math
 
 import numpy as np
@@ -45,11 +46,11 @@ from .core import (
     TERMINATION_REASONS,
     EpisodeSetup,
     episode_setup,
-    draw_rates,
     initial_state,
     make_config,
     parse_reset_options,
     randomized,
+    rate_bounds,
     start_episodes,
 )
 from .rendering import FRAME_SIZE, render_frame
@@ -126,8 +127,11 @@ class TwinSatVectorEnv(VectorEnv):
         self._setups: list[EpisodeSetup] = [self._nominal_setup] * n
         s = self._nominal_setup
         self._Y = np.tile(initial_state(s, np.zeros(3), None, None), (n, 1))
-        self._Y0 = self._Y.copy()  # autoreset initial states: equilibrium, l' = 0; the drawn rates go in 4:7
         self._randomized = randomized(c)
+        self._nom = np.concatenate([s.p, s.gnom, s.rate, s.q_eq, [s.l_e, s.nsub], s.scale])  # _kernels: nom
+        self._draw = np.array(rate_bounds(c))
+        self._custom: set[int] = set()  # rows whose episode runs a setup other than the nominal one
+        self._rng_ptr = np.zeros((n, 2), dtype=np.int64)
         self._P = np.tile(s.p, (n, 1))
         self._Gnom = np.tile(s.gnom, (n, 1))
         self._G = self._Gnom.copy()
@@ -201,6 +205,13 @@ class TwinSatVectorEnv(VectorEnv):
             return self._nominal_setup
         return episode_setup(params, self._config, name)
 
+    def _set_rng(self, i, rng):
+        """Sub-env i's generator, and the addresses the compiled autoreset draws through."""
+        self._rngs[i] = rng
+        c = rng.bit_generator.ctypes
+        self._rng_ptr[i, 0] = ctypes.cast(c.next_double, ctypes.c_void_p).value
+        self._rng_ptr[i, 1] = c.state_address
+
     def _reset_rows(self, rows, rates0, angles0, params_opt, obs, out):
         """Start a new episode in each of ``rows`` (int64 array), every row drawing from its own
         generator, and write the new episodes' observations into ``obs`` and their
@@ -208,7 +219,7 @@ class TwinSatVectorEnv(VectorEnv):
         rngs = []
         for i in rows:
             if self._rngs[i] is None:
-                self._rngs[i], _ = seeding.np_random(None)
+                self._set_rng(i, seeding.np_random(None)[0])
             rngs.append(self._rngs[i])
         setups, Y0 = start_episodes(rngs, self._config, self._setup_for, rates0, angles0, params_opt, self._stop)
         first = setups[0]
@@ -223,23 +234,40 @@ class TwinSatVectorEnv(VectorEnv):
             kern.restart_rows(r, y0, s.p, s.gnom, s.scale, s.rate, s.nsub, s.l_e, self._Y, self._P, self._Gnom,
                               self._G, self._Scale, self._Rate, self._Nsub, self._L_e, self._K, self._idx, self._cfg,
                               obs, out)
+        nominal = self._nominal_setup
         for i, s in zip(rows, setups, strict=True):
             self._setups[i] = s
+            if s is nominal:
+                self._custom.discard(int(i))
+            else:
+                self._custom.add(int(i))
 
-    def _autoreset_rows(self, rows, obs, out):
-        """:meth:`_reset_rows` without options, for the autoresets. When the scenario is not
-        randomized every new episode has the nominal setup and draws only its rates
-        (:func:`~.core.draw_rates`, what :func:`~.core.start_episodes` draws then), so the draws go
-        straight into the initial states and one compiled call does the rest."""
+    def _restart(self, mask, obs, out):
+        """Autoreset of the rows in ``mask`` (bool (n,)): :meth:`_reset_rows` without options. For a
+        scenario that is not randomized every new episode has the nominal setup and draws only its
+        rates, so the whole reset is one compiled call (:func:`~._kernels.autoreset_rows`, which
+        draws from each row's own generator what :func:`~.core.draw_rates` draws)."""
         if self._randomized:
-            self._reset_rows(rows, None, None, None, obs, out)
+            self._reset_rows(np.flatnonzero(mask), None, None, None, obs, out)
             return
-        s, c, Y0, rngs, setups = self._nominal_setup, self._config, self._Y0, self._rngs, self._setups
-        for k, i in enumerate(rows):
-            Y0[k, 4:7] = draw_rates(rngs[i], c)
-            setups[i] = s
-        kern.restart_rows(rows, Y0, s.p, s.gnom, s.scale, s.rate, s.nsub, s.l_e, self._Y, self._P, self._Gnom, self._G,
-                          self._Scale, self._Rate, self._Nsub, self._L_e, self._K, self._idx, self._cfg, obs, out)
+        kern.autoreset_rows(mask, self._rng_ptr, self._draw, self._nom, self._Y, self._P, self._Gnom, self._G,
+                            self._Scale, self._Rate, self._Nsub, self._L_e, self._K, self._idx, self._cfg, obs, out)
+        if self._custom:  # rows that ran an options['params'] episode are back on the nominal setup
+            for i in np.flatnonzero(mask):
+                self._setups[i] = self._nominal_setup
+                self._custom.discard(int(i))
+
+    def __getstate__(self):
+        d = self.__dict__.copy()
+        del d["_rng_ptr"]  # addresses into this process's generators: rebuilt for the copy's own
+        return d
+
+    def __setstate__(self, d):
+        self.__dict__.update(d)
+        self._rng_ptr = np.zeros((self.num_envs, 2), dtype=np.int64)
+        for i, rng in enumerate(self._rngs):
+            if rng is not None:
+                self._set_rng(i, rng)
 
     def _observe_rows(self, rows, obs):
         kern.observe_rows(rows, self._Y, self._G, self._Gnom, self._idx, self._Scale, self._cfg, self._L_e, obs)
@@ -272,7 +300,7 @@ class TwinSatVectorEnv(VectorEnv):
         rows = np.flatnonzero(mask)
         for i in rows:
             if seeds[i] is not None:
-                self._rngs[i], _ = seeding.np_random(int(seeds[i]))
+                self._set_rng(i, seeding.np_random(int(seeds[i]))[0])
         obs = np.empty((n, 8 + self.action_dim), dtype=np.float32)
         self._reset_rows(rows, rates0, angles0, params_opt, obs, np.empty((n, kern.OUT_SIZE)))
         self._autoreset[rows] = False
@@ -348,11 +376,11 @@ class TwinSatVectorEnv(VectorEnv):
                 done = terminated | truncated
                 final = (done, obs, out, self._K.copy())
                 obs, out = obs.copy(), out.copy()
-                self._autoreset_rows(np.flatnonzero(done), obs, out)
+                self._restart(done, obs, out)
         elif mode is AutoresetMode.NEXT_STEP:
             reset_rows = np.flatnonzero(self._autoreset)
             if len(reset_rows):  # these rows start a new episode; the step just taken there is discarded
-                self._autoreset_rows(reset_rows, obs, out)
+                self._restart(self._autoreset, obs, out)
                 rewards[reset_rows] = 0.0
                 terminated[reset_rows] = False
                 truncated[reset_rows] = False
