@@ -396,6 +396,6 @@ def restart_rows(rows, Y0, p, gnom, scale, rate, nsub, l_e, Y, P, Gnom, G, Scale
         refresh_row(r, Y, P, G, Out, lij, eps, lam)
 
 
-__all__ = ["CFG_SIZE", "NOM_SIZE", "OK", "OUT_SIZE", "SCRATCH_SIZE", "autoreset_rows", "command_row", "first_bad_row", "install_row",
-           "install_rows", "observe_row", "observe_rows", "post_row", "refresh_row", "refresh_rows", "restart_rows",
-           "step_one", "step_rows", "step_rows_parallel"]
+__all__ = ["CFG_SIZE", "NOM_SIZE", "OK", "OUT_SIZE", "SCRATCH_SIZE", "autoreset_rows", "command_row",
+           "first_bad_row", "install_row", "install_rows", "observe_row", "observe_rows", "post_row", "refresh_row",
+           "refresh_rows", "restart_rows", "step_one", "step_rows", "step_rows_parallel"]
