@@ -217,6 +217,13 @@ def test_bad_vector_actions_and_reset():
         venv.reset(seed=[1, 2, 3])
     with pytest.raises(ValueError, match="reset_mask"):
         venv.reset(options={"reset_mask": [1, 0]})
+    with pytest.raises(RuntimeError, match="SAME_STEP"):
+        venv.step_same_step(np.zeros((2, 4)))
+    same = TwinSatVectorEnv(2, autoreset_mode=AutoresetMode.SAME_STEP)
+    same.reset(seed=0)
+    with pytest.raises(ValueError, match=r"actions\[1\]"):
+        same.step_same_step(np.array([[0, 0, 0, 0], [0, np.inf, 0, 0]]))
+    np.testing.assert_array_equal(same.state, Y)
 
 
 def test_vector_obs_to_state_and_render():

@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit, prange
 from scipy.integrate._ivp import dop853_coefficients as _dc
 
-from .kernel import rhs, rhs_point, tether_geometry
+from .kernel import rhs, rhs_accel, rhs_pull, rhs_trig, tether_geometry
 
 OK, TUMBLING, TETHER_BREAK, COLLISION, NONFINITE, MAX_STEPS, STEP_UNDERFLOW = 0, 1, 2, 3, 4, 5, 6
 STATUS_MESSAGES = {
@@ -254,12 +254,13 @@ def ramp(g0, gcmd, rate, tau):
 
 # Tile kernels. RK4 for many systems runs over tiles of TILE systems held in a flat
 # structure-of-arrays buffer (one row of TILE lanes per quantity, at constant offsets), so that
-# every stage is one loop over lanes that LLVM vectorizes (kernel.rhs_point is branch-free).
+# every stage is a few loops over lanes that LLVM vectorizes (kernel.rhs_point is branch-free).
 # A lone system is a tile of one lane: the same IEEE operations, hence bit-identical results
 # whether a system is stepped alone or inside any batch.
-TILE = 16  #: systems per tile (61 rows x 16 lanes x 8 B = 7.8 KB, inside L1; AVX2 runs 4 lanes at a time)
+TILE = 16  #: systems per tile (70 rows x 16 lanes x 8 B = 9 KB, inside L1; AVX2 runs 4 lanes at a time)
 _Y, _YS, _K, _ACC, _G0, _GC, _RATE, _PAR = 0, 8, 16, 24, 32, 40, 48, 56  # buffer rows
-_NROWS = 61
+_TRIG, _PULL = 61, 67  # right-hand side intermediates: 6 sin/cos, then M1, M2, N
+_NROWS = 70
 TILE_BUFFER = _NROWS * TILE  #: length of a tile's work buffer
 
 
@@ -272,16 +273,37 @@ def _ramp(buf, i, e, tau):
 
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _tile_eval(buf, nl, tau):
-    """K = f(YS) for lanes 0..nl-1 with the actuator geometry at ``tau`` (one vectorized loop)."""
+    """K = f(YS) for lanes 0..nl-1 with the actuator geometry at ``tau``: :func:`kernel.rhs_point`
+    as three vectorized loops over the lanes (its three parts, intermediates in buffer rows). The
+    split is for speed: one loop over the whole right-hand side is a ~300-instruction dependency
+    chain per 4 lanes that the out-of-order core cannot overlap with the next 4; three short loops
+    measured 13 % faster, with bit-identical results."""
     T = TILE
     for e in range(nl):
-        r = rhs_point(buf[(_YS + 0) * T + e], buf[(_YS + 1) * T + e], buf[(_YS + 2) * T + e],
+        t = rhs_trig(buf[(_YS + 0) * T + e], buf[(_YS + 1) * T + e], buf[(_YS + 2) * T + e])
+        buf[(_TRIG + 0) * T + e] = t[0]
+        buf[(_TRIG + 1) * T + e] = t[1]
+        buf[(_TRIG + 2) * T + e] = t[2]
+        buf[(_TRIG + 3) * T + e] = t[3]
+        buf[(_TRIG + 4) * T + e] = t[4]
+        buf[(_TRIG + 5) * T + e] = t[5]
+    for e in range(nl):
+        m = rhs_pull(buf[(_TRIG + 0) * T + e], buf[(_TRIG + 1) * T + e], buf[(_TRIG + 2) * T + e],
+                     buf[(_TRIG + 3) * T + e], buf[(_TRIG + 4) * T + e], buf[(_TRIG + 5) * T + e],
+                     buf[(_YS + 3) * T + e], buf[(_PAR + 0) * T + e],
+                     _ramp(buf, 0, e, tau), _ramp(buf, 1, e, tau), _ramp(buf, 2, e, tau), _ramp(buf, 3, e, tau),
+                     _ramp(buf, 4, e, tau), _ramp(buf, 5, e, tau), _ramp(buf, 6, e, tau), _ramp(buf, 7, e, tau))
+        buf[(_PULL + 0) * T + e] = m[0]
+        buf[(_PULL + 1) * T + e] = m[1]
+        buf[(_PULL + 2) * T + e] = m[2]
+    for e in range(nl):
+        r = rhs_accel(buf[(_TRIG + 0) * T + e], buf[(_TRIG + 1) * T + e], buf[(_TRIG + 2) * T + e],
+                      buf[(_TRIG + 3) * T + e], buf[(_TRIG + 4) * T + e], buf[(_TRIG + 5) * T + e],
                       buf[(_YS + 3) * T + e], buf[(_YS + 4) * T + e], buf[(_YS + 5) * T + e],
                       buf[(_YS + 6) * T + e], buf[(_YS + 7) * T + e],
-                      buf[(_PAR + 0) * T + e], buf[(_PAR + 1) * T + e], buf[(_PAR + 2) * T + e],
-                      buf[(_PAR + 3) * T + e], buf[(_PAR + 4) * T + e],
-                      _ramp(buf, 0, e, tau), _ramp(buf, 1, e, tau), _ramp(buf, 2, e, tau), _ramp(buf, 3, e, tau),
-                      _ramp(buf, 4, e, tau), _ramp(buf, 5, e, tau), _ramp(buf, 6, e, tau), _ramp(buf, 7, e, tau))
+                      buf[(_PAR + 1) * T + e], buf[(_PAR + 2) * T + e], buf[(_PAR + 3) * T + e],
+                      buf[(_PAR + 4) * T + e],
+                      buf[(_PULL + 0) * T + e], buf[(_PULL + 1) * T + e], buf[(_PULL + 2) * T + e])
         buf[(_K + 0) * T + e] = r[0]
         buf[(_K + 1) * T + e] = r[1]
         buf[(_K + 2) * T + e] = r[2]

@@ -82,25 +82,43 @@ def rhs_point(a1, a2, b, l, da1, da2, db, dl, C, k, g, Ir1, Ir2, a11, a12, a21, 
     ``(alpha1, alpha2, beta, l, alpha1', alpha2', beta', l')``.
 
     This is the single implementation of the model's right-hand side: :func:`rhs` calls it on
-    arrays, and the tile kernels of :mod:`.integrators` call it inside loops over many systems,
-    which LLVM vectorizes (branch-free arithmetic, :mod:`.vecmath` sin/cos/sqrt). It uses three
+    arrays, and the tile kernels of :mod:`.integrators` call its three parts (:func:`rhs_trig`,
+    :func:`rhs_pull`, :func:`rhs_accel`) in three loops over many systems, which LLVM vectorizes
+    (branch-free arithmetic, :mod:`.vecmath` sin/cos/sqrt), with the same operations. It uses three
     sin/cos pairs (of alpha1, alpha2, beta; the differences alpha_i - beta by the addition theorems)
     and writes the tension per length as lambda/l_ij = C (l_ij - l_ij0) / (l_ij0 l_ij)."""
+    sa1, ca1, sa2, ca2, sb, cb = rhs_trig(a1, a2, b)
+    M1, M2, N = rhs_pull(sa1, ca1, sa2, ca2, sb, cb, l, C, a11, a12, a21, a22, l110, l120, l210, l220)
+    return rhs_accel(sa1, ca1, sa2, ca2, sb, cb, l, da1, da2, db, dl, k, g, Ir1, Ir2, M1, M2, N)
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def rhs_trig(a1, a2, b):
+    """Part 1 of :func:`rhs_point`: (sin, cos) of alpha1, alpha2 and beta."""
     sa1, ca1 = sincos(a1)
     sa2, ca2 = sincos(a2)
     sb, cb = sincos(b)
+    return sa1, ca1, sa2, ca2, sb, cb
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def rhs_pull(sa1, ca1, sa2, ca2, sb, cb, l, C, a11, a12, a21, a22, l110, l120, l210, l220):
+    """Part 2 of :func:`rhs_point`: the tether sums M1, M2 (moments) and N (pull along l)."""
     s1 = sa1 * cb - ca1 * sb  # sin(alpha1 - beta)
-    c1 = ca1 * cb + sa1 * sb
     s2 = sa2 * cb - ca2 * sb
-    c2 = ca2 * cb + sa2 * sb
     ll = l * l
     m11, n11 = _tether_pull(a11, l110, ll, l, s1, -1.0, C)
     m12, n12 = _tether_pull(a12, l120, ll, l, s1, 1.0, C)
     m21, n21 = _tether_pull(a21, l210, ll, l, s2, -1.0, C)
     m22, n22 = _tether_pull(a22, l220, ll, l, s2, 1.0, C)
-    M1 = m11 + m12
-    M2 = m21 + m22
-    N = ((n11 + n12) + n21) + n22
+    return m11 + m12, m21 + m22, ((n11 + n12) + n21) + n22
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def rhs_accel(sa1, ca1, sa2, ca2, sb, cb, l, da1, da2, db, dl, k, g, Ir1, Ir2, M1, M2, N):
+    """Part 3 of :func:`rhs_point`: the 8 derivatives from the trigonometry and the tether sums."""
+    c1 = ca1 * cb + sa1 * sb  # cos(alpha1 - beta)
+    c2 = ca2 * cb + sa2 * sb
     inv_l = 1.0 / l
     w = 1.0 + db
     return (da1, da2, db, dl,

@@ -62,12 +62,12 @@ class TwinSatSB3VecEnv(VecEnv):
         self._actions = actions
 
     def step_wait(self):
-        obs, rew, term, trunc, _, status, final = self.venv.step_arrays(self._actions)
+        obs, rew, term, trunc, final = self.venv.step_same_step(self._actions)
         self._ep_ret += rew
         infos = [{} for _ in range(self.num_envs)]
         if final is None:
             return obs, rew.astype(np.float32), term | trunc, infos
-        done, last_obs, _, last_k = final
+        done, last_obs, last_k, status = final
         t = round(time.perf_counter() - self._t0, 6)
         for i in np.flatnonzero(done):
             d = infos[i]

@@ -9,7 +9,8 @@ the vectorized (SIMD) RK4 of :mod:`twinsat_gym.dynamics.integrators` and the pos
 (actuators, stops, strains, reward, observation); from :data:`PARALLEL_MIN_ENVS` rows on the tiles
 are spread over the cores (``prange``). The single environment is one row of the same kernels, so
 sub-environment i behaves like the single env step for step, bit for bit (tested).
-:meth:`TwinSatVectorEnv.step_arrays` is ``step`` without the info dicts (the SB3 adapter's path).
+:meth:`TwinSatVectorEnv.step_arrays` is ``step`` without the info dicts, and
+:meth:`TwinSatVectorEnv.step_same_step` the leanest SAME_STEP step (the SB3 adapter's path).
 
 Seeding follows Gymnasium: ``reset(seed=s)`` seeds sub-environment i with ``s + i`` (each has its
 own ``np.random.Generator`` from :func:`gymnasium.utils.seeding.np_random`), so sub-env i equals
@@ -132,6 +133,7 @@ class TwinSatVectorEnv(VectorEnv):
         self._draw = np.array(rate_bounds(c))
         self._custom: set[int] = set()  # rows whose episode runs a setup other than the nominal one
         self._rng_ptr = np.zeros((n, 2), dtype=np.int64)
+        self._scratch_out = np.empty((n, kern.OUT_SIZE))  # per-step records nobody reads (step_same_step)
         self._P = np.tile(s.p, (n, 1))
         self._Gnom = np.tile(s.gnom, (n, 1))
         self._G = self._Gnom.copy()
@@ -326,7 +328,7 @@ class TwinSatVectorEnv(VectorEnv):
         return obs, rewards, terminated, truncated, info
 
     def step_arrays(self, actions):
-        """:meth:`step` without the info dicts, for adapters that build their own (the SB3 one).
+        """:meth:`step` without the info dicts, for adapters that build their own.
 
         Returns ``(obs, rewards, terminated, truncated, out, status, final)``: ``out`` (n,
         ``_kernels.OUT_SIZE``) is the kernels' per-step record (state, strains, tensions,
@@ -336,39 +338,12 @@ class TwinSatVectorEnv(VectorEnv):
         and (n,) whose ended rows hold the last observation, step record and episode length (the
         returned ``obs``/``out`` hold the new episodes' first ones there).
         """
-        if not self._started:
-            raise RuntimeError("step() called before reset()")
-        n, m = self.num_envs, self.action_dim
-        A = actions
-        if type(A) is not np.ndarray or A.dtype != np.float64:
-            try:
-                A = np.asarray(actions, dtype=np.float64)
-            except (TypeError, ValueError):
-                raise ValueError(f"actions must be an array of shape ({n}, {m}) of real numbers") from None
-        if A.shape != (n, m):
-            if n == 1 and A.shape == (m,):
-                A = A[None, :]
-            else:
-                raise ValueError(f"actions must have shape ({n}, {m}), got shape {A.shape}")
-        if not A.flags.c_contiguous:
-            A = np.ascontiguousarray(A)
         mode = self.autoreset_mode
         if mode is AutoresetMode.DISABLED and self._ended.any():
             raise RuntimeError("step() with ended sub-environments and autoreset disabled; reset them with "
                                "reset(options={'reset_mask': mask})")
-        out = np.empty((n, kern.OUT_SIZE))
-        obs = np.empty((n, 8 + m), dtype=np.float32)
-        rewards = np.empty(n)
-        terminated = np.empty(n, dtype=bool)
-        truncated = np.empty(n, dtype=bool)
-        step = kern.step_rows_parallel if n >= PARALLEL_MIN_ENVS else kern.step_rows
-        ended = step(A, self._Y, self._P, self._G, self._Gnom, self._idx, self._Scale, self._Rate, self._Nsub,
-                     self._stop, self._cfg, self._L_e, self._G0, self._Gcmd, self._Aclip, self._Yprev, self._status,
-                     out, obs, self._K, rewards, terminated, truncated)
-        if ended < 0:  # checked before anything moved: nothing has changed
-            bad = -1 - ended
-            raise ValueError(f"actions[{bad}]={A[bad]!r} holds NaN or inf; allowed are finite values "
-                             "(clipped to [-1, 1])")
+        out = np.empty((self.num_envs, kern.OUT_SIZE))
+        obs, rewards, terminated, truncated, ended = self._advance(actions, out)
         status = self._status.copy()
         final = None
         if mode is AutoresetMode.SAME_STEP:
@@ -390,6 +365,58 @@ class TwinSatVectorEnv(VectorEnv):
         else:
             self._ended = terminated | truncated
         return obs, rewards, terminated, truncated, out, status, final
+
+    def step_same_step(self, actions):
+        """The SAME_STEP step with the least overhead, for training loops (the SB3 adapter): no
+        info dicts and no per-step record. Returns ``(obs, rewards, terminated, truncated, final)``
+        with ``final`` None unless sub-envs ended, then ``(done, last_obs, last_step_count,
+        status)``: the bool mask of the ended rows, arrays shaped like ``obs`` and (n,) whose ended
+        rows hold the last observation and episode length, and the stop codes (the env's own array:
+        read it before the next step)."""
+        if self.autoreset_mode is not AutoresetMode.SAME_STEP:
+            raise RuntimeError(f"step_same_step() needs autoreset_mode=SAME_STEP, not {self.autoreset_mode}")
+        out = self._scratch_out
+        obs, rewards, terminated, truncated, ended = self._advance(actions, out)
+        if not ended:
+            return obs, rewards, terminated, truncated, None
+        done = terminated | truncated
+        final = (done, obs, self._K.copy(), self._status)
+        obs = obs.copy()
+        self._restart(done, obs, out)
+        return obs, rewards, terminated, truncated, final
+
+    def _advance(self, actions, out):
+        """Check ``actions`` and step every row by one compiled call (per-step record into ``out``).
+        Returns ``(obs, rewards, terminated, truncated, number of rows that ended)``."""
+        if not self._started:
+            raise RuntimeError("step() called before reset()")
+        n, m = self.num_envs, self.action_dim
+        A = actions
+        if type(A) is not np.ndarray or A.dtype != np.float64:
+            try:
+                A = np.asarray(actions, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise ValueError(f"actions must be an array of shape ({n}, {m}) of real numbers") from None
+        if A.shape != (n, m):
+            if n == 1 and A.shape == (m,):
+                A = A[None, :]
+            else:
+                raise ValueError(f"actions must have shape ({n}, {m}), got shape {A.shape}")
+        if not A.flags.c_contiguous:
+            A = np.ascontiguousarray(A)
+        obs = np.empty((n, 8 + m), dtype=np.float32)
+        rewards = np.empty(n)
+        terminated = np.empty(n, dtype=bool)
+        truncated = np.empty(n, dtype=bool)
+        step = kern.step_rows_parallel if n >= PARALLEL_MIN_ENVS else kern.step_rows
+        ended = step(A, self._Y, self._P, self._G, self._Gnom, self._idx, self._Scale, self._Rate, self._Nsub,
+                     self._stop, self._cfg, self._L_e, self._G0, self._Gcmd, self._Aclip, self._Yprev, self._status,
+                     out, obs, self._K, rewards, terminated, truncated)
+        if ended < 0:  # checked before anything moved: nothing has changed
+            bad = -1 - ended
+            raise ValueError(f"actions[{bad}]={A[bad]!r} holds NaN or inf; allowed are finite values "
+                             "(clipped to [-1, 1])")
+        return obs, rewards, terminated, truncated, ended
 
     def _info(self, out, status, terminated, k=None):
         n = self.num_envs
