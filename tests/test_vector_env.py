@@ -290,8 +290,8 @@ def test_sb3_adapter_matches_same_step_vector_env_through_terminations():
     venv.reset(seed=3)
     ended = 0
     for t in range(steps):
-        o1, r1, d1, infos = sb.step(acts[t])
-        o2, r2, te, tr, info = venv.step(acts[t])
+        o1, r1, d1, infos = sb.step(acts[t])  # float32 actions go to the kernels as they are
+        o2, r2, te, tr, info = venv.step(acts[t].astype(np.float64))  # the same numbers widened: same results
         np.testing.assert_array_equal(o1, o2)
         np.testing.assert_array_equal(r1, r2.astype(np.float32))
         np.testing.assert_array_equal(d1, te | tr)

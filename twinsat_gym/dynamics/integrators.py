@@ -336,18 +336,18 @@ def _tile_rk4(buf, nl, dt, nsub):
         for i in range(8):
             for e in range(nl):
                 buf[(_YS + i) * T + e] = buf[(_Y + i) * T + e]
-        _tile_eval(buf, nl, tau)
-        for i in range(8):
-            for e in range(nl):
-                buf[(_ACC + i) * T + e] = buf[(_K + i) * T + e]
-        _tile_axpy(buf, nl, _YS, _Y, _K, hh)
-        _tile_eval(buf, nl, tau + hh)
-        _tile_axpy(buf, nl, _ACC, _ACC, _K, 2.0)
-        _tile_axpy(buf, nl, _YS, _Y, _K, hh)
-        _tile_eval(buf, nl, tau + hh)
-        _tile_axpy(buf, nl, _ACC, _ACC, _K, 2.0)
-        _tile_axpy(buf, nl, _YS, _Y, _K, h)
-        _tile_eval(buf, nl, tau + h)
+        # the four stages as one loop around a single _tile_eval call: a quarter of the machine code
+        # of four inlined copies, which keeps the kernel inside the instruction cache
+        for stage in range(4):
+            _tile_eval(buf, nl, tau + (0.0 if stage == 0 else (h if stage == 3 else hh)))
+            if stage == 0:
+                for i in range(8):
+                    for e in range(nl):
+                        buf[(_ACC + i) * T + e] = buf[(_K + i) * T + e]
+            elif stage < 3:
+                _tile_axpy(buf, nl, _ACC, _ACC, _K, 2.0)
+            if stage < 3:
+                _tile_axpy(buf, nl, _YS, _Y, _K, h if stage == 2 else hh)
         for i in range(8):
             for e in range(nl):
                 buf[(_Y + i) * T + e] = buf[(_Y + i) * T + e] + h6 * (buf[(_ACC + i) * T + e] + buf[(_K + i) * T + e])

@@ -392,7 +392,9 @@ class TwinSatVectorEnv(VectorEnv):
             raise RuntimeError("step() called before reset()")
         n, m = self.num_envs, self.action_dim
         A = actions
-        if type(A) is not np.ndarray or A.dtype != np.float64:
+        # float32 (what SB3 and most policies emit) goes to the kernels as it is: widening to
+        # float64 there is exact, so the results equal those of float64 actions bit for bit
+        if type(A) is not np.ndarray or (A.dtype != np.float64 and A.dtype != np.float32):
             try:
                 A = np.asarray(actions, dtype=np.float64)
             except (TypeError, ValueError):
