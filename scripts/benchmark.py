@@ -629,7 +629,8 @@ def section5(b: Bench) -> None:
         env_share = []
         learn(tw)  # warm-up (compilation, torch init)
         learn(triv)
-        for _ in range(max(1, min(b.repeats, 3))):
+        reps = max(1, min(b.repeats, 3)) if b.quick or not is_target else b.repeats
+        for _ in range(reps):
             tt.t = 0.0
             t, _ = _timed(lambda venv=tw: learn(venv))
             walls["twinsat"].append(t)
@@ -638,15 +639,20 @@ def section5(b: Bench) -> None:
             walls["trivial"].append(t)
         wt, wv = statistics.median(walls["twinsat"]), statistics.median(walls["trivial"])
         share_direct = statistics.median(env_share)
-        share_diff = max(0.0, (wt - wv) / wt)
+        # difference method, per adjacent pair of runs (a drift of the machine's speed cancels
+        # within a pair), median over the pairs; the spread over the pairs is reported with it
+        pairs = [max(0.0, (a - v) / a) for a, v in zip(walls["twinsat"], walls["trivial"], strict=True)]
+        share_diff = statistics.median(pairs)
+        spread = f"pairs {min(pairs) * 100:.1f}..{max(pairs) * 100:.1f}%" if reps > 1 else "one pair"
         note = (f"{label}: PPO MlpPolicy, {n_envs} envs, {total} timesteps, torch threads "
-                f"{torch.get_num_threads()}{', VecNormalize' if normalize else ''}; "
+                f"{torch.get_num_threads()}{', VecNormalize' if normalize else ''}, {reps} repeats; "
                 f"{wt / total * 1e6:.1f} vs {wv / total * 1e6:.1f} us per sample")
         b.add(5, f"PPO on TwinSat (batched env) steps/s [{n_envs} envs]", total / wt, "steps/s", note=note)
         b.add(5, f"PPO on trivial VecEnv (same spaces) steps/s [{n_envs} envs]", total / wv, "steps/s",
               baseline="", ratio=wt / wv)
         b.add(5, f"simulator share of PPO wall time (time in step_wait/reset) [{n_envs} envs]", share_direct * 100,
-              "%", note=f"difference method: {share_diff * 100:.1f}%")
+              "%", note=f"step_wait {min(env_share) * 100:.1f}..{max(env_share) * 100:.1f}%; difference method "
+                        f"{share_diff * 100:.1f}% ({spread})")
         share = max(share_direct, share_diff)
         if is_target:
             b.add(5, "TARGET simulator <= 10% of PPO wall time", share * 100, "%",

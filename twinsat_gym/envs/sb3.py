@@ -69,14 +69,16 @@ class TwinSatSB3VecEnv(VecEnv):
             return obs, rew.astype(np.float32), term | trunc, infos
         done, last_obs, last_k, status = final
         t = round(time.perf_counter() - self._t0, 6)
-        for i in np.flatnonzero(done):
+        # Python lists of the few values needed: one conversion per array, not one per element
+        ret, length, te, code = self._ep_ret.tolist(), last_k.tolist(), term.tolist(), status.tolist()
+        for i in np.flatnonzero(done).tolist():
             d = infos[i]
             d["terminal_observation"] = last_obs[i]
-            d["TimeLimit.truncated"] = bool(trunc[i] and not term[i])
-            d["episode"] = {"r": float(self._ep_ret[i]), "l": int(last_k[i]), "t": t}
-            if term[i]:
-                d["termination_reason"] = TERMINATION_REASONS[int(status[i])]
-            self._ep_ret[i] = 0.0
+            d["TimeLimit.truncated"] = not te[i]  # ended and not terminated: truncated at max_orbits
+            d["episode"] = {"r": ret[i], "l": length[i], "t": t}
+            if te[i]:
+                d["termination_reason"] = TERMINATION_REASONS[code[i]]
+        self._ep_ret[done] = 0.0
         return obs, rew.astype(np.float32), done, infos
 
     def close(self) -> None:
