@@ -272,15 +272,16 @@ def _ramp(buf, i, e, tau):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _tile_eval(buf, nl, tau):
-    """K = f(YS) for lanes 0..nl-1 with the actuator geometry at ``tau``: :func:`kernel.rhs_point`
-    as three vectorized loops over the lanes (its three parts, intermediates in buffer rows). The
+def _tile_eval(buf, nl, tau, src, dst):
+    """Rows dst..dst+7 = f(rows src..src+7) for lanes 0..nl-1 with the actuator geometry at ``tau``:
+    :func:`kernel.rhs_point` as three vectorized loops over the lanes (its three parts, intermediates
+    in buffer rows). The
     split is for speed: one loop over the whole right-hand side is a ~300-instruction dependency
     chain per 4 lanes that the out-of-order core cannot overlap with the next 4; three short loops
     measured 13 % faster, with bit-identical results."""
     T = TILE
     for e in range(nl):
-        t = rhs_trig(buf[(_YS + 0) * T + e], buf[(_YS + 1) * T + e], buf[(_YS + 2) * T + e])
+        t = rhs_trig(buf[(src + 0) * T + e], buf[(src + 1) * T + e], buf[(src + 2) * T + e])
         buf[(_TRIG + 0) * T + e] = t[0]
         buf[(_TRIG + 1) * T + e] = t[1]
         buf[(_TRIG + 2) * T + e] = t[2]
@@ -290,7 +291,7 @@ def _tile_eval(buf, nl, tau):
     for e in range(nl):
         m = rhs_pull(buf[(_TRIG + 0) * T + e], buf[(_TRIG + 1) * T + e], buf[(_TRIG + 2) * T + e],
                      buf[(_TRIG + 3) * T + e], buf[(_TRIG + 4) * T + e], buf[(_TRIG + 5) * T + e],
-                     buf[(_YS + 3) * T + e], buf[(_PAR + 0) * T + e],
+                     buf[(src + 3) * T + e], buf[(_PAR + 0) * T + e],
                      _ramp(buf, 0, e, tau), _ramp(buf, 1, e, tau), _ramp(buf, 2, e, tau), _ramp(buf, 3, e, tau),
                      _ramp(buf, 4, e, tau), _ramp(buf, 5, e, tau), _ramp(buf, 6, e, tau), _ramp(buf, 7, e, tau))
         buf[(_PULL + 0) * T + e] = m[0]
@@ -299,19 +300,19 @@ def _tile_eval(buf, nl, tau):
     for e in range(nl):
         r = rhs_accel(buf[(_TRIG + 0) * T + e], buf[(_TRIG + 1) * T + e], buf[(_TRIG + 2) * T + e],
                       buf[(_TRIG + 3) * T + e], buf[(_TRIG + 4) * T + e], buf[(_TRIG + 5) * T + e],
-                      buf[(_YS + 3) * T + e], buf[(_YS + 4) * T + e], buf[(_YS + 5) * T + e],
-                      buf[(_YS + 6) * T + e], buf[(_YS + 7) * T + e],
+                      buf[(src + 3) * T + e], buf[(src + 4) * T + e], buf[(src + 5) * T + e],
+                      buf[(src + 6) * T + e], buf[(src + 7) * T + e],
                       buf[(_PAR + 1) * T + e], buf[(_PAR + 2) * T + e], buf[(_PAR + 3) * T + e],
                       buf[(_PAR + 4) * T + e],
                       buf[(_PULL + 0) * T + e], buf[(_PULL + 1) * T + e], buf[(_PULL + 2) * T + e])
-        buf[(_K + 0) * T + e] = r[0]
-        buf[(_K + 1) * T + e] = r[1]
-        buf[(_K + 2) * T + e] = r[2]
-        buf[(_K + 3) * T + e] = r[3]
-        buf[(_K + 4) * T + e] = r[4]
-        buf[(_K + 5) * T + e] = r[5]
-        buf[(_K + 6) * T + e] = r[6]
-        buf[(_K + 7) * T + e] = r[7]
+        buf[(dst + 0) * T + e] = r[0]
+        buf[(dst + 1) * T + e] = r[1]
+        buf[(dst + 2) * T + e] = r[2]
+        buf[(dst + 3) * T + e] = r[3]
+        buf[(dst + 4) * T + e] = r[4]
+        buf[(dst + 5) * T + e] = r[5]
+        buf[(dst + 6) * T + e] = r[6]
+        buf[(dst + 7) * T + e] = r[7]
 
 
 @njit(inline="always", cache=True, error_model="numpy")
@@ -333,21 +334,18 @@ def _tile_rk4(buf, nl, dt, nsub):
     h6 = h / 6.0
     tau = 0.0
     for _ in range(nsub):
-        for i in range(8):
-            for e in range(nl):
-                buf[(_YS + i) * T + e] = buf[(_Y + i) * T + e]
         # the four stages as one loop around a single _tile_eval call: a quarter of the machine code
-        # of four inlined copies, which keeps the kernel inside the instruction cache
+        # of four inlined copies, which keeps the kernel inside the instruction cache; stage 1
+        # reads Y and writes k1 straight into the accumulator (no copies)
         for stage in range(4):
-            _tile_eval(buf, nl, tau + (0.0 if stage == 0 else (h if stage == 3 else hh)))
             if stage == 0:
-                for i in range(8):
-                    for e in range(nl):
-                        buf[(_ACC + i) * T + e] = buf[(_K + i) * T + e]
-            elif stage < 3:
-                _tile_axpy(buf, nl, _ACC, _ACC, _K, 2.0)
-            if stage < 3:
-                _tile_axpy(buf, nl, _YS, _Y, _K, h if stage == 2 else hh)
+                _tile_eval(buf, nl, tau, _Y, _ACC)
+                _tile_axpy(buf, nl, _YS, _Y, _ACC, hh)
+            else:
+                _tile_eval(buf, nl, tau + (h if stage == 3 else hh), _YS, _K)
+                if stage < 3:
+                    _tile_axpy(buf, nl, _ACC, _ACC, _K, 2.0)
+                    _tile_axpy(buf, nl, _YS, _Y, _K, h if stage == 2 else hh)
         for i in range(8):
             for e in range(nl):
                 buf[(_Y + i) * T + e] = buf[(_Y + i) * T + e] + h6 * (buf[(_ACC + i) * T + e] + buf[(_K + i) * T + e])

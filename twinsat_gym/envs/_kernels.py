@@ -27,7 +27,9 @@ Layouts
 ``cfg`` (float64, :data:`CFG_SIZE`): 0 angle limit (rad), 1 max strain, 2 min separation,
 3 dt (rad of theta), 4-6 normalised reward weights (angle, effort, slew), 7 angle scale of the
 reward (rad), 8-15 observation scales of the 8 state entries, 16 steps per episode (truncation),
-17 termination penalty weight per remaining step.
+17 termination penalty weight per remaining step, 18 record the Jacobi integral in ``out`` (1) or
+leave NaN there (0: a training loop's scratch record that nobody reads, see
+:meth:`~.vector_env.TwinSatVectorEnv.step_same_step`).
 
 ``nom`` (float64, :data:`NOM_SIZE` + m): a fixed scenario's episode setup for the compiled
 autoreset, 0-12 the parameter vector, 13-20 nominal geometry, 21-28 slew rates, 29-32 equilibrium
@@ -53,8 +55,8 @@ from numba.extending import intrinsic
 from ..dynamics.integrators import NONFINITE, OK, TILE_BUFFER, _rk4_rows, _tiles, check_state_into, ramp
 from ..dynamics.kernel import jacobi, tether_geometry
 
-CFG_SIZE = 18
-CFG_MAX_STEPS, CFG_W_TERM = 16, 17
+CFG_SIZE = 19
+CFG_MAX_STEPS, CFG_W_TERM, CFG_RECORD = 16, 17, 18
 OUT_SIZE = 30
 O_REWARD, O_STATUS, O_STATE, O_STRAIN, O_TENSION, O_ACT, O_JACOBI, O_TERMS = 0, 1, 2, 10, 14, 18, 26, 27
 #: work space of :func:`post_row`: state 8, geometry 13, lengths 4, strains 4, tensions 4
@@ -157,7 +159,7 @@ def post_row(r, Y, Yprev, P, G, G0, Gcmd, Rate, Gnom, idx, Scale, Aclip, Status,
     for i in range(4):
         Out[r, O_STRAIN + i] = eps[i]
         Out[r, O_TENSION + i] = lam[i]
-    Out[r, O_JACOBI] = jacobi(y, pw)
+    Out[r, O_JACOBI] = jacobi(y, pw) if cfg[CFG_RECORD] != 0.0 else np.nan
     Out[r, O_TERMS] = ta
     Out[r, O_TERMS + 1] = te
     Out[r, O_TERMS + 2] = ts

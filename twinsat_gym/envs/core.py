@@ -15,7 +15,7 @@ from ..dynamics import equilibrium, fastest_mode, rk4_substeps
 from ..dynamics.integrators import COLLISION, NONFINITE, OK, TETHER_BREAK, TUMBLING, check_state
 from ..params import SystemParams
 from ..validation import check_real
-from ._kernels import CFG_MAX_STEPS, CFG_SIZE, CFG_W_TERM
+from ._kernels import CFG_MAX_STEPS, CFG_RECORD, CFG_SIZE, CFG_W_TERM
 from .scenarios import Scenario, get_scenario
 
 ACTION_MODES = ("length", "offset", "length+offset")
@@ -188,6 +188,7 @@ class EnvConfig:
         cfg[8:16] = [r[1] for r in observation_layout(self.action_mode)[:8]]
         cfg[CFG_MAX_STEPS] = self.max_steps
         cfg[CFG_W_TERM] = w["termination"]
+        cfg[CFG_RECORD] = 1.0
         return cfg
 
     def obs_scale(self) -> np.ndarray:

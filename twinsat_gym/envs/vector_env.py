@@ -134,6 +134,8 @@ class TwinSatVectorEnv(VectorEnv):
         self._custom: set[int] = set()  # rows whose episode runs a setup other than the nominal one
         self._rng_ptr = np.zeros((n, 2), dtype=np.int64)
         self._scratch_out = np.empty((n, kern.OUT_SIZE))  # per-step records nobody reads (step_same_step)
+        self._cfg_lean = self._cfg.copy()  # ... so the kernels skip the Jacobi integral there
+        self._cfg_lean[kern.CFG_RECORD] = 0.0
         self._P = np.tile(s.p, (n, 1))
         self._Gnom = np.tile(s.gnom, (n, 1))
         self._G = self._Gnom.copy()
@@ -343,7 +345,7 @@ class TwinSatVectorEnv(VectorEnv):
             raise RuntimeError("step() with ended sub-environments and autoreset disabled; reset them with "
                                "reset(options={'reset_mask': mask})")
         out = np.empty((self.num_envs, kern.OUT_SIZE))
-        obs, rewards, terminated, truncated, ended = self._advance(actions, out)
+        obs, rewards, terminated, truncated, ended = self._advance(actions, out, self._cfg)
         status = self._status.copy()
         final = None
         if mode is AutoresetMode.SAME_STEP:
@@ -376,7 +378,7 @@ class TwinSatVectorEnv(VectorEnv):
         if self.autoreset_mode is not AutoresetMode.SAME_STEP:
             raise RuntimeError(f"step_same_step() needs autoreset_mode=SAME_STEP, not {self.autoreset_mode}")
         out = self._scratch_out
-        obs, rewards, terminated, truncated, ended = self._advance(actions, out)
+        obs, rewards, terminated, truncated, ended = self._advance(actions, out, self._cfg_lean)
         if not ended:
             return obs, rewards, terminated, truncated, None
         done = terminated | truncated
@@ -385,8 +387,9 @@ class TwinSatVectorEnv(VectorEnv):
         self._restart(done, obs, out)
         return obs, rewards, terminated, truncated, final
 
-    def _advance(self, actions, out):
-        """Check ``actions`` and step every row by one compiled call (per-step record into ``out``).
+    def _advance(self, actions, out, cfg):
+        """Check ``actions`` and step every row by one compiled call (per-step record into ``out``,
+        kernel configuration ``cfg``).
         Returns ``(obs, rewards, terminated, truncated, number of rows that ended)``."""
         if not self._started:
             raise RuntimeError("step() called before reset()")
@@ -412,7 +415,7 @@ class TwinSatVectorEnv(VectorEnv):
         truncated = np.empty(n, dtype=bool)
         step = kern.step_rows_parallel if n >= PARALLEL_MIN_ENVS else kern.step_rows
         ended = step(A, self._Y, self._P, self._G, self._Gnom, self._idx, self._Scale, self._Rate, self._Nsub,
-                     self._stop, self._cfg, self._L_e, self._G0, self._Gcmd, self._Aclip, self._Yprev, self._status,
+                     self._stop, cfg, self._L_e, self._G0, self._Gcmd, self._Aclip, self._Yprev, self._status,
                      out, obs, self._K, rewards, terminated, truncated)
         if ended < 0:  # checked before anything moved: nothing has changed
             bad = -1 - ended
