@@ -27,9 +27,9 @@ Layouts
 ``cfg`` (float64, :data:`CFG_SIZE`): 0 angle limit (rad), 1 max strain, 2 min separation,
 3 dt (rad of theta), 4-6 normalised reward weights (angle, effort, slew), 7 angle scale of the
 reward (rad), 8-15 observation scales of the 8 state entries, 16 steps per episode (truncation),
-17 termination penalty weight per remaining step, 18 record the Jacobi integral in ``out`` (1) or
-leave NaN there (0: a training loop's scratch record that nobody reads, see
-:meth:`~.vector_env.TwinSatVectorEnv.step_same_step`).
+17 termination penalty weight per remaining step, 18 fill the whole per-step record ``out`` (1) or
+only its reward and status entries (0: a training loop's scratch record that nobody reads, which
+then also skips the Jacobi integral; see :meth:`~.vector_env.TwinSatVectorEnv.step_same_step`).
 
 ``nom`` (float64, :data:`NOM_SIZE` + m): a fixed scenario's episode setup for the compiled
 autoreset, 0-12 the parameter vector, 13-20 nominal geometry, 21-28 slew rates, 29-32 equilibrium
@@ -153,16 +153,17 @@ def post_row(r, Y, Yprev, P, G, G0, Gcmd, Rate, Gnom, idx, Scale, Aclip, Status,
         ts = 1.0
     Out[r, O_REWARD] = -(cfg[4] * ta + cfg[5] * te + cfg[6] * ts)
     Out[r, O_STATUS] = status
-    for i in range(8):
-        Out[r, O_STATE + i] = y[i]
-        Out[r, O_ACT + i] = G[r, i]
-    for i in range(4):
-        Out[r, O_STRAIN + i] = eps[i]
-        Out[r, O_TENSION + i] = lam[i]
-    Out[r, O_JACOBI] = jacobi(y, pw) if cfg[CFG_RECORD] != 0.0 else np.nan
-    Out[r, O_TERMS] = ta
-    Out[r, O_TERMS + 1] = te
-    Out[r, O_TERMS + 2] = ts
+    if cfg[CFG_RECORD] != 0.0:
+        for i in range(8):
+            Out[r, O_STATE + i] = y[i]
+            Out[r, O_ACT + i] = G[r, i]
+        for i in range(4):
+            Out[r, O_STRAIN + i] = eps[i]
+            Out[r, O_TENSION + i] = lam[i]
+        Out[r, O_JACOBI] = jacobi(y, pw)
+        Out[r, O_TERMS] = ta
+        Out[r, O_TERMS + 1] = te
+        Out[r, O_TERMS + 2] = ts
     Status[r] = status
     observe_row(r, Y, G, Gnom, idx, Scale, cfg, L_e, Obs)
 

@@ -134,7 +134,7 @@ class TwinSatVectorEnv(VectorEnv):
         self._custom: set[int] = set()  # rows whose episode runs a setup other than the nominal one
         self._rng_ptr = np.zeros((n, 2), dtype=np.int64)
         self._scratch_out = np.empty((n, kern.OUT_SIZE))  # per-step records nobody reads (step_same_step)
-        self._cfg_lean = self._cfg.copy()  # ... so the kernels skip the Jacobi integral there
+        self._cfg_lean = self._cfg.copy()  # ... so the kernels fill only its reward and status entries
         self._cfg_lean[kern.CFG_RECORD] = 0.0
         self._P = np.tile(s.p, (n, 1))
         self._Gnom = np.tile(s.gnom, (n, 1))
