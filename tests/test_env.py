@@ -249,10 +249,60 @@ def test_termination_nonfinite_is_caught_and_undone():
     env = TwinSatEnv(params=SystemParams(C=1e8), steps_per_orbit=4, angle_limit_deg=180, max_strain=10)
     env.reset(seed=0, options={"rates0": [0, 0, 0, 1e-3]})
     env.unwrapped._nsub = 60
-    obs, r, te, _, info = _run_to_end(env, np.zeros(4), n=10)
+    state, act = env.unwrapped.state, env.unwrapped.actuator
+    for _ in range(10):
+        obs, r, te, _, info = env.step(np.ones(4))
+        if te:
+            break
+        state, act = info["state"].copy(), copy.deepcopy(info["actuator"])
     assert te and info["termination_reason"] == "nonfinite"
+    # the step is undone: state and actuators as at its start
+    np.testing.assert_array_equal(info["state"], state)
+    np.testing.assert_array_equal(env.unwrapped.state, state)
+    for key in ("offsets", "lengths"):
+        np.testing.assert_array_equal(info["actuator"][key], act[key])
     assert np.all(np.isfinite(obs)) and np.all(np.isfinite(info["state"])) and math.isfinite(r)
     assert set(TERMINATION_REASONS.values()) == {"tumbling", "tether_break", "collision", "nonfinite"}
+
+
+def test_step_record_matches_the_scalar_model():
+    """The step kernel's vectorized post-processing (vecmath sin and exp, the stop tests unrolled)
+    against the scalar model functions on every step of random-action episodes: strains, tensions
+    and stop code (integrators.check_state_into), cost terms (their definitions, math.exp) and the
+    actuator part of the observation."""
+    from twinsat_gym.dynamics import integrators
+
+    env = TwinSatEnv(scenario="short-tether", action_mode="length+offset", slew_orbits=0.05)
+    u = env.unwrapped
+    rng = np.random.default_rng(1)
+    x0, dt = u._cfg[7], u._cfg[3]
+    reasons = set()
+    for seed in range(4):
+        env.reset(seed=seed)
+        g_prev = u._g.copy()
+        while True:
+            a = rng.uniform(-1.5, 1.5, 8)
+            obs, r, te, tr, info = env.step(a)
+            y, g = info["state"], u._g
+            pw = u._p.copy()
+            pw[5:13] = g
+            lij, eps, lam = np.empty(4), np.empty(4), np.empty(4)
+            st = integrators.check_state_into(y, pw, u._stop, lij, eps, lam)
+            np.testing.assert_allclose(info["strain"].ravel(), eps, rtol=1e-12, atol=1e-15)
+            np.testing.assert_allclose(info["tension"].ravel(), lam, rtol=1e-12, atol=1e-12 * pw[0] * 1e-3)
+            assert (TERMINATION_REASONS[st] if st else None) == info.get("termination_reason")
+            reasons.add(info.get("termination_reason"))
+            ac = np.clip(a, -1, 1)
+            j = u._idx
+            terms = [np.mean([1.0 - math.exp(-(v / x0) ** 2) for v in y[:3]]), np.mean(ac * ac),
+                     min(np.mean(((g[j] - g_prev[j]) / (u._Rate[0, j] * dt)) ** 2), 1.0)]
+            np.testing.assert_allclose(info["cost_terms"], terms, rtol=1e-13, atol=1e-16)
+            frac = np.clip((g[j] - u._Gnom[0, j]) / u._Scale[0], -1, 1)
+            np.testing.assert_allclose(obs[8:], frac.astype(np.float32), rtol=0, atol=0)
+            g_prev = g.copy()
+            if te or tr:
+                break
+    assert len(reasons - {None}) >= 2  # the episodes end by stop tests (here two kinds), not by truncation
 
 
 # --------------------------------------------------------------------------- bad input

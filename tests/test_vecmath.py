@@ -1,4 +1,4 @@
-"""The vectorizable sin/cos/sqrt of the compiled kernels against the C library."""
+"""The vectorizable sin/cos/sqrt/exp of the compiled kernels against the C library."""
 
 import math
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from twinsat_gym.dynamics.vecmath import sincos, sqrt
+from twinsat_gym.dynamics.vecmath import exp, sincos, sqrt
 
 
 @njit
@@ -19,6 +19,12 @@ def _sincos_many(x, s, c):
 def _sqrt_many(x, out):
     for i in range(x.shape[0]):
         out[i] = sqrt(x[i])
+
+
+@njit
+def _exp_many(x, out):
+    for i in range(x.shape[0]):
+        out[i] = exp(x[i])
 
 
 def _ulp_error(got, ref):
@@ -53,6 +59,23 @@ def test_sincos_small_and_special_arguments():
     s, c = np.empty(3), np.empty(3)
     _sincos_many(bad, s, c)
     assert np.isnan(s).all() and np.isnan(c).all()  # never a finite value from a non-finite angle
+
+
+@pytest.mark.parametrize("lo,hi", [(-745.0, 709.78), (-40.0, 0.0), (-1.0, 1.0)])
+def test_exp_within_one_ulp_of_libm(lo, hi):
+    x = np.random.default_rng(2).uniform(lo, hi, 1_000_000)
+    out = np.empty_like(x)
+    _exp_many(x, out)
+    ref = np.exp(x)
+    assert np.max(np.abs(out - ref) / np.spacing(ref)) <= 1.0
+
+
+def test_exp_special_arguments():
+    x = np.array([0.0, -0.0, -np.inf, np.inf, np.nan, -745.0, -800.0, 709.78, 710.0, -708.5, -740.0, 1e-300])
+    out = np.empty_like(x)
+    _exp_many(x, out)
+    with np.errstate(over="ignore"):
+        np.testing.assert_array_equal(out, np.exp(x))  # subnormal results, 0, inf and NaN included
 
 
 def test_sqrt_is_correctly_rounded_and_nan_below_zero():

@@ -7,6 +7,9 @@ The two functions here are plain arithmetic that LLVM turns into SIMD instructio
 
 * :func:`sqrt` -- the ``llvm.sqrt.f64`` intrinsic: IEEE correctly rounded, bit-identical to
   ``math.sqrt`` for every non-negative argument (NaN for negative ones, without ``errno``).
+* :func:`exp` -- fdlibm's ``e_exp.c`` (reduction by ln 2 in two parts, a degree-5 minimax
+  polynomial in a rational form, the power of two built from its bits), within 1 ulp of libm
+  over the whole range (tested); -inf gives 0, overflow inf, NaN stays NaN.
 * :func:`sincos` -- (sin x, cos x) by Cody-Waite reduction modulo pi/2 (pi/2 split in three
   parts) and the minimax polynomials of fdlibm's ``__kernel_sin``/``__kernel_cos`` on
   [-pi/4, pi/4] (as in musl). Against ``math.sin``/``math.cos``: absolute error <= 1.2e-16 for
@@ -26,7 +29,7 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-__all__ = ["sincos", "sqrt"]
+__all__ = ["exp", "sincos", "sqrt"]
 
 # fdlibm k_sin.c / k_cos.c coefficients (minimax on [-pi/4, pi/4])
 _S1 = -1.66666666666666324348e-01
@@ -80,3 +83,44 @@ def sincos(x):
     sn = s if n == 0.0 else (c if n == 1.0 else (-s if n == 2.0 else -c))
     cs = c if n == 0.0 else (-s if n == 1.0 else (-c if n == 2.0 else s))
     return sn, cs
+
+
+# fdlibm e_exp.c
+_LN2_HI = 6.93147180369123816490e-01
+_LN2_LO = 1.90821492927058770002e-10
+_INV_LN2 = 1.44269504088896338700e00
+_P1 = 1.66666666666666019037e-01
+_P2 = -2.77777777770155933842e-03
+_P3 = 6.61375632143793436117e-05
+_P4 = -1.65339022054652515390e-06
+_P5 = 4.13813679705723846039e-08
+
+
+@intrinsic
+def _bits_to_float(typingctx, bits):
+    sig = types.float64(types.int64)
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+
+    return sig, codegen
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def exp(x):
+    """e**x of a float64, within 1 ulp of libm (subnormal results included); vectorizable."""
+    xc = min(max(x, -746.0), 710.0)  # beyond: 0 and inf (below)
+    k = np.floor(xc * _INV_LN2 + 0.5)
+    hi = xc - k * _LN2_HI
+    lo = k * _LN2_LO
+    r = hi - lo
+    t = r * r
+    c = r - t * (_P1 + t * (_P2 + t * (_P3 + t * (_P4 + t * _P5))))
+    y = 1.0 - ((lo - (r * c) / (2.0 - c)) - hi)
+    # 2**k as two normal powers of two (k runs from -1077 to 1024), applied one after the other
+    ki = np.int64(k)
+    k1 = ki // 2
+    out = (y * _bits_to_float((k1 + 1023) << 52)) * _bits_to_float((ki - k1 + 1023) << 52)
+    out = 0.0 if x < -745.2 else out
+    out = np.inf if x > 709.79 else out
+    return out if x == x else x

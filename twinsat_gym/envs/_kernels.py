@@ -12,9 +12,10 @@ control step is three parts:
    in the kernel's order ``[a11, a12, a21, a22, l110, l120, l210, l220]``;
 2. the vectorized tile RK4 of :mod:`twinsat_gym.dynamics.integrators` -- integrate the equations
    of motion with the actuator ramp from ``G0`` toward ``Gcmd`` at the slew limit;
-3. :func:`post_row` -- advance the actuator state by the same ramp, check the stopping conditions,
-   compute strains, tensions, the Jacobi integral, the reward terms and the observation; then the
-   episode bookkeeping (step count, termination penalty, truncation).
+3. :func:`_tile_post` -- vectorized over the tile like the RK4: advance the actuator state by the
+   same ramp, check the stopping conditions, compute strains, tensions, the reward terms and the
+   observation; then per row the Jacobi integral (full record only) and the episode bookkeeping
+   (step count, termination penalty, truncation).
 
 The per-row functions take the 2-D arrays and a row index rather than row views: creating a view
 costs a reference-count round trip, and a dozen of them per row cost more than the row's
@@ -52,15 +53,37 @@ from llvmlite import ir
 from numba import njit, prange, types
 from numba.extending import intrinsic
 
-from ..dynamics.integrators import NONFINITE, OK, TILE_BUFFER, _rk4_rows, _tiles, check_state_into, ramp
+from ..dynamics.integrators import (
+    _G0,
+    _GC,
+    _PAR,
+    _RATE,
+    _Y,
+    COLLISION,
+    NONFINITE,
+    OK,
+    TETHER_BREAK,
+    TILE,
+    TILE_BUFFER,
+    TUMBLING,
+    _rk4_rows,
+    _tiles,
+    ramp,
+)
 from ..dynamics.kernel import jacobi, tether_geometry
+from ..dynamics.vecmath import exp, sincos, sqrt
 
 CFG_SIZE = 19
 CFG_MAX_STEPS, CFG_W_TERM, CFG_RECORD = 16, 17, 18
 OUT_SIZE = 30
 O_REWARD, O_STATUS, O_STATE, O_STRAIN, O_TENSION, O_ACT, O_JACOBI, O_TERMS = 0, 1, 2, 10, 14, 18, 26, 27
-#: work space of :func:`post_row`: state 8, geometry 13, lengths 4, strains 4, tensions 4
-SCRATCH_SIZE = 33
+#: work space of the step kernels for the full record's Jacobi integral: state 8, parameters 13
+SCRATCH_SIZE = 21
+# Rows of a tile's post-processing, after the integrator's rows in the same buffer (TILE lanes each)
+_Q = TILE_BUFFER // TILE
+_QG, _QN, _QS, _QA, _QL = _Q, _Q + 8, _Q + 16, _Q + 24, _Q + 32  # end geometry, nominal, scales, actions, l_e
+_QE, _QT, _QST, _QR, _QTA, _QO = _Q + 33, _Q + 37, _Q + 41, _Q + 42, _Q + 43, _Q + 46  # strains ... observation
+STEP_BUFFER = (_Q + 62) * TILE  #: length of a tile's work buffer for the step kernels (RK4 + post)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -101,71 +124,6 @@ def observe_row(r, Y, G, Gnom, idx, Scale, cfg, L_e, Obs):
         elif f < -1.0:
             f = -1.0
         Obs[r, 8 + k] = f
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def post_row(r, Y, Yprev, P, G, G0, Gcmd, Rate, Gnom, idx, Scale, Aclip, Status, stop, cfg, L_e, Out, Obs,
-             y, pw, lij, eps, lam):
-    """After integration of row ``r``: advance its actuators, check stops, fill ``Out[r]`` and
-    ``Obs[r]``, and leave the stop code in ``Status[r]``. ``y`` (8,), ``pw`` (13,), ``lij``, ``eps``,
-    ``lam`` (4,) are work space.
-
-    On a non-finite state the step is undone (state and actuators restored to the step start) so
-    that no NaN is ever handed out; the status then says ``NONFINITE``.
-    """
-    dt = cfg[3]
-    status = Status[r]
-    for i in range(13):
-        pw[i] = P[r, i]
-    tau = dt
-    if status == NONFINITE:
-        for i in range(8):
-            Y[r, i] = Yprev[r, i]
-        tau = 0.0  # the actuators stay where the step started
-    for i in range(8):  # the ramp the integrator applied, at its end
-        pw[5 + i] = ramp(G0[r, i], Gcmd[r, i], Rate[r, i], tau)
-        G[r, i] = pw[5 + i]
-        y[i] = Y[r, i]
-    if status != NONFINITE:
-        status = check_state_into(y, pw, stop, lij, eps, lam)
-    else:
-        tether_geometry(y, pw, lij, eps, lam)
-    # reward terms, each in [0, 1]
-    x0 = cfg[7]
-    ta = 0.0
-    for i in range(3):
-        z = y[i] / x0
-        ta += 1.0 - math.exp(-z * z)
-    ta /= 3.0
-    m = idx.shape[0]
-    te = 0.0
-    ts = 0.0
-    for k in range(m):
-        te += Aclip[r, k] * Aclip[r, k]
-        j = idx[k]
-        mx = Rate[r, j] * dt
-        if mx > 0.0:
-            z = (G[r, j] - G0[r, j]) / mx
-            ts += z * z
-    te /= m
-    ts /= m
-    if ts > 1.0:  # rounding only: |g - g0| <= rate * dt by construction
-        ts = 1.0
-    Out[r, O_REWARD] = -(cfg[4] * ta + cfg[5] * te + cfg[6] * ts)
-    Out[r, O_STATUS] = status
-    if cfg[CFG_RECORD] != 0.0:
-        for i in range(8):
-            Out[r, O_STATE + i] = y[i]
-            Out[r, O_ACT + i] = G[r, i]
-        for i in range(4):
-            Out[r, O_STRAIN + i] = eps[i]
-            Out[r, O_TENSION + i] = lam[i]
-        Out[r, O_JACOBI] = jacobi(y, pw)
-        Out[r, O_TERMS] = ta
-        Out[r, O_TERMS + 1] = te
-        Out[r, O_TERMS + 2] = ts
-    Status[r] = status
-    observe_row(r, Y, G, Gnom, idx, Scale, cfg, L_e, Obs)
 
 
 @njit(cache=True, error_model="numpy")
@@ -258,26 +216,162 @@ def autoreset_rows(mask, rng, draw, nom, Y, P, Gnom, G, Scale, Rate, Nsub, L_e, 
     return count
 
 
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _tile_post(buf, nl, idx, cfg, stop):
+    """Post-processing of the lanes of an integrated tile, as loops over lanes that LLVM vectorizes:
+    the actuators at the step's end (the integrator's ramp at ``dt``), the tether geometry (strains,
+    tensions; :func:`~twinsat_gym.dynamics.kernel.tether_geometry`), the stop code
+    (:func:`~twinsat_gym.dynamics.integrators.check_state_into`'s tests in its order, for a finite
+    state), the cost terms, the reward and the observation (:func:`observe_row`'s scaling), into
+    the post rows of ``buf``. It uses the vectorizable sin and exp of
+    :mod:`~twinsat_gym.dynamics.vecmath` (within 1 ulp of libm); tests compare it with those
+    scalar functions."""
+    T = TILE
+    dt = cfg[3]
+    x0 = cfg[7]
+    lim = stop[0]
+    emax = stop[1]
+    smin = stop[2]
+    m = idx.shape[0]
+    for i in range(8):  # the ramp the integrator applied, at its end
+        for e in range(nl):
+            buf[(_QG + i) * T + e] = ramp(buf[(_G0 + i) * T + e], buf[(_GC + i) * T + e], buf[(_RATE + i) * T + e],
+                                          dt)
+    for e in range(nl):
+        a1 = buf[(_Y + 0) * T + e]
+        a2 = buf[(_Y + 1) * T + e]
+        b = buf[(_Y + 2) * T + e]
+        l = buf[(_Y + 3) * T + e]
+        C = buf[(_PAR + 0) * T + e]
+        s1 = sincos(a1 - b)[0]
+        s2 = sincos(a2 - b)[0]
+        # tether_geometry, tether by tether (order 11, 12, 21, 22; sigma = -1, +1)
+        a = buf[(_QG + 0) * T + e]
+        r11 = sqrt(max(a * a + l * l + 2.0 * -1.0 * a * l * s1, 0.0))
+        e11 = r11 / buf[(_QG + 4) * T + e] - 1.0
+        a = buf[(_QG + 1) * T + e]
+        r12 = sqrt(max(a * a + l * l + 2.0 * 1.0 * a * l * s1, 0.0))
+        e12 = r12 / buf[(_QG + 5) * T + e] - 1.0
+        a = buf[(_QG + 2) * T + e]
+        r21 = sqrt(max(a * a + l * l + 2.0 * -1.0 * a * l * s2, 0.0))
+        e21 = r21 / buf[(_QG + 6) * T + e] - 1.0
+        a = buf[(_QG + 3) * T + e]
+        r22 = sqrt(max(a * a + l * l + 2.0 * 1.0 * a * l * s2, 0.0))
+        e22 = r22 / buf[(_QG + 7) * T + e] - 1.0
+        buf[(_QE + 0) * T + e] = e11
+        buf[(_QE + 1) * T + e] = e12
+        buf[(_QE + 2) * T + e] = e21
+        buf[(_QE + 3) * T + e] = e22
+        buf[(_QT + 0) * T + e] = C * e11 if e11 > 0.0 else 0.0
+        buf[(_QT + 1) * T + e] = C * e12 if e12 > 0.0 else 0.0
+        buf[(_QT + 2) * T + e] = C * e21 if e21 > 0.0 else 0.0
+        buf[(_QT + 3) * T + e] = C * e22 if e22 > 0.0 else 0.0
+        # check_state_into's order: tumbling, tether break, collision
+        tumble = (abs(a1) > lim) | (abs(a2) > lim) | (abs(b) > lim)
+        brk = (e11 > emax) | (e12 > emax) | (e21 > emax) | (e22 > emax)
+        col = (l <= smin) | (l <= 0.0) | (r11 <= 1e-12) | (r12 <= 1e-12) | (r21 <= 1e-12) | (r22 <= 1e-12)
+        buf[(_QST) * T + e] = float(TUMBLING) if tumble else (
+            float(TETHER_BREAK) if brk else (float(COLLISION) if col else float(OK)))
+        # angle cost term and the state part of the observation
+        z = a1 / x0
+        ta = 1.0 - exp(-z * z)
+        z = a2 / x0
+        ta += 1.0 - exp(-z * z)
+        z = b / x0
+        ta += 1.0 - exp(-z * z)
+        buf[(_QTA + 0) * T + e] = ta / 3.0
+        buf[(_QTA + 1) * T + e] = 0.0
+        buf[(_QTA + 2) * T + e] = 0.0
+        l_e = buf[_QL * T + e]
+        buf[(_QO + 0) * T + e] = a1 / cfg[8]
+        buf[(_QO + 1) * T + e] = a2 / cfg[9]
+        buf[(_QO + 2) * T + e] = b / cfg[10]
+        buf[(_QO + 3) * T + e] = (l - l_e) / l_e / cfg[11]
+        buf[(_QO + 4) * T + e] = buf[(_Y + 4) * T + e] / cfg[12]
+        buf[(_QO + 5) * T + e] = buf[(_Y + 5) * T + e] / cfg[13]
+        buf[(_QO + 6) * T + e] = buf[(_Y + 6) * T + e] / cfg[14]
+        buf[(_QO + 7) * T + e] = buf[(_Y + 7) * T + e] / l_e / cfg[15]
+    for k in range(m):  # effort and slew terms, actuator part of the observation
+        j = idx[k]
+        for e in range(nl):
+            v = buf[(_QA + k) * T + e]
+            buf[(_QTA + 1) * T + e] += v * v
+            mx = buf[(_RATE + j) * T + e] * dt
+            g = buf[(_QG + j) * T + e]
+            z = (g - buf[(_G0 + j) * T + e]) / mx
+            buf[(_QTA + 2) * T + e] += z * z if mx > 0.0 else 0.0
+            f = (g - buf[(_QN + j) * T + e]) / buf[(_QS + k) * T + e]
+            # the ramp never leaves the range; this only removes rounding at the ends
+            buf[(_QO + 8 + k) * T + e] = min(max(f, -1.0), 1.0)
+    for e in range(nl):
+        ta = buf[(_QTA + 0) * T + e]
+        te = buf[(_QTA + 1) * T + e] / m
+        ts = min(buf[(_QTA + 2) * T + e] / m, 1.0)  # rounding only: |g - g0| <= rate * dt
+        buf[(_QTA + 1) * T + e] = te
+        buf[(_QTA + 2) * T + e] = ts
+        buf[_QR * T + e] = -(cfg[4] * ta + cfg[5] * te + cfg[6] * ts)
+
+
 @njit(cache=True, error_model="numpy")
 def _step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out, Obs, K,
                Rew, Term, Trunc, rows, lo, hi, buf, scratch):
-    """One control step of rows ``rows[lo:hi]`` (one tile): command, vectorized RK4, post, and the
-    episode bookkeeping (step count, termination penalty, truncation)."""
+    """One control step of rows ``rows[lo:hi]`` (one tile; ``buf`` of :data:`STEP_BUFFER`,
+    ``scratch`` of :data:`SCRATCH_SIZE`): command, vectorized RK4, vectorized post-processing
+    (:func:`_tile_post`), and the episode bookkeeping (step count, termination penalty, truncation).
+
+    A row whose state went non-finite has its step undone (state and actuators back at the step
+    start) before the post-processing, so that no NaN is ever handed out; its status says
+    ``NONFINITE``."""
+    T = TILE
     y = scratch[0:8]
     pw = scratch[8:21]
-    lij = scratch[21:25]
-    eps = scratch[25:29]
-    lam = scratch[29:33]
+    m = idx.shape[0]
     for e in range(lo, hi):
         r = rows[e]
         command_row(r, A, G, Gnom, idx, Scale, G0, Gcmd, Aclip)
+        q = e - lo
         for i in range(8):
             Yprev[r, i] = Y[r, i]
+            buf[(_QN + i) * T + q] = Gnom[r, i]
+        for k in range(m):
+            buf[(_QS + k) * T + q] = Scale[r, k]
+            buf[(_QA + k) * T + q] = Aclip[r, k]
+        buf[_QL * T + q] = L_e[r]
     _rk4_rows(Y, P, G0, Gcmd, Rate, cfg[3], Nsub, Status, rows, lo, hi, buf)
     for e in range(lo, hi):
         r = rows[e]
-        post_row(r, Y, Yprev, P, G, G0, Gcmd, Rate, Gnom, idx, Scale, Aclip, Status, stop, cfg, L_e, Out, Obs,
-                 y, pw, lij, eps, lam)
+        if Status[r] == NONFINITE:  # undo the step: the state and the actuators stay at its start
+            q = e - lo
+            for i in range(8):
+                Y[r, i] = Yprev[r, i]
+                buf[(_Y + i) * T + q] = Yprev[r, i]
+                buf[(_GC + i) * T + q] = buf[(_G0 + i) * T + q]
+    _tile_post(buf, hi - lo, idx, cfg, stop)
+    record = cfg[CFG_RECORD] != 0.0
+    for e in range(lo, hi):
+        r = rows[e]
+        q = e - lo
+        st = NONFINITE if Status[r] == NONFINITE else np.int64(buf[_QST * T + q])
+        Status[r] = st
+        for i in range(8):
+            G[r, i] = buf[(_QG + i) * T + q]
+        Out[r, O_REWARD] = buf[_QR * T + q]
+        Out[r, O_STATUS] = st
+        if record:
+            for i in range(8):
+                Out[r, O_STATE + i] = Y[r, i]
+                Out[r, O_ACT + i] = G[r, i]
+                y[i] = Y[r, i]
+            for i in range(4):
+                Out[r, O_STRAIN + i] = buf[(_QE + i) * T + q]
+                Out[r, O_TENSION + i] = buf[(_QT + i) * T + q]
+            for i in range(13):
+                pw[i] = P[r, i] if i < 5 else G[r, i - 5]
+            Out[r, O_JACOBI] = jacobi(y, pw)
+            for i in range(3):
+                Out[r, O_TERMS + i] = buf[(_QTA + i) * T + q]
+        for i in range(8 + m):
+            Obs[r, i] = buf[(_QO + i) * T + q]
         k = K[r] + 1
         K[r] = k
         st = Status[r]
@@ -314,7 +408,7 @@ def step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd
               Rew, Term, Trunc):
     """One control step of every row of the vector env, on one thread: per tile of rows with equal
     substep counts, :func:`command_row`, the vectorized RK4 of :mod:`~twinsat_gym.dynamics.integrators`
-    and :func:`post_row` -- the single env is one row of this call, so each row equals it bitwise --
+    and :func:`_tile_post` -- the single env is one row of this call, so each row equals it bitwise --
     then ``K`` += 1 and the reward with termination penalty ``Rew``, ``Term``, ``Trunc`` (n,) and
     the stop codes in ``Status``. Returns the number of rows that ended (terminated or truncated),
     or -1 - r for the first row r whose action is not finite (then nothing has changed)."""
@@ -322,7 +416,7 @@ def step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd
     if bad >= 0:
         return -1 - bad
     rows, bounds = _tiles(Nsub)
-    buf = np.empty(TILE_BUFFER)
+    buf = np.empty(STEP_BUFFER)
     scratch = np.empty(SCRATCH_SIZE)
     for t in range(bounds.shape[0] - 1):
         _step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out,
@@ -334,7 +428,7 @@ def step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd
 def step_one(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out, Obs, K,
              Rew, Term, Trunc, row0, buf, scratch):
     """:func:`step_rows` for arrays of exactly one row, with the caller's work space (``row0`` =
-    [0], ``buf`` of TILE_BUFFER, ``scratch`` of SCRATCH_SIZE): the single environment's step, the
+    [0], ``buf`` of STEP_BUFFER, ``scratch`` of SCRATCH_SIZE): the single environment's step, the
     same operations as row 0 of any batch. Returns as :func:`step_rows` (0, 1 or -1)."""
     bad = first_bad_row(A)
     if bad >= 0:
@@ -354,7 +448,7 @@ def step_rows_parallel(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e,
     rows, bounds = _tiles(Nsub)
     for t in prange(bounds.shape[0] - 1):
         _step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd, Aclip, Yprev, Status, Out,
-                   Obs, K, Rew, Term, Trunc, rows, bounds[t], bounds[t + 1], np.empty(TILE_BUFFER),
+                   Obs, K, Rew, Term, Trunc, rows, bounds[t], bounds[t + 1], np.empty(STEP_BUFFER),
                    np.empty(SCRATCH_SIZE))
     return _ended(Term, Trunc)
 
@@ -399,6 +493,6 @@ def restart_rows(rows, Y0, p, gnom, scale, rate, nsub, l_e, Y, P, Gnom, G, Scale
         refresh_row(r, Y, P, G, Out, lij, eps, lam)
 
 
-__all__ = ["CFG_SIZE", "NOM_SIZE", "OK", "OUT_SIZE", "SCRATCH_SIZE", "autoreset_rows", "command_row",
-           "first_bad_row", "install_row", "install_rows", "observe_row", "observe_rows", "post_row", "refresh_row",
+__all__ = ["CFG_SIZE", "NOM_SIZE", "OK", "OUT_SIZE", "SCRATCH_SIZE", "STEP_BUFFER", "autoreset_rows", "command_row",
+           "first_bad_row", "install_row", "install_rows", "observe_row", "observe_rows", "refresh_row",
            "refresh_rows", "restart_rows", "step_one", "step_rows", "step_rows_parallel"]

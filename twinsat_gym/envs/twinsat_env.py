@@ -287,7 +287,7 @@ class TwinSatEnv(gym.Env):
         # kernel work space: G0, Gcmd, Aclip, Yprev, Status, reward, terminated, truncated, row index, tile, post
         self._work = (np.empty((1, 8)), np.empty((1, 8)), np.empty((1, m)), np.empty((1, 8)),
                       np.zeros(1, dtype=np.int64), np.empty(1), np.empty(1, dtype=bool), np.empty(1, dtype=bool),
-                      np.zeros(1, dtype=np.int64), np.empty(kern.TILE_BUFFER), np.empty(kern.SCRATCH_SIZE))
+                      np.zeros(1, dtype=np.int64), np.empty(kern.STEP_BUFFER), np.empty(kern.SCRATCH_SIZE))
 
     def _install(self, setup: EpisodeSetup, y0: np.ndarray):
         self._setup = setup
