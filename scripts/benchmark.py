@@ -14,6 +14,9 @@ Sections (``--sections``, default all):
 5. PPO (SB3, MlpPolicy) throughput on the batched env against the same PPO on a trivial VecEnv
    with the same spaces: the share of training wall time the simulator costs, with the shipped
    hyperparameters of ``configs/ppo/small-offset.yaml`` (the target) and with a smaller setup.
+   The two PPO runs learn in alternating chunks of two rollouts (64 pairs for the target, 24 for
+   the smaller setup, 8 of one rollout with ``--quick``; ``--repeats`` does not apply), so the
+   machine's drift is common to both sums.
 6. numba compile time cold (empty cache) and warm, and the import time (fresh subprocesses).
 
 Writes ``benchmark.md`` (docs-ready tables), ``benchmark.csv`` (one row per measurement) and
@@ -615,44 +618,44 @@ def section5(b: Bench) -> None:
     ]
     for label, n_envs, env_kwargs, kw, normalize, is_target in setups:
         n_steps = kw.get("n_steps", 2048)
-        total = 2 * n_envs * n_steps if b.quick else 8 * n_envs * n_steps
+        # PPO's own speed drifts by +-10 % over seconds on a shared machine, more than the few %
+        # to be measured. Two PPO instances (TwinSat, trivial) therefore learn in alternating
+        # chunks of `rollouts` rollouts each (learn(..., reset_num_timesteps=False) continues where
+        # the last chunk ended), so the drift is common to both sums; the order alternates too.
+        rollouts = 1 if b.quick else 2
+        pairs = 8 if b.quick else (64 if is_target else 24)
+        chunk = rollouts * n_envs * n_steps
         hp = dict(kw, seed=b.seed, device="cpu", verbose=0)
         tw = TwinSatSB3VecEnv(n_envs, **env_kwargs)
         triv = TrivialVecEnv(n_envs, tw.observation_space, tw.action_space, ep_len)
         tt = Timed(tw)
-
-        def learn(venv, normalize=normalize, hp=hp, total=total):
+        models = {}
+        for name, venv in (("twinsat", tw), ("trivial", triv)):
             env = VecNormalize(venv, gamma=hp.get("gamma", 0.99)) if normalize else venv
-            PPO("MlpPolicy", env, **hp).learn(total_timesteps=total)
-
+            models[name] = PPO("MlpPolicy", env, **hp)
+            models[name].learn(total_timesteps=chunk)  # warm-up (compilation, torch init)
         walls = {"twinsat": [], "trivial": []}
-        env_share = []
-        learn(tw)  # warm-up (compilation, torch init)
-        learn(triv)
-        reps = max(1, min(b.repeats, 3)) if b.quick or not is_target else b.repeats
-        for _ in range(reps):
-            tt.t = 0.0
-            t, _ = _timed(lambda venv=tw: learn(venv))
-            walls["twinsat"].append(t)
-            env_share.append(tt.t / t)
-            t, _ = _timed(lambda venv=triv: learn(venv))
-            walls["trivial"].append(t)
-        wt, wv = statistics.median(walls["twinsat"]), statistics.median(walls["trivial"])
-        share_direct = statistics.median(env_share)
-        # difference method, per adjacent pair of runs (a drift of the machine's speed cancels
-        # within a pair), median over the pairs; the spread over the pairs is reported with it
-        pairs = [max(0.0, (a - v) / a) for a, v in zip(walls["twinsat"], walls["trivial"], strict=True)]
-        share_diff = statistics.median(pairs)
-        spread = f"pairs {min(pairs) * 100:.1f}..{max(pairs) * 100:.1f}%" if reps > 1 else "one pair"
-        note = (f"{label}: PPO MlpPolicy, {n_envs} envs, {total} timesteps, torch threads "
-                f"{torch.get_num_threads()}{', VecNormalize' if normalize else ''}, {reps} repeats; "
-                f"{wt / total * 1e6:.1f} vs {wv / total * 1e6:.1f} us per sample")
-        b.add(5, f"PPO on TwinSat (batched env) steps/s [{n_envs} envs]", total / wt, "steps/s", note=note)
-        b.add(5, f"PPO on trivial VecEnv (same spaces) steps/s [{n_envs} envs]", total / wv, "steps/s",
-              baseline="", ratio=wt / wv)
+        tt.t = 0.0
+        for i in range(pairs):
+            for name in ("twinsat", "trivial") if i % 2 == 0 else ("trivial", "twinsat"):
+                t, _ = _timed(lambda m=models[name], c=chunk: m.learn(total_timesteps=c, reset_num_timesteps=False))
+                walls[name].append(t)
+        a, v = np.array(walls["twinsat"]), np.array(walls["trivial"])
+        share_direct = float(tt.t / a.sum())
+        share_diff = float((a.sum() - v.sum()) / a.sum())
+        # spread: the difference method on 8 consecutive blocks of pairs
+        blocks = [float((x.sum() - y.sum()) / x.sum()) for x, y in zip(np.array_split(a, 8), np.array_split(v, 8),
+                                                                  strict=True)]
+        total = pairs * chunk
+        note = (f"{label}: PPO MlpPolicy, {n_envs} envs, torch threads {torch.get_num_threads()}"
+                f"{', VecNormalize' if normalize else ''}; {pairs} alternating pairs of {chunk}-step chunks "
+                f"({total} timesteps each); {a.sum() / total * 1e6:.1f} vs {v.sum() / total * 1e6:.1f} us per sample")
+        b.add(5, f"PPO on TwinSat (batched env) steps/s [{n_envs} envs]", total / a.sum(), "steps/s", note=note)
+        b.add(5, f"PPO on trivial VecEnv (same spaces) steps/s [{n_envs} envs]", total / v.sum(), "steps/s",
+              baseline="", ratio=a.sum() / v.sum())
         b.add(5, f"simulator share of PPO wall time (time in step_wait/reset) [{n_envs} envs]", share_direct * 100,
-              "%", note=f"step_wait {min(env_share) * 100:.1f}..{max(env_share) * 100:.1f}%; difference method "
-                        f"{share_diff * 100:.1f}% ({spread})")
+              "%", note=f"difference method {share_diff * 100:.1f}% (8 blocks of pairs: "
+                        f"{min(blocks) * 100:.1f}..{max(blocks) * 100:.1f}%)")
         share = max(share_direct, share_diff)
         if is_target:
             b.add(5, "TARGET simulator <= 10% of PPO wall time", share * 100, "%",
