@@ -216,6 +216,15 @@ def autoreset_rows(mask, rng, draw, nom, Y, P, Gnom, G, Scale, Rate, Nsub, L_e, 
     return count
 
 
+@njit(inline="always", cache=True, error_model="numpy")
+def _stretch(a, l0, l, s, sg):
+    """One tether's stretched length l_ij and strain eps_ij for offset ``a``, rest length ``l0``,
+    separation ``l``, ``s`` = sin(alpha_i - beta) and sign ``sg`` (sigma_j): the arithmetic of
+    :func:`~twinsat_gym.dynamics.kernel.tether_geometry`, with the vectorizable sqrt."""
+    r = sqrt(max(a * a + l * l + 2.0 * sg * a * l * s, 0.0))
+    return r, r / l0 - 1.0
+
+
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _tile_post(buf, nl, idx, cfg, stop):
     """Post-processing of the lanes of an integrated tile, as loops over lanes that LLVM vectorizes:
@@ -246,18 +255,10 @@ def _tile_post(buf, nl, idx, cfg, stop):
         s1 = sincos(a1 - b)[0]
         s2 = sincos(a2 - b)[0]
         # tether_geometry, tether by tether (order 11, 12, 21, 22; sigma = -1, +1)
-        a = buf[(_QG + 0) * T + e]
-        r11 = sqrt(max(a * a + l * l + 2.0 * -1.0 * a * l * s1, 0.0))
-        e11 = r11 / buf[(_QG + 4) * T + e] - 1.0
-        a = buf[(_QG + 1) * T + e]
-        r12 = sqrt(max(a * a + l * l + 2.0 * 1.0 * a * l * s1, 0.0))
-        e12 = r12 / buf[(_QG + 5) * T + e] - 1.0
-        a = buf[(_QG + 2) * T + e]
-        r21 = sqrt(max(a * a + l * l + 2.0 * -1.0 * a * l * s2, 0.0))
-        e21 = r21 / buf[(_QG + 6) * T + e] - 1.0
-        a = buf[(_QG + 3) * T + e]
-        r22 = sqrt(max(a * a + l * l + 2.0 * 1.0 * a * l * s2, 0.0))
-        e22 = r22 / buf[(_QG + 7) * T + e] - 1.0
+        r11, e11 = _stretch(buf[(_QG + 0) * T + e], buf[(_QG + 4) * T + e], l, s1, -1.0)
+        r12, e12 = _stretch(buf[(_QG + 1) * T + e], buf[(_QG + 5) * T + e], l, s1, 1.0)
+        r21, e21 = _stretch(buf[(_QG + 2) * T + e], buf[(_QG + 6) * T + e], l, s2, -1.0)
+        r22, e22 = _stretch(buf[(_QG + 3) * T + e], buf[(_QG + 7) * T + e], l, s2, 1.0)
         buf[(_QE + 0) * T + e] = e11
         buf[(_QE + 1) * T + e] = e12
         buf[(_QE + 2) * T + e] = e21
