@@ -80,15 +80,5 @@ def test_ppo_share_section_runs_on_the_shipped_config():
     assert "32 envs" in by["PPO on TwinSat (batched env) steps/s [32 envs]"].note
     share = by["simulator share of PPO wall time (time in step_wait/reset) [32 envs]"]
     assert 0.0 < share.value < 100.0 and "difference method" in share.note
+    assert tgt.value >= share.value  # the verdict takes the worse of the two methods
 
-
-def test_quick_ppo_section_gives_a_verdict(tmp_path, monkeypatch):
-    monkeypatch.setenv("OMP_WAIT_POLICY", "PASSIVE")  # no re-run in a subprocess
-    args = _args(tmp_path, "--quick", "--sections", "5", "--repeats", "1")
-    assert benchmark.run(args) == 0
-    by = {r["name"]: r for r in json.loads((tmp_path / "benchmark.json").read_text())["rows"]}
-    tgt = by["TARGET simulator <= 10% of PPO wall time"]
-    assert tgt["passed"] is True or tgt["passed"] is False  # a verdict, not "not available"
-    share = by["simulator share of PPO wall time (time in step_wait/reset) [32 envs]"]
-    assert 0.0 < share["value"] < 100.0 and "difference method" in share["note"]
-    assert tgt["value"] >= share["value"]  # the verdict takes the worse of the two methods

@@ -275,10 +275,10 @@ def _ramp(buf, i, e, tau):
 def _tile_eval(buf, nl, tau, src, dst):
     """Rows dst..dst+7 = f(rows src..src+7) for lanes 0..nl-1 with the actuator geometry at ``tau``:
     :func:`kernel.rhs_point` as three vectorized loops over the lanes (its three parts, intermediates
-    in buffer rows). The
-    split is for speed: one loop over the whole right-hand side is a ~300-instruction dependency
-    chain per 4 lanes that the out-of-order core cannot overlap with the next 4; three short loops
-    measured 13 % faster, with bit-identical results."""
+    in buffer rows). The split is for speed: one loop over the whole right-hand side is a
+    ~300-instruction dependency chain per 4 lanes that the out-of-order core cannot overlap with the
+    next 4; three short loops measured 13 % faster, with bit-identical results. (The row-by-row
+    stores of each part's tuple are what keeps the loops vectorizable.)"""
     T = TILE
     for e in range(nl):
         t = rhs_trig(buf[(src + 0) * T + e], buf[(src + 1) * T + e], buf[(src + 2) * T + e])

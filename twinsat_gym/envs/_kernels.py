@@ -83,7 +83,7 @@ SCRATCH_SIZE = 21
 _Q = TILE_BUFFER // TILE
 _QG, _QN, _QS, _QA, _QL = _Q, _Q + 8, _Q + 16, _Q + 24, _Q + 32  # end geometry, nominal, scales, actions, l_e
 _QE, _QT, _QST, _QR, _QTA, _QO = _Q + 33, _Q + 37, _Q + 41, _Q + 42, _Q + 43, _Q + 46  # strains ... observation
-STEP_BUFFER = (_Q + 62) * TILE  #: length of a tile's work buffer for the step kernels (RK4 + post)
+STEP_BUFFER = (_Q + 62) * TILE  #: length of a tile's work buffer for the step kernels (RK4 + post; 17 KB, in L1)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
