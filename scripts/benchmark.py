@@ -658,8 +658,10 @@ def section5(b: Bench) -> None:
                         f"{min(blocks) * 100:.1f}..{max(blocks) * 100:.1f}%)")
         share = max(share_direct, share_diff)
         if is_target:
+            size = (f" [--quick: {pairs} pairs of one rollout; the difference method scatters by about +-10 % at "
+                    "this size; the full run's 64 pairs of two decide]") if b.quick else ""
             b.add(5, "TARGET simulator <= 10% of PPO wall time", share * 100, "%",
-                  target="<= 10% (worse of the two methods)", passed=share <= 0.10, note=label)
+                  target="<= 10% (worse of the two methods)", passed=share <= 0.10, note=label + size)
 
 
 # ------------------------------------------------------------------------------ section 6
