@@ -40,6 +40,17 @@ from .vecmath import sincos, sqrt
 NSTATE = 8
 
 
+@njit(inline="always", cache=True, error_model="numpy")
+def tether_stretch(a, l0, l, s, sg):
+    """One tether's stretched length l_ij and strain eps_ij = l_ij / l_ij0 - 1 (Eq. 14) for offset
+    ``a``, rest length ``l0``, separation ``l``, ``s`` = sin(alpha_i - beta) and sign ``sg``
+    (sigma_j = -1, +1); l_ij = 0 where the law of cosines gives no positive square. Branch-free
+    (vectorizable sqrt, bit-identical to ``math.sqrt``), so the step kernels' tile loops use it too."""
+    q = a * a + l * l + 2.0 * sg * a * l * s
+    r = sqrt(q) if q > 0.0 else 0.0
+    return r, r / l0 - 1.0
+
+
 @njit(cache=True, error_model="numpy", _nrt=False)
 def tether_geometry(y, p, lij, eps, lam):
     """Stretched lengths l_ij, strains eps_ij and tensions lambda_ij (Eq. 14, Eq. 8).
@@ -55,11 +66,7 @@ def tether_geometry(y, p, lij, eps, lam):
         s = math.sin(phi)
         for j in range(2):
             sg = -1.0 if j == 0 else 1.0
-            a = p[5 + 2 * i + j]
-            l0 = p[9 + 2 * i + j]
-            q = a * a + l * l + 2.0 * sg * a * l * s
-            r = math.sqrt(q) if q > 0.0 else 0.0
-            e = r / l0 - 1.0
+            r, e = tether_stretch(p[5 + 2 * i + j], p[9 + 2 * i + j], l, s, sg)
             lij[2 * i + j] = r
             eps[2 * i + j] = e
             lam[2 * i + j] = C * e if e > 0.0 else 0.0

@@ -13,9 +13,9 @@ control step is three parts:
 2. the vectorized tile RK4 of :mod:`twinsat_gym.dynamics.integrators` -- integrate the equations
    of motion with the actuator ramp from ``G0`` toward ``Gcmd`` at the slew limit;
 3. :func:`_tile_post` -- vectorized over the tile like the RK4: advance the actuator state by the
-   same ramp, check the stopping conditions, compute strains, tensions, the reward terms and the
-   observation; then per row the Jacobi integral (full record only) and the episode bookkeeping
-   (step count, termination penalty, truncation).
+   same ramp, check the stopping conditions, compute strains, tensions and the reward terms; then
+   per row the observation (:func:`observe_row`), the Jacobi integral (full record only) and the
+   episode bookkeeping (step count, termination penalty, truncation).
 
 The per-row functions take the 2-D arrays and a row index rather than row views: creating a view
 costs a reference-count round trip, and a dozen of them per row cost more than the row's
@@ -70,8 +70,8 @@ from ..dynamics.integrators import (
     _tiles,
     ramp,
 )
-from ..dynamics.kernel import jacobi, tether_geometry
-from ..dynamics.vecmath import exp, sincos, sqrt
+from ..dynamics.kernel import jacobi, tether_geometry, tether_stretch
+from ..dynamics.vecmath import exp, sincos
 
 CFG_SIZE = 19
 CFG_MAX_STEPS, CFG_W_TERM, CFG_RECORD = 16, 17, 18
@@ -81,9 +81,9 @@ O_REWARD, O_STATUS, O_STATE, O_STRAIN, O_TENSION, O_ACT, O_JACOBI, O_TERMS = 0, 
 SCRATCH_SIZE = 21
 # Rows of a tile's post-processing, after the integrator's rows in the same buffer (TILE lanes each)
 _Q = TILE_BUFFER // TILE
-_QG, _QN, _QS, _QA, _QL = _Q, _Q + 8, _Q + 16, _Q + 24, _Q + 32  # end geometry, nominal, scales, actions, l_e
-_QE, _QT, _QST, _QR, _QTA, _QO = _Q + 33, _Q + 37, _Q + 41, _Q + 42, _Q + 43, _Q + 46  # strains ... observation
-STEP_BUFFER = (_Q + 62) * TILE  #: length of a tile's work buffer for the step kernels (RK4 + post; 17 KB, in L1)
+_QG, _QA, _QE, _QT = _Q, _Q + 8, _Q + 16, _Q + 20  # end geometry, clipped actions, strains, tensions
+_QST, _QR, _QTA = _Q + 24, _Q + 25, _Q + 26  # stop code, reward, the three cost terms
+STEP_BUFFER = (_Q + 29) * TILE  #: length of a tile's work buffer for the step kernels (RK4 + post; 13 KB, in L1)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -216,23 +216,13 @@ def autoreset_rows(mask, rng, draw, nom, Y, P, Gnom, G, Scale, Rate, Nsub, L_e, 
     return count
 
 
-@njit(inline="always", cache=True, error_model="numpy")
-def _stretch(a, l0, l, s, sg):
-    """One tether's stretched length l_ij and strain eps_ij for offset ``a``, rest length ``l0``,
-    separation ``l``, ``s`` = sin(alpha_i - beta) and sign ``sg`` (sigma_j): the arithmetic of
-    :func:`~twinsat_gym.dynamics.kernel.tether_geometry`, with the vectorizable sqrt."""
-    r = sqrt(max(a * a + l * l + 2.0 * sg * a * l * s, 0.0))
-    return r, r / l0 - 1.0
-
-
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _tile_post(buf, nl, idx, cfg, stop):
     """Post-processing of the lanes of an integrated tile, as loops over lanes that LLVM vectorizes:
     the actuators at the step's end (the integrator's ramp at ``dt``), the tether geometry (strains,
     tensions; :func:`~twinsat_gym.dynamics.kernel.tether_geometry`), the stop code
     (:func:`~twinsat_gym.dynamics.integrators.check_state_into`'s tests in its order, for a finite
-    state), the cost terms, the reward and the observation (:func:`observe_row`'s scaling), into
-    the post rows of ``buf``. It uses the vectorizable sin and exp of
+    state), the cost terms and the reward, into the post rows of ``buf``. It uses the vectorizable sin and exp of
     :mod:`~twinsat_gym.dynamics.vecmath` (within 1 ulp of libm); tests compare it with those
     scalar functions."""
     T = TILE
@@ -255,10 +245,10 @@ def _tile_post(buf, nl, idx, cfg, stop):
         s1 = sincos(a1 - b)[0]
         s2 = sincos(a2 - b)[0]
         # tether_geometry, tether by tether (order 11, 12, 21, 22; sigma = -1, +1)
-        r11, e11 = _stretch(buf[(_QG + 0) * T + e], buf[(_QG + 4) * T + e], l, s1, -1.0)
-        r12, e12 = _stretch(buf[(_QG + 1) * T + e], buf[(_QG + 5) * T + e], l, s1, 1.0)
-        r21, e21 = _stretch(buf[(_QG + 2) * T + e], buf[(_QG + 6) * T + e], l, s2, -1.0)
-        r22, e22 = _stretch(buf[(_QG + 3) * T + e], buf[(_QG + 7) * T + e], l, s2, 1.0)
+        r11, e11 = tether_stretch(buf[(_QG + 0) * T + e], buf[(_QG + 4) * T + e], l, s1, -1.0)
+        r12, e12 = tether_stretch(buf[(_QG + 1) * T + e], buf[(_QG + 5) * T + e], l, s1, 1.0)
+        r21, e21 = tether_stretch(buf[(_QG + 2) * T + e], buf[(_QG + 6) * T + e], l, s2, -1.0)
+        r22, e22 = tether_stretch(buf[(_QG + 3) * T + e], buf[(_QG + 7) * T + e], l, s2, 1.0)
         buf[(_QE + 0) * T + e] = e11
         buf[(_QE + 1) * T + e] = e12
         buf[(_QE + 2) * T + e] = e21
@@ -273,7 +263,7 @@ def _tile_post(buf, nl, idx, cfg, stop):
         col = (l <= smin) | (l <= 0.0) | (r11 <= 1e-12) | (r12 <= 1e-12) | (r21 <= 1e-12) | (r22 <= 1e-12)
         buf[(_QST) * T + e] = float(TUMBLING) if tumble else (
             float(TETHER_BREAK) if brk else (float(COLLISION) if col else float(OK)))
-        # angle cost term and the state part of the observation
+        # angle cost term
         z = a1 / x0
         ta = 1.0 - exp(-z * z)
         z = a2 / x0
@@ -283,16 +273,7 @@ def _tile_post(buf, nl, idx, cfg, stop):
         buf[(_QTA + 0) * T + e] = ta / 3.0
         buf[(_QTA + 1) * T + e] = 0.0
         buf[(_QTA + 2) * T + e] = 0.0
-        l_e = buf[_QL * T + e]
-        buf[(_QO + 0) * T + e] = a1 / cfg[8]
-        buf[(_QO + 1) * T + e] = a2 / cfg[9]
-        buf[(_QO + 2) * T + e] = b / cfg[10]
-        buf[(_QO + 3) * T + e] = (l - l_e) / l_e / cfg[11]
-        buf[(_QO + 4) * T + e] = buf[(_Y + 4) * T + e] / cfg[12]
-        buf[(_QO + 5) * T + e] = buf[(_Y + 5) * T + e] / cfg[13]
-        buf[(_QO + 6) * T + e] = buf[(_Y + 6) * T + e] / cfg[14]
-        buf[(_QO + 7) * T + e] = buf[(_Y + 7) * T + e] / l_e / cfg[15]
-    for k in range(m):  # effort and slew terms, actuator part of the observation
+    for k in range(m):  # effort and slew terms
         j = idx[k]
         for e in range(nl):
             v = buf[(_QA + k) * T + e]
@@ -301,9 +282,6 @@ def _tile_post(buf, nl, idx, cfg, stop):
             g = buf[(_QG + j) * T + e]
             z = (g - buf[(_G0 + j) * T + e]) / mx
             buf[(_QTA + 2) * T + e] += z * z if mx > 0.0 else 0.0
-            f = (g - buf[(_QN + j) * T + e]) / buf[(_QS + k) * T + e]
-            # the ramp never leaves the range; this only removes rounding at the ends
-            buf[(_QO + 8 + k) * T + e] = min(max(f, -1.0), 1.0)
     for e in range(nl):
         ta = buf[(_QTA + 0) * T + e]
         te = buf[(_QTA + 1) * T + e] / m
@@ -333,11 +311,8 @@ def _step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcm
         q = e - lo
         for i in range(8):
             Yprev[r, i] = Y[r, i]
-            buf[(_QN + i) * T + q] = Gnom[r, i]
         for k in range(m):
-            buf[(_QS + k) * T + q] = Scale[r, k]
             buf[(_QA + k) * T + q] = Aclip[r, k]
-        buf[_QL * T + q] = L_e[r]
     _rk4_rows(Y, P, G0, Gcmd, Rate, cfg[3], Nsub, Status, rows, lo, hi, buf)
     for e in range(lo, hi):
         r = rows[e]
@@ -371,8 +346,7 @@ def _step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcm
             Out[r, O_JACOBI] = jacobi(y, pw)
             for i in range(3):
                 Out[r, O_TERMS + i] = buf[(_QTA + i) * T + q]
-        for i in range(8 + m):
-            Obs[r, i] = buf[(_QO + i) * T + q]
+        observe_row(r, Y, G, Gnom, idx, Scale, cfg, L_e, Obs)
         k = K[r] + 1
         K[r] = k
         st = Status[r]
