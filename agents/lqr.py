@@ -44,7 +44,10 @@ short-tether, small-offset and soft-tether; w = 0 loses 17 of 40 on short-tether
 Commands are saturated at [-1, 1] (the actuator limits); saturation is not in the linear design.
 
 Weights (Bryson's rule, all overridable): state deviations 1 deg on angles, 10 deg/rad on their
-rates, 1e-3 l_e on l and 0.1 l_e/rad on l'; R = ``r`` I on normalized actions.
+rates, 1e-3 l_e on l and 0.1 l_e/rad on l'; on the inputs, ``r`` / (acceptable physical command)^2
+with the acceptable command 0.1 l_ij0 on a length and 0.05 on an offset (:data:`COMMAND_REFERENCE`).
+The weights are physical, so the gain in physical units does not depend on the env's action
+ranges: a narrower box only changes how much of it the same commands use (and where they saturate).
 """
 
 from __future__ import annotations
@@ -61,6 +64,19 @@ from twinsat_gym import linearize
 from .base import ControlSpec, ModelBasedPolicy
 
 DEG = math.pi / 180.0
+#: Bryson reference of the input weight: acceptable command, as a fraction of l_ij0 for lengths and
+#: in units of L_ref for offsets
+COMMAND_REFERENCE = {"length": 0.1, "offset": 0.05}
+
+
+def input_weights(spec: ControlSpec, r: float = 1.0) -> np.ndarray:
+    """Diagonal of R on normalized actions: ``r (action_scale / acceptable command)^2`` (see module doc)."""
+    from twinsat_gym.envs.core import ACTION_INDEX
+
+    g = spec.params.as_array()[5:13]
+    ref = np.array([COMMAND_REFERENCE["length"] * g[j] if j >= 4 else COMMAND_REFERENCE["offset"]
+                    for j in ACTION_INDEX[spec.action_mode]])
+    return r * (spec.action_scale / ref) ** 2
 
 
 def normalized_model(spec: ControlSpec):
@@ -162,7 +178,7 @@ def design_lqr(spec: ControlSpec, q=None, r: float = 1.0, discrete: bool = True,
     """Design the LQR gain for ``spec`` (see module doc).
 
     ``q``: diagonal state weights (8,) or full (8, 8) Q (default :func:`default_state_weights`);
-    ``r`` > 0: weight on normalized actions (R = r I); ``discrete``: DARE on the ZOH model
+    ``r`` > 0: input weight (R = :func:`input_weights`, physical); ``discrete``: DARE on the ZOH model
     (default) or the CARE gain (for comparison; it ignores sampling); ``actuator``: "ideal" or
     "augmented"; ``rate_weight`` >= 0: weight on (c_k - u_k)^2 (augmented only).
     """
@@ -181,7 +197,7 @@ def design_lqr(spec: ControlSpec, q=None, r: float = 1.0, discrete: bool = True,
         if Qx.shape != (8, 8) or not np.all(np.isfinite(Qx)) or np.any(np.linalg.eigvalsh(0.5 * (Qx + Qx.T)) < -1e-12):
             raise ValueError(f"q must be 8 non-negative weights or an (8, 8) PSD matrix, got shape {q.shape}")
     m = spec.action_dim
-    R = r * np.eye(m)
+    R = np.diag(input_weights(spec, r))
     A, Bn = normalized_model(spec)
     Phi, Gamma, _, delay = sampled_data_matrices(spec, actuator, typical_command)
     nz = Phi.shape[0]

@@ -1,4 +1,5 @@
-"""A trained stable-baselines3 PPO model as an agent: ``agents.make("ppo", env, path=...)``.
+"""A trained stable-baselines3 model (PPO, or SAC when its record says ``"algo": "sac"``) as an agent:
+``agents.make("ppo", env, path=...)``.
 
 ``path`` is a ``.zip`` saved by ``model.save`` (``twinsat train`` writes ``model.zip`` in its run
 folder and ``models/`` ships some). If ``<name>.vecnormalize.pkl`` (shipped models) or
@@ -53,7 +54,7 @@ def model_metadata(path: str) -> dict:
 
 
 class PPOPolicy(Policy):
-    """A loaded SB3 PPO model with the common ``predict`` (deterministic by default)."""
+    """A loaded SB3 model (PPO or SAC) with the common ``predict`` (deterministic by default)."""
 
     name = "ppo"
 
@@ -64,9 +65,10 @@ class PPOPolicy(Policy):
             if path is None:
                 raise ValueError("ppo: give path= (a model .zip saved by twinsat train) or model=")
             path = resolve_model_path(path)
-            from stable_baselines3 import PPO
+            from .zoo import algo_class
 
-            model = PPO.load(path, device="cpu")
+            # the record beside the model names its algorithm (rl-benchmark and shipped SAC runs); PPO otherwise
+            model = algo_class(model_metadata(path).get("algo", "ppo")).load(path, device="cpu")
             base = path[:-4] if path.endswith(".zip") else path
             norm = base + ".vecnormalize.pkl"
             if not os.path.isfile(norm):

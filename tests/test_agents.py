@@ -110,7 +110,7 @@ def test_continuous_gain_destabilizes_the_sampled_loop(scenario):
 
 
 def test_continuous_gain_fails_in_the_env_discrete_survives():
-    env = TwinSatEnv(scenario="nominal")
+    env = TwinSatEnv(scenario="nominal", length_range=0.1)  # a wide box: the sampling, not saturation, decides
     spec = ControlSpec.from_env(env)
     from agents.lqr import LQRPolicy
 

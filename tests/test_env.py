@@ -70,7 +70,7 @@ def test_registered_and_spaces():
     assert [r[0] for r in observation_layout("length+offset")][8:] == [
         "l110_frac", "l120_frac", "l210_frac", "l220_frac", "a11_frac", "a12_frac", "a21_frac", "a22_frac"]
     np.testing.assert_allclose(u.obs_scale, [r[1] for r in observation_layout("length+offset")])
-    np.testing.assert_allclose(u.action_scale, [0.5, 0.5, 0.5, 0.5, 0.05, 0.05, 0.05, 0.05])
+    np.testing.assert_allclose(u.action_scale, [0.015, 0.015, 0.015, 0.015, 0.05, 0.05, 0.05, 0.05])
 
 
 # --------------------------------------------------------------------------- physics
@@ -120,27 +120,54 @@ def test_small_offset_command_crosses_zero():
     assert np.all(np.isfinite(obs))
 
 
-def test_reward_bounded_and_termination_penalty():
+def test_reward_is_survival_minus_bounded_cost_and_markovian():
     env = TwinSatEnv(scenario="short-tether", action_mode="length+offset")
     env.reset(seed=3)
     rng = np.random.default_rng(0)
     rewards = []
     while True:
         obs, r, te, tr, info = env.step(rng.uniform(-1, 1, 8))
+        terms = info["cost_terms"]
+        assert np.all((terms >= 0) & (terms <= 1))
+        cost = 0.8 * terms[0] + 0.1 * terms[1] + 0.1 * terms[2]
         if te or tr:
             break
         rewards.append(r)
-        terms = info["cost_terms"]
-        assert np.all((terms >= 0) & (terms <= 1))
-        assert r == pytest.approx(-(0.8 * terms[0] + 0.1 * terms[1] + 0.1 * terms[2]))
-    assert all(-1.0 <= x <= 0.0 for x in rewards)
-    k = len(rewards) + 1
-    assert te and r < -(env.unwrapped.max_steps - k) + 1e-9  # penalty: one per remaining step
-    # passive nominal: the angle cost alone, small but not zero
+        assert r == pytest.approx(1.0 - cost)
+    assert all(0.0 <= x <= 1.0 for x in rewards)
+    assert te and r == pytest.approx(-cost)  # the terminating step: no survival reward, no time-dependent penalty
+    # a one-off termination penalty, the same whatever the step it happens at
+    env = TwinSatEnv(scenario="short-tether", reward_weights={"termination_penalty": 7.0, "survival": 0.5})
+    for seed in (0, 1):
+        env.reset(seed=seed)
+        k = 0
+        while True:
+            k += 1
+            obs, r, te, tr, info = env.step(np.zeros(4))
+            if te or tr:
+                break
+            assert 0.5 - 1.0 <= r <= 0.5
+        assert te and r == pytest.approx(-(0.8 * info["cost_terms"][0]) / 1.0 - 7.0)
+    # passive nominal: the survival reward less the angle cost, below 1 but not by much
     env = TwinSatEnv(reward_weights={"effort": 0.0, "slew": 0.0})
     env.reset(seed=0)
     r = [env.step(np.zeros(4))[1] for _ in range(50)]
-    assert -0.6 < min(r) < max(r) < 0.0  # amplitudes ~2 deg against the 3 deg angle scale
+    assert 0.4 < min(r) < max(r) < 1.0  # amplitudes ~2 deg against the 3 deg angle scale
+
+
+def test_default_action_ranges_fit_the_lqr():
+    """The default ranges are sized to the control authority: the discrete LQR's largest command
+    on the passively unstable scenarios uses a sizeable part of the box (not a sliver of it)."""
+    from agents import make
+    from agents.rollout import run_episodes
+    from twinsat_gym.envs.vector_env import TwinSatVectorEnv
+
+    for scenario, mode in (("short-tether", "length"), ("soft-tether", "length"), ("small-offset", "offset")):
+        venv = TwinSatVectorEnv(16, scenario=scenario, action_mode=mode)
+        ep = run_episodes(make("lqr", venv), venv, 0)
+        assert not ep.terminated.any()
+        peak = np.abs(ep.action).max()
+        assert 0.3 <= peak <= 1.0, (scenario, peak)
 
 
 def test_obs_to_state_inverts_the_scaling():
@@ -272,7 +299,8 @@ def test_step_record_matches_the_scalar_model():
     actuator part of the observation."""
     from twinsat_gym.dynamics import integrators
 
-    env = TwinSatEnv(scenario="short-tether", action_mode="length+offset", slew_orbits=0.05)
+    # the wide length range of v0's first release, so that random actions break tethers too
+    env = TwinSatEnv(scenario="short-tether", action_mode="length+offset", slew_orbits=0.05, length_range=0.1)
     u = env.unwrapped
     rng = np.random.default_rng(1)
     x0, dt = u._cfg[7], u._cfg[3]

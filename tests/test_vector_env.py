@@ -281,8 +281,8 @@ def test_sb3_ppo_smoke():
 def test_sb3_adapter_matches_same_step_vector_env_through_terminations():
     from twinsat_gym.envs.sb3 import TwinSatSB3VecEnv
 
-    n, steps = 6, 40
-    acts = np.random.default_rng(4).uniform(-1, 1, (steps, n, 4)).astype(np.float32)  # breaks tethers
+    n, steps = 6, 200
+    acts = np.random.default_rng(4).uniform(-1, 1, (steps, n, 4)).astype(np.float32)  # tumbles within ~70 steps
     sb = TwinSatSB3VecEnv(n, scenario="nominal")
     sb.seed(3)
     sb.reset()

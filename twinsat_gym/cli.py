@@ -16,6 +16,7 @@ COMMANDS = {
     "simulate": ("twinsat_gym.commands.simulate", "simulate the nonlinear model; write a plot and a CSV"),
     "stability": ("twinsat_gym.commands.stability", "linear stability: l_e, eigenvalues, Eq. 13, critical values"),
     "train": ("agents.train", "train PPO on TwinSat-v0 from a YAML config"),
+    "rl-benchmark": ("agents.rl_benchmark", "PPO and SAC from scratch over seeds vs passive and LQR (rliable table)"),
     "evaluate": ("agents.evaluate", "evaluate agents on seeded episodes with bootstrap confidence intervals"),
     "reproduce": ("scripts.reproduce", "reproduce the paper's Figs. 2-7, Table 1 and stability criteria"),
     "benchmark": ("scripts.benchmark", "measure simulator, environment and training speed"),

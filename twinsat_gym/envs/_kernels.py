@@ -15,7 +15,7 @@ control step is three parts:
 3. :func:`_tile_post` -- vectorized over the tile like the RK4: advance the actuator state by the
    same ramp, check the stopping conditions, compute strains, tensions and the reward terms; then
    per row the observation (:func:`observe_row`), the Jacobi integral (full record only) and the
-   episode bookkeeping (step count, termination penalty, truncation).
+   episode bookkeeping (step count, reward, truncation).
 
 The per-row functions take the 2-D arrays and a row index rather than row views: creating a view
 costs a reference-count round trip, and a dozen of them per row cost more than the row's
@@ -28,9 +28,10 @@ Layouts
 ``cfg`` (float64, :data:`CFG_SIZE`): 0 angle limit (rad), 1 max strain, 2 min separation,
 3 dt (rad of theta), 4-6 normalised reward weights (angle, effort, slew), 7 angle scale of the
 reward (rad), 8-15 observation scales of the 8 state entries, 16 steps per episode (truncation),
-17 termination penalty weight per remaining step, 18 fill the whole per-step record ``out`` (1) or
-only its reward and status entries (0: a training loop's scratch record that nobody reads, which
-then also skips the Jacobi integral; see :meth:`~.vector_env.TwinSatVectorEnv.step_same_step`).
+17 termination penalty (once, on the terminating step), 18 fill the whole per-step record ``out`` (1)
+or only its reward and status entries (0: a training loop's scratch record that nobody reads, which
+then also skips the Jacobi integral; see :meth:`~.vector_env.TwinSatVectorEnv.step_same_step`),
+19 survival reward of a step that does not terminate.
 
 ``nom`` (float64, :data:`NOM_SIZE` + m): a fixed scenario's episode setup for the compiled
 autoreset, 0-12 the parameter vector, 13-20 nominal geometry, 21-28 slew rates, 29-32 equilibrium
@@ -38,7 +39,7 @@ autoreset, 0-12 the parameter vector, 13-20 nominal geometry, 21-28 slew rates, 
 per row the addresses of its generator's ``next_double`` function and state
 (``bit_generator.ctypes``); ``draw`` (2,): lo, span of the initial rates.
 
-``out`` (float64, :data:`OUT_SIZE`) per step: 0 reward (per-step cost part, in [-1, 0]),
+``out`` (float64, :data:`OUT_SIZE`) per step: 0 minus the step's cost (in [-1, 0]),
 1 status, 2-9 state, 10-13 strains eps_ij, 14-17 tensions lambda_ij, 18-25 actuator geometry
 ``[a11..a22, l110..l220]``, 26 Jacobi integral, 27-29 the cost terms (angle, effort, slew), each
 in [0, 1].
@@ -73,8 +74,8 @@ from ..dynamics.integrators import (
 from ..dynamics.kernel import jacobi, tether_geometry, tether_stretch
 from ..dynamics.vecmath import exp, sincos
 
-CFG_SIZE = 19
-CFG_MAX_STEPS, CFG_W_TERM, CFG_RECORD = 16, 17, 18
+CFG_SIZE = 20
+CFG_MAX_STEPS, CFG_W_TERM, CFG_RECORD, CFG_W_SURV = 16, 17, 18, 19
 OUT_SIZE = 30
 O_REWARD, O_STATUS, O_STATE, O_STRAIN, O_TENSION, O_ACT, O_JACOBI, O_TERMS = 0, 1, 2, 10, 14, 18, 26, 27
 #: work space of the step kernels for the full record's Jacobi integral: state 8, parameters 13
@@ -296,7 +297,8 @@ def _step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcm
                Rew, Term, Trunc, rows, lo, hi, buf, scratch):
     """One control step of rows ``rows[lo:hi]`` (one tile; ``buf`` of :data:`STEP_BUFFER`,
     ``scratch`` of :data:`SCRATCH_SIZE`): command, vectorized RK4, vectorized post-processing
-    (:func:`_tile_post`), and the episode bookkeeping (step count, termination penalty, truncation).
+    (:func:`_tile_post`), and the episode bookkeeping (step count, reward = survival - cost, or -cost -
+    termination penalty on a terminating step; truncation).
 
     A row whose state went non-finite has its step undone (state and actuators back at the step
     start) before the post-processing, so that no NaN is ever handed out; its status says
@@ -352,7 +354,9 @@ def _step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcm
         st = Status[r]
         rw = Out[r, O_REWARD]
         if st != OK:
-            rw -= cfg[CFG_W_TERM] * (cfg[CFG_MAX_STEPS] - k)
+            rw -= cfg[CFG_W_TERM]
+        else:
+            rw += cfg[CFG_W_SURV]
         Rew[r] = rw
         Term[r] = st != OK
         Trunc[r] = st == OK and k >= cfg[CFG_MAX_STEPS]
@@ -384,7 +388,7 @@ def step_rows(A, Y, P, G, Gnom, idx, Scale, Rate, Nsub, stop, cfg, L_e, G0, Gcmd
     """One control step of every row of the vector env, on one thread: per tile of rows with equal
     substep counts, :func:`command_row`, the vectorized RK4 of :mod:`~twinsat_gym.dynamics.integrators`
     and :func:`_tile_post` -- the single env is one row of this call, so each row equals it bitwise --
-    then ``K`` += 1 and the reward with termination penalty ``Rew``, ``Term``, ``Trunc`` (n,) and
+    then ``K`` += 1 and the reward ``Rew``, ``Term``, ``Trunc`` (n,) and
     the stop codes in ``Status``. Returns the number of rows that ended (terminated or truncated),
     or -1 - r for the first row r whose action is not finite (then nothing has changed)."""
     bad = first_bad_row(A)

@@ -15,7 +15,7 @@ from ..dynamics import equilibrium, fastest_mode, rk4_substeps
 from ..dynamics.integrators import COLLISION, NONFINITE, OK, TETHER_BREAK, TUMBLING, check_state
 from ..params import SystemParams
 from ..validation import check_real
-from ._kernels import CFG_MAX_STEPS, CFG_RECORD, CFG_SIZE, CFG_W_TERM
+from ._kernels import CFG_MAX_STEPS, CFG_RECORD, CFG_SIZE, CFG_W_SURV, CFG_W_TERM
 from .scenarios import Scenario, get_scenario
 
 ACTION_MODES = ("length", "offset", "length+offset")
@@ -32,9 +32,22 @@ OBS_LENGTH_SCALE = 1e-3  # relative length deviation (l - l_e)/l_e
 OBS_RATE_SCALE = 0.1  # rad per rad of theta
 OBS_LENGTH_RATE_SCALE = 5e-2  # l'/l_e per rad of theta
 
-#: reward defaults: per-step cost weights (normalised to sum 1), the termination penalty per remaining
-#: step and the angle scale of the saturating angle cost
-DEFAULT_REWARD_WEIGHTS = {"angle": 0.8, "effort": 0.1, "slew": 0.1, "termination": 1.0, "angle_scale_deg": 3.0}
+#: reward defaults (see the Rewards section of TwinSatEnv): the survival reward of every step that does
+#: not terminate, the cost weights (normalised to sum 1, so the cost is in [0, 1]), a one-off penalty
+#: on the terminating step and the angle scale of the saturating angle cost
+DEFAULT_REWARD_WEIGHTS = {"survival": 1.0, "angle": 0.8, "effort": 0.1, "slew": 0.1, "termination_penalty": 0.0,
+                          "angle_scale_deg": 3.0}
+#: allowed range of each reward weight: (low, high, low_open)
+REWARD_WEIGHT_RANGES = {"survival": (0.0, 100.0, False), "angle": (0.0, 100.0, False), "effort": (0.0, 100.0, False),
+                        "slew": (0.0, 100.0, False), "termination_penalty": (0.0, 1e4, False),
+                        "angle_scale_deg": (0.0, 180.0, True)}
+#: default length range (fraction of each nominal l_ij0): sized to the control authority, so that the
+#: discrete LQR's largest command on the passively unstable length-mode scenarios uses most of the box
+#: (docs/rl.md: short-tether ~64 %, soft-tether ~99 % at the default rate range)
+DEFAULT_LENGTH_RANGE = 3e-3
+#: default offset range (units of L_ref, like a_hat): the LQR's largest offset command on small-offset
+#: is ~1.2 of it
+DEFAULT_OFFSET_RANGE = 0.05
 
 #: status code -> ``info["termination_reason"]``
 TERMINATION_REASONS = {TUMBLING: "tumbling", TETHER_BREAK: "tether_break", COLLISION: "collision",
@@ -124,10 +137,8 @@ def check_reward_weights(weights) -> dict:
     for k, v in weights.items():
         if k not in out:
             raise ValueError(f"reward_weights: unknown key {k!r}; allowed keys are {sorted(out)}")
-        if k == "angle_scale_deg":
-            out[k] = _check_real(f"reward_weights[{k!r}]", v, lo=0.0, hi=180.0)
-        else:
-            out[k] = _check_real(f"reward_weights[{k!r}]", v, lo=0.0, hi=1e6, lo_open=False)
+        lo, hi, lo_open = REWARD_WEIGHT_RANGES[k]
+        out[k] = _check_real(f"reward_weights[{k!r}]", v, lo=lo, hi=hi, lo_open=lo_open)
     if out["angle"] + out["effort"] + out["slew"] <= 0.0:
         raise ValueError(f"reward_weights: angle + effort + slew must be > 0, got {weights!r}")
     return out
@@ -187,7 +198,8 @@ class EnvConfig:
         cfg[7] = math.radians(w["angle_scale_deg"])
         cfg[8:16] = [r[1] for r in observation_layout(self.action_mode)[:8]]
         cfg[CFG_MAX_STEPS] = self.max_steps
-        cfg[CFG_W_TERM] = w["termination"]
+        cfg[CFG_W_TERM] = w["termination_penalty"]
+        cfg[CFG_W_SURV] = w["survival"]
         cfg[CFG_RECORD] = 1.0
         return cfg
 
@@ -195,13 +207,16 @@ class EnvConfig:
         return np.array([r[1] for r in observation_layout(self.action_mode)])
 
 
-_SIGNATURE_DEFAULTS = dict(action_mode="length", steps_per_orbit=100, max_orbits=5, rate_range=0.05,
-                           length_range=0.1, offset_range=0.05, slew_orbits=0.02, angle_limit_deg=45.0,
-                           max_strain=0.03, min_separation=DEFAULT_MIN_SEPARATION, omega_h=0.5)
+#: the environment arguments' defaults (one table for TwinSatEnv, TwinSatVectorEnv and make_config)
+ENV_DEFAULTS = dict(action_mode="length", steps_per_orbit=100, max_orbits=5, rate_range=0.05,
+                    length_range=DEFAULT_LENGTH_RANGE, offset_range=DEFAULT_OFFSET_RANGE, slew_orbits=0.02,
+                    angle_limit_deg=45.0, max_strain=0.03, min_separation=DEFAULT_MIN_SEPARATION, omega_h=0.5)
+_SIGNATURE_DEFAULTS = ENV_DEFAULTS
 
 
 def make_config(params=None, scenario=None, action_mode="length", steps_per_orbit=100, max_orbits=5,
-                rate_range=0.05, length_range=0.1, offset_range=0.05, slew_orbits=0.02, reward_weights=None,
+                rate_range=0.05, length_range=DEFAULT_LENGTH_RANGE, offset_range=DEFAULT_OFFSET_RANGE,
+                slew_orbits=0.02, reward_weights=None,
                 angle_limit_deg=45.0, max_strain=0.03, min_separation=DEFAULT_MIN_SEPARATION, omega_h=0.5,
                 render_mode=None, render_modes=("human", "rgb_array")) -> EnvConfig:
     """Validate the environment arguments (``ValueError`` naming the argument, its value and the
@@ -408,6 +423,7 @@ def start_episodes(rngs, cfg: EnvConfig, setup_for, rates0, angles0, params_opt,
     return setups, Y0
 
 
-__all__ = ["ACTION_INDEX", "ACTION_MODES", "DEFAULT_MIN_SEPARATION", "DEFAULT_REWARD_WEIGHTS", "EnvConfig",
+__all__ = ["ACTION_INDEX", "ACTION_MODES", "DEFAULT_LENGTH_RANGE", "DEFAULT_MIN_SEPARATION", "DEFAULT_OFFSET_RANGE",
+           "DEFAULT_REWARD_WEIGHTS", "ENV_DEFAULTS", "EnvConfig", "REWARD_WEIGHT_RANGES",
            "EpisodeSetup", "GEOMETRY_NAMES", "SUPPORTED_PARAM_RANGES", "TERMINATION_REASONS", "episode_setup",
            "make_config", "observation_layout"]

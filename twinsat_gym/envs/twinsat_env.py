@@ -12,7 +12,9 @@ from ..params import SystemParams
 from . import _kernels as kern
 from .core import (
     ACTION_INDEX,
+    DEFAULT_LENGTH_RANGE,
     DEFAULT_MIN_SEPARATION,
+    DEFAULT_OFFSET_RANGE,
     GEOMETRY_NAMES,
     TERMINATION_REASONS,
     EnvConfig,
@@ -114,20 +116,27 @@ class TwinSatEnv(gym.Env):
 
     ## Rewards
 
-    Per step, a bounded cost in [-1, 0]::
+    A survival reward minus a bounded cost, the convention of Gymnasium's MuJoCo tasks; the reward
+    depends only on the step's start, action and end (it is Markovian: nothing depends on the
+    elapsed time, which the agent does not observe)::
 
-        r = -(w_angle * A + w_effort * E + w_slew * S) / (w_angle + w_effort + w_slew)
+        r = w_survival - cost                        on a step that does not terminate
+        r = -cost - w_termination_penalty            on the terminating step (then the episode ends)
+        cost = (w_angle A + w_effort E + w_slew S) / (w_angle + w_effort + w_slew),  in [0, 1]
         A = mean over (alpha1, alpha2, beta) of 1 - exp(-(x / x0)^2),  x0 = angle_scale_deg
         E = mean_k a_k^2 (clipped action),  S = mean_k (actuator move this step / its slew limit)^2
 
-    and on termination an extra ``-w_termination * (steps left in the episode)``. Why: the
-    saturating angle term is quadratic near zero (an LQR-like cost that rewards fine pointing) but
-    bounded, so one tumbling episode cannot dominate the value estimates; the effort and slew terms
-    keep the actuators quiet when nothing needs doing; normalising by the weights keeps every step
-    in [-1, 0] for any weights; and because a step never costs more than 1, a termination penalty
-    of at least the remaining steps makes ending the episode early never pay. Defaults: angle 0.8,
-    effort 0.1, slew 0.1, termination 1.0, angle_scale_deg 3.0 (``reward_weights`` overrides any of
-    them). ``info["cost_terms"]`` holds (A, E, S).
+    Why: with ``w_survival`` >= 1 every surviving step is worth at least 0 and at most
+    ``w_survival``, so living longer always pays and the return of a step is O(1) (an episode's
+    return is at most ``w_survival * max_steps``; the value at gamma = 0.99 at most 100
+    ``w_survival``), which value learning copes with. The saturating angle term is quadratic near
+    zero (an LQR-like cost that rewards fine pointing) but bounded; the effort and slew terms keep
+    the actuators quiet when nothing needs doing. Termination simply ends the episode; a one-off
+    ``termination_penalty`` (default 0) is available. Every agent, the passive one included, is
+    scored on this same reward. Defaults: survival 1.0, angle 0.8, effort 0.1, slew 0.1,
+    termination_penalty 0.0, angle_scale_deg 3.0 (``reward_weights`` overrides any of them; the
+    allowed ranges are in :data:`twinsat_gym.envs.core.REWARD_WEIGHT_RANGES`). ``info["cost_terms"]``
+    holds (A, E, S). The passive nominal system at the default rate range costs ~0.1-0.3 per step.
 
     ## Starting State
 
@@ -161,10 +170,15 @@ class TwinSatEnv(gym.Env):
     * ``steps_per_orbit``: control steps per orbit, integer in [4, 100000] (default 100; dt = 2 pi / it).
     * ``max_orbits``: episode length in orbits, (0, 1e4], a whole number of steps (default 5).
     * ``rate_range``: initial rates U(+-rate_range), [0, 10] (default 0.05).
-    * ``length_range``: length deviation as a fraction of nominal, (0, 0.5) (default 0.1).
-    * ``offset_range``: offset deviation, dimensionless like a_hat, (0, 1] (default 0.05).
+    * ``length_range``: length deviation as a fraction of nominal, (0, 0.5) (default 3e-3: 0.3 % of each
+      tether's length, sized to the control authority -- the tethers' equilibrium stretch is only
+      ~7e-5 to 3e-3 of their length, and the discrete LQR's largest command on the unstable
+      length-mode scenarios is 64-99 % of this box; wider ranges stay available).
+    * ``offset_range``: offset deviation, dimensionless like a_hat, (0, 1] (default 0.05; the LQR's
+      largest offset command on small-offset is ~1.2 of it).
     * ``slew_orbits``: orbits to cross an actuator's full range, (0, 100] (default 0.02 = 1/50 orbit).
-    * ``reward_weights``: dict, keys angle, effort, slew, termination (>= 0), angle_scale_deg (> 0).
+    * ``reward_weights``: dict, keys survival, angle, effort, slew, termination_penalty (>= 0) and
+      angle_scale_deg (> 0); see Rewards.
     * ``angle_limit_deg``: tumbling limit, (0, 180] (default 45).
     * ``max_strain``: breaking strain, (0, 10] (default 0.03).
     * ``min_separation``: collision distance in L_ref, [0, l_e) (default 0.5).
@@ -175,6 +189,12 @@ class TwinSatEnv(gym.Env):
 
     ## Version History
 
+    * v0 (unreleased; changed in place): the reward is a survival reward minus a bounded cost (it was
+      a cost in [-1, 0] plus a penalty of one per remaining step on termination, which depended on
+      the unobserved elapsed time and was ~450 step costs large); the ``reward_weights`` key
+      ``termination`` became the one-off ``termination_penalty`` and ``survival`` was added; the
+      default ``length_range`` is 3e-3 (was 0.1, ~500 times the tethers' equilibrium stretch, so
+      that useful commands were ~1 % of the action box).
     * v0: initial version.
     """
 
@@ -182,7 +202,8 @@ class TwinSatEnv(gym.Env):
 
     def __init__(self, params: SystemParams | dict | None = None, scenario=None, action_mode: str = "length",
                  steps_per_orbit: int = 100, max_orbits: float = 5, rate_range: float = 0.05,
-                 length_range: float = 0.1, offset_range: float = 0.05, slew_orbits: float = 0.02,
+                 length_range: float = DEFAULT_LENGTH_RANGE, offset_range: float = DEFAULT_OFFSET_RANGE,
+                 slew_orbits: float = 0.02,
                  reward_weights: dict | None = None, angle_limit_deg: float = 45.0, max_strain: float = 0.03,
                  min_separation: float = DEFAULT_MIN_SEPARATION, omega_h: float = 0.5,
                  render_mode: str | None = None):

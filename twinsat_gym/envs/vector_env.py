@@ -43,7 +43,9 @@ from gymnasium.vector.utils import batch_space
 from ..dynamics.integrators import OK
 from . import _kernels as kern
 from .core import (
+    DEFAULT_LENGTH_RANGE,
     DEFAULT_MIN_SEPARATION,
+    DEFAULT_OFFSET_RANGE,
     TERMINATION_REASONS,
     EpisodeSetup,
     episode_setup,
@@ -90,7 +92,8 @@ class TwinSatVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 1, params=None, scenario=None, action_mode: str = "length",
                  steps_per_orbit: int = 100, max_orbits: float = 5, rate_range: float = 0.05,
-                 length_range: float = 0.1, offset_range: float = 0.05, slew_orbits: float = 0.02,
+                 length_range: float = DEFAULT_LENGTH_RANGE, offset_range: float = DEFAULT_OFFSET_RANGE,
+                 slew_orbits: float = 0.02,
                  reward_weights: dict | None = None, angle_limit_deg: float = 45.0, max_strain: float = 0.03,
                  min_separation: float = DEFAULT_MIN_SEPARATION, omega_h: float = 0.5,
                  render_mode: str | None = None, autoreset_mode=AutoresetMode.NEXT_STEP):

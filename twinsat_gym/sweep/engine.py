@@ -89,7 +89,7 @@ def run_tasks(fn, list_of_kwargs, backend: str = "local", address: str | None = 
               workers: int | None = None, num_cpus: int | None = None, task_cpus: float = 1.0, seed: int = 0,
               chunk_size: int | None = None, resume: bool = False, retry_errors: bool = False,
               progress: bool = True, labels=None, points=None, config: dict | None = None,
-              command: str | None = None, desc: str = "sweep") -> SweepOutcome:
+              command: str | None = None, desc: str = "sweep", select=None) -> SweepOutcome:
     """Run ``fn(**kwargs)`` for every ``kwargs`` in ``list_of_kwargs`` on a backend; store each result.
 
     Parameters
@@ -108,6 +108,9 @@ def run_tasks(fn, list_of_kwargs, backend: str = "local", address: str | None = 
     chunk_size : tasks per worker call (default :func:`auto_chunk_size`). Does not change results.
     labels, points : optional per-task design label and swept-axis values (stored with each row).
     config, command : recorded in the store (the configuration and the exact command line).
+    select : indices of the tasks to compute in this call (default all). The store still belongs to
+        the whole design, so a study can be run in parts (e.g. some seeds now, the rest later with
+        ``resume=True``); tasks left out count neither as computed nor as skipped.
 
     Returns a :class:`SweepOutcome`. ``KeyboardInterrupt`` stops the run cleanly: finished tasks
     are stored and the outcome has ``interrupted=True``.
@@ -156,7 +159,12 @@ def run_tasks(fn, list_of_kwargs, backend: str = "local", address: str | None = 
         for idx, (key, _status) in done.items():
             if idx >= n or specs[idx].key != key:
                 raise ValueError(f"store {store.path}: task {idx} differs from the current design; use a new output")
-        todo = [s for s in specs if s.idx not in done or (retry_errors and done[s.idx][1] == "error")]
+        chosen = set(range(n)) if select is None else {int(i) for i in select}
+        if not chosen <= set(range(n)):
+            raise ValueError(f"select: indices {sorted(chosen - set(range(n)))[:5]} are outside the design's "
+                             f"{n} tasks")
+        todo = [s for s in specs
+                if s.idx in chosen and (s.idx not in done or (retry_errors and done[s.idx][1] == "error"))]
         if todo:
             be.start()  # connect first: the chunking depends on the cluster's size
         cs = chunk_size or auto_chunk_size(len(todo), be.workers)
@@ -172,7 +180,9 @@ def run_tasks(fn, list_of_kwargs, backend: str = "local", address: str | None = 
         if progress:
             from tqdm import tqdm
 
-            bar = tqdm(total=n, initial=n - len(todo), unit="task", desc=desc, dynamic_ncols=True, smoothing=0.05)
+            total = len(chosen)
+            bar = tqdm(total=total, initial=total - len(todo), unit="task", desc=desc, dynamic_ncols=True,
+                       smoothing=0.05)
         try:
             for res in be.run(path, chunks):
                 rows = []
@@ -194,7 +204,8 @@ def run_tasks(fn, list_of_kwargs, backend: str = "local", address: str | None = 
             if bar is not None:
                 bar.close()
             store.finish_run(run_id, n_comp, n_err, wall, state)
-        return SweepOutcome(results=store.results(), n_total=n, n_computed=n_comp, n_skipped=n - len(todo),
+        return SweepOutcome(results=store.results(), n_total=n, n_computed=n_comp,
+                            n_skipped=len(chosen) - len(todo),
                             n_errors_run=n_err, wall_time=wall, backend=be.name, workers=be.workers, chunk_size=cs,
                             run_id=run_id, store_path=store.path, config_hash=chash,
                             interrupted=state == "interrupted")

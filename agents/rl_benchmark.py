@@ -1,0 +1,608 @@
+"""``twinsat rl-benchmark``: PPO and SAC learn TwinSat-v0 from scratch, over seeds, against passive and LQR.
+
+    twinsat rl-benchmark --quick                         # the pipeline in a few minutes (2 cases, 2 seeds)
+    twinsat rl-benchmark [--out rl-benchmark] [--algos ppo,sac] [--cases short-tether,...] [--seeds 0-9]
+                         [--backend local|ray] [--workers N] [--resume] [--report-only]
+
+The design is fixed (:data:`FULL`: both algorithms, every case, seeds 0-9; ``--quick`` has its
+own); ``--algos``, ``--cases`` and ``--seeds`` choose the part of it that this invocation runs and
+reports, so a study can be run in parts into one store (the later parts with ``--resume``).
+
+Every (algorithm, case, seed) is one task of the sweep engine (:func:`twinsat_gym.sweep.run_tasks`:
+local process pool or Ray, results in ``<out>/results-<algo>.sqlite``, one store per algorithm, as
+each run finishes; a run that crashes is stored with its error while the others go on;
+``--resume`` reruns only what is missing). A task trains the algorithm with the hyperparameters of
+``configs/rl-zoo/<algo>.yml``
+(the same file rl-zoo3 reads; :mod:`agents.zoo`) on the batched env and evaluates the
+deterministic policy every ``eval_every`` env steps on the same 32 seeded episodes (seeds
+10000.., disjoint from training) on which the passive system and the discrete LQR are scored.
+
+Cases (:data:`CASES`): the passively unstable scenarios, subcritical systems that no scenario
+names, the stable nominal system (where the target is a lower peak pitch than passive) and the
+domain-randomized variants. The normalized score of a run is its final mean evaluation return
+mapped so that 0 is the passive system and 1 the discrete LQR on the same episodes (above 1:
+better than the LQR on the env's reward).
+
+Outputs in ``<out>``: ``summary.md`` (the survival table: per algorithm and case how many seeds
+reached 95 % survival and at how many steps; the rliable table: IQM, optimality gap and
+probability of improvement with stratified-bootstrap 95 % intervals; the exact commands),
+``learning_curves.png`` (evaluation return and survival against env steps, mean with a 95 %
+bootstrap band across seeds), ``curves.csv`` and ``summary.csv`` (plain CSV), ``rl_benchmark.json``
+(everything, with provenance), ``baselines.json``, and per run ``runs/<algo>/<case>/seed<N>/``
+(``model.zip``, ``vecnormalize.pkl``, ``run.json``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+DESCRIPTION = __doc__.split("\n\n")[0]
+#: first seed of the evaluation episodes (sub-env i starts from EVAL_SEED + i); training seeds are 0..
+EVAL_SEED = 10_000
+#: survival that counts as "learned"
+TARGET_SURVIVAL = 0.95
+TASK_PATH = "agents.rl_benchmark:train_eval_task"
+STORE_FILE = "results-{algo}.sqlite"
+
+
+@dataclass(frozen=True)
+class Case:
+    """One benchmark case: the env (``env_kwargs`` of ``TwinSat-v0``), what kind of system it is,
+    and the env-step budget and evaluation interval of each algorithm."""
+
+    name: str
+    env_kwargs: dict
+    kind: str  #: "unstable" (a shipped scenario), "subcritical" (no scenario names it), "stable", "randomized"
+    description: str
+    budget: dict = field(default_factory=lambda: {"ppo": 500_000, "sac": 200_000})
+    eval_every: dict = field(default_factory=lambda: {"ppo": 50_000, "sac": 20_000})
+
+
+CASES = {c.name: c for c in (
+    Case("short-tether", {"scenario": "short-tether", "action_mode": "length"}, "unstable",
+         "l_t0 = 1.8 < 2.034 (critical), length control"),
+    Case("soft-tether", {"scenario": "soft-tether", "action_mode": "length"}, "unstable",
+         "C = 600 < 894 (critical), length control"),
+    Case("small-offset", {"scenario": "small-offset", "action_mode": "offset"}, "unstable",
+         "a_hat = 0.02 < 0.0299 (critical), offset control"),
+    Case("lt0-1.9", {"params": {"lt0": 1.9}, "action_mode": "length"}, "subcritical",
+         "l_t0 = 1.9 (no scenario), length control"),
+    Case("ahat-0.025", {"params": {"a_hat": 0.025}, "action_mode": "offset"}, "subcritical",
+         "a_hat = 0.025 (no scenario), offset control"),
+    Case("nominal", {"scenario": "nominal", "action_mode": "length"}, "stable",
+         "the paper's Fig. 2 system (passively stable): lower the peak pitch"),
+    Case("short-tether-dr", {"scenario": "short-tether-dr", "action_mode": "length"}, "randomized",
+         "short-tether with randomized C, a_hat, l_t0", budget={"ppo": 2_000_000}, eval_every={"ppo": 200_000}),
+    Case("soft-tether-dr", {"scenario": "soft-tether-dr", "action_mode": "length"}, "randomized",
+         "soft-tether with randomized C, a_hat, l_t0", budget={"ppo": 2_000_000}, eval_every={"ppo": 200_000}),
+    Case("small-offset-dr", {"scenario": "small-offset-dr", "action_mode": "offset"}, "randomized",
+         "small-offset with randomized C, a_hat, l_t0", budget={"ppo": 2_000_000}, eval_every={"ppo": 200_000}),
+)}
+DEFAULT_ALGOS = ("ppo", "sac")
+#: what --quick runs: two cases, two seeds, short budgets (a check of the pipeline, not of learning)
+QUICK = {"cases": ("short-tether", "small-offset"), "seeds": (0, 1), "budget": {"ppo": 16_384, "sac": 3_000},
+         "eval_every": {"ppo": 8_192, "sac": 1_500}, "eval_episodes": 8}
+
+
+# ------------------------------------------------------------------------------------ evaluation
+def evaluate(policy, env_kwargs: dict, episodes: int, seed: int = EVAL_SEED) -> dict:
+    """Deterministic episodes of ``policy`` (an agent name or a :class:`~agents.base.Policy`
+    factory ``venv -> policy``) on ``episodes`` seeded sub-envs (sub-env i: seed ``seed + i``).
+    Returns survival (fraction), mean return, peak pitch (deg: the mean over episodes of the
+    largest |alpha1|, |alpha2|), slack fraction and effort (RMS action)."""
+    from twinsat_gym.envs.vector_env import TwinSatVectorEnv
+
+    from . import make
+    from .metrics import episode_metrics
+    from .rollout import run_episodes
+
+    venv = TwinSatVectorEnv(episodes, **env_kwargs)
+    pol = make(policy, venv) if isinstance(policy, str) else policy(venv)
+    m = episode_metrics(run_episodes(pol, venv, seed))
+    peak = np.maximum(m["max_alpha1_deg"], m["max_alpha2_deg"])
+    return {"survival": float(np.mean(m["survived"])), "return": float(np.mean(m["return"])),
+            "peak_pitch_deg": float(np.mean(peak)), "slack_fraction": float(np.mean(m["slack_fraction"])),
+            "effort": float(np.mean(m["effort"]))}
+
+
+def baselines(case: Case, episodes: int) -> dict:
+    """Passive and discrete-LQR evaluations of ``case`` on the benchmark's evaluation episodes."""
+    return {name: evaluate(name, case.env_kwargs, episodes) for name in ("passive", "lqr")}
+
+
+def normalized_score(ret: float, base: dict) -> float:
+    """(return - passive) / (LQR - passive): 0 is the passive system, 1 the LQR."""
+    lo, hi = base["passive"]["return"], base["lqr"]["return"]
+    if not hi > lo:
+        raise ValueError(f"normalized score undefined: the LQR's return {hi!r} is not above the passive {lo!r}")
+    return (ret - lo) / (hi - lo)
+
+
+# ------------------------------------------------------------------------------------ one run
+def train_eval_task(algo: str, case: str, seed: int, budget: int, eval_every: int, eval_episodes: int,
+                    run_dir: str, hyperparams: dict | None = None, numba_threads: int = 1) -> dict:
+    """Train ``algo`` from scratch on ``case`` with ``seed`` for ``budget`` env steps, evaluating
+    every ``eval_every`` steps (a sweep-engine task; see the module doc).
+
+    ``hyperparams``: the validated rl-zoo entry (default :func:`agents.zoo.load_zoo_hyperparams`).
+    Writes ``model.zip``, ``vecnormalize.pkl`` (when normalizing) and ``run.json`` into
+    ``run_dir``. Returns the curve (``steps``, ``survival``, ``return``, ``peak_pitch_deg``,
+    ``wall_s`` lists), the final evaluation and ``steps_to_target`` (first evaluation with
+    survival >= 0.95, or None).
+    """
+    import torch
+
+    from twinsat_gym.provenance import record
+
+    from .config import limit_threads
+    from .ppo import PPOPolicy
+    from .zoo import load_zoo_hyperparams, make_model
+
+    if case not in CASES:
+        raise ValueError(f"case={case!r} is not one of {sorted(CASES)}")
+    for name, v in (("budget", budget), ("eval_every", eval_every), ("eval_episodes", eval_episodes)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise ValueError(f"{name}={v!r} is outside the allowed range [1, inf)")
+    c = CASES[case]
+    hp = hyperparams if hyperparams is not None else load_zoo_hyperparams(algo)
+    limit_threads(numba_threads, torch_threads=1)
+    torch.set_num_threads(1)
+    os.makedirs(run_dir, exist_ok=True)
+    t0 = time.perf_counter()
+    model, env = make_model(algo, hp, c.env_kwargs, seed)
+    curve = {"steps": [], "survival": [], "return": [], "peak_pitch_deg": [], "wall_s": []}
+
+    def checkpoint():
+        obs_rms = getattr(env, "obs_rms", None)
+        ev = evaluate(lambda venv: PPOPolicy(venv, model=model, obs_rms=obs_rms), c.env_kwargs, eval_episodes)
+        curve["steps"].append(int(model.num_timesteps))
+        curve["wall_s"].append(round(time.perf_counter() - t0, 2))
+        for k in ("survival", "return", "peak_pitch_deg"):
+            curve[k].append(ev[k])
+        return ev
+
+    ev = checkpoint()  # the untrained policy
+    while model.num_timesteps < budget:
+        # PPO collects whole rollouts (n_envs x n_steps), so a checkpoint may land past the interval
+        model.learn(min(eval_every, budget - model.num_timesteps), reset_num_timesteps=False)
+        ev = checkpoint()
+    model.save(os.path.join(run_dir, "model.zip"))
+    if hasattr(env, "obs_rms"):
+        env.save(os.path.join(run_dir, "vecnormalize.pkl"))
+    reached = [s for s, v in zip(curve["steps"], curve["survival"], strict=True) if v >= TARGET_SURVIVAL]
+    out = {"algo": algo, "case": case, "seed": int(seed), "budget": int(budget), "timesteps": int(model.num_timesteps),
+           "wall_time_s": round(time.perf_counter() - t0, 1), "curve": curve, "final": ev,
+           "steps_to_target": reached[0] if reached else None}
+    rec = record({"algo": algo, "env_kwargs": c.env_kwargs, "hyperparameters": hp, "seed": int(seed),
+                  "eval_seed": EVAL_SEED, "eval_episodes": int(eval_episodes), **out})
+    with open(os.path.join(run_dir, "run.json"), "w") as fh:
+        json.dump(rec, fh, indent=2, default=str)
+    return out
+
+
+# ------------------------------------------------------------------------------------ the design
+@dataclass(frozen=True)
+class Design:
+    """What one ``twinsat rl-benchmark`` invocation runs."""
+
+    algos: tuple
+    cases: tuple
+    seeds: tuple
+    eval_episodes: int = 32
+    budget: dict | None = None  #: algo -> steps, overriding every case's budget (--quick, --budget)
+    eval_every: dict | None = None
+
+    def runs(self) -> list:
+        """(algo, case, seed, budget, eval_every) of every run, seed-major (so an interrupted
+        benchmark has every case at its first seeds)."""
+        out = []
+        for seed in self.seeds:
+            for case in self.cases:
+                c = CASES[case]
+                for algo in self.algos:
+                    if algo not in c.budget and self.budget is None:
+                        continue  # e.g. SAC on the randomized cases: not part of the benchmark
+                    b = (self.budget or c.budget)[algo]
+                    e = min((self.eval_every or c.eval_every)[algo], b)
+                    out.append((algo, case, int(seed), int(b), int(e)))
+        return out
+
+
+def parse_list(text: str, allowed, flag: str) -> tuple:
+    items = tuple(s.strip() for s in str(text).split(",") if s.strip())
+    bad = [s for s in items if s not in allowed]
+    if not items or bad:
+        raise ValueError(f"{flag}={text!r}: {bad or 'empty'} not in the allowed values {sorted(allowed)}")
+    return items
+
+
+def store_path(out: str, algo: str) -> str:
+    """One store per algorithm (its hyperparameters are part of its design): ``<out>/results-<algo>.sqlite``."""
+    return os.path.join(os.path.abspath(out), STORE_FILE.format(algo=algo))
+
+
+def run_benchmark(design: Design, out: str, *, select=None, backend: str = "local", address: str | None = None,
+                  workers: int | None = None, resume: bool = False, retry_errors: bool = False,
+                  progress: bool = True, command: str | None = None, numba_threads: int = 1) -> list:
+    """Run the tasks of ``design`` (those ``select(algo, case, seed)`` accepts; default all) through
+    the sweep engine, one store per algorithm (:func:`store_path`). A store belongs to the whole
+    design of its algorithm, so the rest can run later into it (``resume=True``). Returns the
+    :class:`~twinsat_gym.sweep.SweepOutcome` of each algorithm that had something selected."""
+    from twinsat_gym.sweep import run_tasks
+
+    from .zoo import load_zoo_hyperparams
+
+    out = os.path.abspath(out)
+    os.makedirs(out, exist_ok=True)
+    outcomes = []
+    for algo in design.algos:
+        hp = load_zoo_hyperparams(algo)
+        tasks, labels, chosen = [], [], []
+        for a, case, seed, budget, every in design.runs():
+            if a != algo:
+                continue
+            if select is None or select(algo, case, seed):
+                chosen.append(len(tasks))
+            tasks.append({"algo": algo, "case": case, "seed": seed, "budget": budget, "eval_every": every,
+                          "eval_episodes": design.eval_episodes, "hyperparams": hp,
+                          "run_dir": os.path.join(out, "runs", algo, case, f"seed{seed}"),
+                          "numba_threads": int(numba_threads)})
+            labels.append(f"{algo}/{case}/seed{seed}")
+        if not chosen:
+            continue
+        outcomes.append(run_tasks(
+            TASK_PATH, tasks, backend=backend, address=address, out_store=store_path(out, algo), workers=workers,
+            chunk_size=1, resume=resume, retry_errors=retry_errors, progress=progress, labels=labels,
+            points=[{"algo": t["algo"], "case": t["case"], "seed": t["seed"]} for t in tasks],
+            config={"task": TASK_PATH, "design": asdict(design), "algo": algo, "hyperparameters": hp},
+            command=command, desc=f"rl-benchmark {algo}", select=chosen))
+        if outcomes[-1].interrupted:
+            break
+    return outcomes
+
+
+def stored_results(out: str) -> tuple[list, list]:
+    """(ok results' metrics, failed runs as (label, error)) from every algorithm's store in ``out``."""
+    from twinsat_gym.sweep import ResultStore
+
+    paths = [store_path(out, a) for a in DEFAULT_ALGOS if os.path.isfile(store_path(out, a))]
+    if not paths:
+        raise ValueError(f"--out={out!r}: no results-<algo>.sqlite there (run the benchmark first)")
+    ok, failed = [], []
+    for path in paths:
+        with ResultStore(path) as st:
+            for r in st.results():
+                if r.status == "ok":
+                    ok.append(r.metrics)
+                else:
+                    failed.append((r.label, r.error))
+    return ok, failed
+
+
+# ------------------------------------------------------------------------------------ the report
+def _rliable_table(scores: dict, reps: int = 5000, poi_reps: int = 500, seed: int = 0) -> dict:
+    """IQM and optimality gap (gamma = 1: the LQR's level) per algorithm, and the probability of
+    improvement of each algorithm over each other one and over the LQR (a score of 1), with
+    stratified-bootstrap 95 % intervals (rliable). ``scores``: algo -> (n_seeds, n_cases).
+    P(Y > X) = 1 - P(X > Y) (ties count one half), so each pair is bootstrapped once; the
+    probability of improvement is the costly one (a Mann-Whitney statistic per case and
+    resample), hence its fewer resamples."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    rs = np.random.RandomState(seed)
+    agg = lambda x: np.array([metrics.aggregate_iqm(x), metrics.aggregate_optimality_gap(x, 1.0)])  # noqa: E731
+    point, ci = rly.get_interval_estimates(scores, agg, reps=reps, random_state=rs)
+    table = {a: {"iqm": float(point[a][0]), "iqm_ci": [float(ci[a][0, 0]), float(ci[a][1, 0])],
+                 "optimality_gap": float(point[a][1]), "optimality_gap_ci": [float(ci[a][0, 1]), float(ci[a][1, 1])]}
+             for a in scores}
+    names = list(scores)
+    pairs = {}
+    todo = [(x, y, scores[y]) for i, x in enumerate(names) for y in names[i + 1:]]
+    todo += [(x, "lqr", np.ones_like(scores[x])) for x in names]
+    for x, y, sy in todo:
+        if sy.shape != scores[x].shape:
+            continue
+        k = f"{x}>{y}"
+        p, pci = rly.get_interval_estimates({k: (scores[x], sy)}, metrics.probability_of_improvement,
+                                            reps=poi_reps, random_state=rs)
+        lo, hi = (float(v) for v in np.ravel(pci[k])[:2])
+        pairs[k] = {"p": float(np.squeeze(p[k])), "ci": [lo, hi]}
+        if y != "lqr":
+            pairs[f"{y}>{x}"] = {"p": 1.0 - pairs[k]["p"], "ci": [1.0 - hi, 1.0 - lo]}
+    return {"aggregates": table, "probability_of_improvement": pairs, "reps": reps, "poi_reps": poi_reps}
+
+
+def _band(values: np.ndarray, seed: int = 0) -> tuple:
+    """Mean and 95 % bootstrap band across seeds, per checkpoint (values (n_seeds, n_points))."""
+    from rliable import library as rly
+
+    if values.shape[0] < 2:
+        m = values.mean(axis=0)
+        return m, m, m
+    point, ci = rly.get_interval_estimates({"x": values}, lambda x: np.mean(x, axis=0), reps=2000,
+                                           random_state=np.random.RandomState(seed))
+    return point["x"], ci["x"][0], ci["x"][1]
+
+
+def build_report(results: list, failed: list, base: dict, prov: dict, reps: int = 5000, poi_reps: int = 500) -> dict:
+    """Aggregate the stored runs: per (algo, case) the survival summary and the curves, per algo
+    the rliable scores (``reps``, ``poi_reps`` bootstrap resamples). ``base``: case -> :func:`baselines`."""
+    groups: dict = {}
+    for r in results:
+        groups.setdefault((r["algo"], r["case"]), []).append(r)
+    rows, curves = [], {}
+    for (algo, case), runs in sorted(groups.items(), key=lambda kv: (kv[0][0], list(CASES).index(kv[0][1]))):
+        runs = sorted(runs, key=lambda r: r["seed"])
+        reached = [r["steps_to_target"] for r in runs if r["steps_to_target"] is not None]
+        final_ok = [r for r in runs if r["final"]["survival"] >= TARGET_SURVIVAL]
+        score = [normalized_score(r["final"]["return"], base[case]) for r in runs]
+        rows.append({"algo": algo, "case": case, "kind": CASES[case].kind, "seeds": len(runs),
+                     "budget": runs[0]["budget"], "reached_target": len(reached),
+                     "final_at_target": len(final_ok),
+                     "median_steps_to_target": float(np.median(reached)) if reached else None,
+                     "final_survival": float(np.mean([r["final"]["survival"] for r in runs])),
+                     "final_peak_pitch_deg": float(np.mean([r["final"]["peak_pitch_deg"] for r in runs])),
+                     "normalized_score": float(np.mean(score)),
+                     "wall_time_s": float(np.mean([r["wall_time_s"] for r in runs])),
+                     "scores": score, "seed_list": [r["seed"] for r in runs]})
+        steps = runs[0]["curve"]["steps"]
+        same = [r for r in runs if r["curve"]["steps"] == steps]
+        curves[f"{algo}/{case}"] = {
+            "steps": steps, "n_seeds": len(same),
+            **{k: np.array([r["curve"][k] for r in same], dtype=float).tolist()
+               for k in ("survival", "return", "peak_pitch_deg")}}
+    rliable = {}
+    for algo in sorted({r["algo"] for r in rows}):
+        # seeds x cases, over the cases every seed of this algorithm finished
+        mine = [r for r in rows if r["algo"] == algo]
+        seeds = sorted(set.intersection(*(set(r["seed_list"]) for r in mine))) if mine else []
+        if len(seeds) < 2:
+            continue
+        mat = np.array([[r["scores"][r["seed_list"].index(s)] for r in mine] for s in seeds])
+        rliable[algo] = {"cases": [r["case"] for r in mine], "seeds": seeds, "matrix": mat}
+    stats = {}
+    if rliable:
+        common = sorted(set.intersection(*(set(v["cases"]) for v in rliable.values())))
+        common_seeds = sorted(set.intersection(*(set(v["seeds"]) for v in rliable.values())))
+        mats = {a: np.array([[v["matrix"][v["seeds"].index(s), v["cases"].index(c)] for c in common]
+                             for s in common_seeds]) for a, v in rliable.items()}
+        if common and len(common_seeds) >= 2:
+            stats = {"cases": common, "seeds": common_seeds, **_rliable_table(mats, reps, poi_reps)}
+    return {"provenance": prov, "rows": rows, "curves": curves, "rliable": stats, "baselines": base,
+            "failed": [{"run": lab, "error": err} for lab, err in failed]}
+
+
+def _fmt(v, spec=".3g"):
+    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+
+
+def survival_table(rep: dict) -> str:
+    lines = ["| algorithm | case | kind | budget | seeds >= 95 % survival (any eval / final) | median steps to 95 % | "
+             "final survival | peak pitch (deg) | normalized score | wall s/run |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rep["rows"]:
+        b = rep["baselines"][r["case"]]
+        lines.append(f"| {r['algo']} | {r['case']} | {r['kind']} | {r['budget']:,} | "
+                     f"{r['reached_target']}/{r['seeds']} / {r['final_at_target']}/{r['seeds']} | "
+                     f"{_fmt(r['median_steps_to_target'], ',.0f')} | "
+                     f"{100 * r['final_survival']:.0f} % | {r['final_peak_pitch_deg']:.2f} (passive "
+                     f"{b['passive']['peak_pitch_deg']:.2f}, LQR {b['lqr']['peak_pitch_deg']:.2f}) | "
+                     f"{r['normalized_score']:.2f} | {r['wall_time_s']:.0f} |")
+    return "\n".join(lines)
+
+
+def rliable_markdown(rep: dict) -> str:
+    st = rep["rliable"]
+    if not st:
+        return "(fewer than two seeds on the shared cases: no interval estimates)"
+    lines = [f"Over the cases {', '.join(st['cases'])} and seeds {st['seeds'][0]}-{st['seeds'][-1]} "
+             f"({len(st['seeds'])}); normalized score 0 = passive, 1 = discrete LQR; 95 % stratified-bootstrap "
+             "intervals (rliable).", "",
+             "| algorithm | IQM | optimality gap (to the LQR) |", "|---|---|---|"]
+    for a, v in st["aggregates"].items():
+        lines.append(f"| {a} | {v['iqm']:.3f} [{v['iqm_ci'][0]:.3f}, {v['iqm_ci'][1]:.3f}] | "
+                     f"{v['optimality_gap']:.3f} [{v['optimality_gap_ci'][0]:.3f}, {v['optimality_gap_ci'][1]:.3f}] |")
+    lines += ["", "| probability of improvement | P | 95 % CI |", "|---|---|---|"]
+    for k, v in st["probability_of_improvement"].items():
+        lines.append(f"| P({k.replace('>', ' > ')}) | {v['p']:.3f} | [{v['ci'][0]:.3f}, {v['ci'][1]:.3f}] |")
+    return "\n".join(lines)
+
+
+def plot_curves(rep: dict, path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cases = [c for c in CASES if any(k.endswith("/" + c) for k in rep["curves"])]
+    if not cases:
+        return
+    fig, axes = plt.subplots(2, len(cases), figsize=(3.2 * len(cases), 5.4), squeeze=False)
+    colors = {"ppo": "tab:blue", "sac": "tab:orange"}
+    for j, case in enumerate(cases):
+        b = rep["baselines"][case]
+        for i, key in enumerate(("return", "survival")):
+            ax = axes[i, j]
+            for algo in sorted({k.split("/")[0] for k in rep["curves"]}):
+                cv = rep["curves"].get(f"{algo}/{case}")
+                if not cv or not cv["steps"]:
+                    continue
+                vals = np.array(cv[key]) * (100.0 if key == "survival" else 1.0)
+                m, lo, hi = _band(vals)
+                x = np.array(cv["steps"]) / 1e3
+                ax.plot(x, m, color=colors.get(algo), label=f"{algo} (n={cv['n_seeds']})")
+                ax.fill_between(x, lo, hi, color=colors.get(algo), alpha=0.25, lw=0)
+            for name, style in (("passive", ":"), ("lqr", "--")):
+                v = b[name][key] * (100.0 if key == "survival" else 1.0)
+                ax.axhline(v, color="k", ls=style, lw=1, label=name)
+            ax.set_xlabel("env steps (1e3)")
+            ax.set_ylabel("eval return" if key == "return" else "eval survival (%)")
+            if i == 0:
+                ax.set_title(case, fontsize=9)
+            ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7)
+    prov = rep["provenance"]
+    fig.text(0.01, 0.005, f"{prov['command']}  |  git {prov['git_commit']}  |  {prov['created_utc']}", fontsize=6)
+    fig.tight_layout(rect=(0, 0.02, 1, 1))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_report(rep: dict, out: str) -> list:
+    """``summary.md``, ``summary.csv``, ``curves.csv``, ``rl_benchmark.json``, ``learning_curves.png``."""
+    paths = []
+    prov = rep["provenance"]
+    md = ["# TwinSat-v0 RL benchmark: learning from scratch", "",
+          f"Command: `{prov['command']}`  ", f"git commit {prov['git_commit']}, {prov['created_utc']}, "
+          f"{prov['machine']}", "", "Hyperparameters: `configs/rl-zoo/<algo>.yml`; evaluation: deterministic policy on "
+          f"the same seeded episodes as the baselines (seeds {EVAL_SEED}..).", "",
+          "## Survival", "", survival_table(rep), "", "## Aggregate scores", "", rliable_markdown(rep), "",
+          "![learning curves](learning_curves.png)", ""]
+    if rep["failed"]:
+        md += ["## Failed runs (rerun with --resume --retry-errors)", ""]
+        md += [f"- {f['run']}: {f['error'].strip().splitlines()[-1] if f['error'] else '?'}" for f in rep["failed"]]
+    p = os.path.join(out, "summary.md")
+    with open(p, "w") as fh:
+        fh.write("\n".join(md) + "\n")
+    paths.append(p)
+    cols = ["algo", "case", "kind", "seeds", "budget", "reached_target", "final_at_target", "median_steps_to_target",
+            "final_survival", "final_peak_pitch_deg", "normalized_score", "wall_time_s"]
+    p = os.path.join(out, "summary.csv")
+    with open(p, "w") as fh:
+        fh.write(",".join(cols) + "\n")
+        for r in rep["rows"]:
+            fh.write(",".join("" if r[c] is None else str(r[c]) for c in cols) + "\n")
+    paths.append(p)
+    p = os.path.join(out, "curves.csv")
+    with open(p, "w") as fh:
+        fh.write("algo,case,seed_index,steps,survival,return,peak_pitch_deg\n")
+        for key, cv in rep["curves"].items():
+            algo, case = key.split("/")
+            for s in range(cv["n_seeds"]):
+                for k, st in enumerate(cv["steps"]):
+                    fh.write(f"{algo},{case},{s},{st},{cv['survival'][s][k]},{cv['return'][s][k]},"
+                             f"{cv['peak_pitch_deg'][s][k]}\n")
+    paths.append(p)
+    p = os.path.join(out, "rl_benchmark.json")
+    with open(p, "w") as fh:
+        json.dump({k: v for k, v in rep.items()}, fh, indent=2, default=lambda o: np.asarray(o).tolist())
+    paths.append(p)
+    p = os.path.join(out, "learning_curves.png")
+    plot_curves(rep, p)
+    paths.append(p)
+    return paths
+
+
+# ------------------------------------------------------------------------------------ command line
+def add_arguments(parser) -> None:
+    parser.add_argument("--out", default="rl-benchmark", help="output folder (results-<algo>.sqlite, runs/, report)")
+    parser.add_argument("--quick", action="store_true",
+                        help=f"cases {','.join(QUICK['cases'])}, seeds 0-1, short budgets: the pipeline in minutes "
+                        "(its own design: give it its own --out)")
+    parser.add_argument("--algos", default=None, help="run and report only these algorithms (default ppo,sac)")
+    parser.add_argument("--cases", default=None, help=f"run and report only these cases (default all: "
+                        f"{','.join(CASES)})")
+    parser.add_argument("--seeds", default=None, help="run and report only these seeds, e.g. 0-4 (default 0-9; "
+                        "the rest of the design can follow later with --resume)")
+    parser.add_argument("--eval-episodes", type=int, default=None, help="evaluation episodes per checkpoint "
+                        "(default 32; --quick 8)")
+    parser.add_argument("--backend", default="local", choices=("local", "ray"), help="sweep-engine backend")
+    parser.add_argument("--address", default=None, help="with --backend ray: an existing cluster's address")
+    parser.add_argument("--workers", type=int, default=None, help="parallel runs (default: all cores)")
+    parser.add_argument("--resume", action="store_true", help="run only what is missing from the stores in OUT")
+    parser.add_argument("--retry-errors", action="store_true", help="with --resume: rerun failed runs too")
+    parser.add_argument("--report-only", action="store_true",
+                        help="no training: write the report from what the stores in OUT hold (e.g. mid-run)")
+    parser.add_argument("--numba-threads", type=int, default=1, help="numba threads per run")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+FULL = Design(DEFAULT_ALGOS, tuple(CASES), tuple(range(10)))
+
+
+def quick_design(eval_episodes: int | None = None) -> Design:
+    return Design(DEFAULT_ALGOS, QUICK["cases"], QUICK["seeds"], eval_episodes or QUICK["eval_episodes"],
+                  dict(QUICK["budget"]), dict(QUICK["eval_every"]))
+
+
+def design_from_args(args):
+    """(design, selection): the whole study (:data:`FULL`, or the quick one) and the
+    ``(algos, cases, seeds)`` that this invocation runs and reports (subsets of the design)."""
+    from .multiseed import parse_seeds
+
+    if args.quick:
+        design = quick_design(args.eval_episodes)
+    else:
+        design = Design(FULL.algos, FULL.cases, FULL.seeds, args.eval_episodes or FULL.eval_episodes)
+    algos = parse_list(args.algos, design.algos, "--algos") if args.algos else design.algos
+    cases = parse_list(args.cases, design.cases, "--cases") if args.cases else design.cases
+    seeds = tuple(parse_seeds(args.seeds)) if args.seeds else design.seeds
+    bad = [s for s in seeds if s not in design.seeds]
+    if bad:
+        raise ValueError(f"--seeds={args.seeds!r}: {bad} are outside the design's seeds "
+                         f"{design.seeds[0]}-{design.seeds[-1]}")
+    return design, (algos, cases, seeds)
+
+
+def run(args) -> int:
+    from twinsat_gym.provenance import record
+
+    from .config import limit_threads
+
+    if args.eval_episodes is not None and not 1 <= args.eval_episodes <= 10_000:
+        raise ValueError(f"--eval-episodes={args.eval_episodes!r} is outside the allowed range [1, 10000]")
+    if args.retry_errors and not args.resume:
+        raise ValueError("--retry-errors applies only with --resume")
+    design, (algos, cases, seeds) = design_from_args(args)
+    limit_threads(args.numba_threads)
+    out = os.path.abspath(args.out)
+    prov = record({"design": asdict(design), "selection": {"algos": algos, "cases": cases, "seeds": seeds},
+                   "out": out})
+
+    def select(a, c, s):
+        return a in algos and c in cases and s in seeds
+
+    wanted = {(a, c, s) for a, c, s, _, _ in design.runs() if select(a, c, s)}
+    interrupted = False
+    if not args.report_only:
+        print(f"rl-benchmark: {len(wanted)} of the design's {len(design.runs())} runs ({', '.join(algos)} x "
+              f"{len(cases)} cases x {len(seeds)} seeds) on backend {args.backend} -> {out}")
+        outcomes = run_benchmark(design, out, select=select, backend=args.backend, address=args.address,
+                                 workers=args.workers, resume=args.resume, retry_errors=args.retry_errors,
+                                 progress=not args.no_progress, command=prov["command"],
+                                 numba_threads=args.numba_threads)
+        interrupted = any(o.interrupted for o in outcomes)
+        for o in outcomes:
+            print(f"{os.path.basename(o.store_path)}: {o.n_computed} run(s) in {o.wall_time:.0f} s "
+                  f"({o.n_errors_run} failed), {o.n_skipped} already stored")
+    results, failed = stored_results(out)
+    results = [r for r in results if (r["algo"], r["case"], r["seed"]) in wanted]
+    if not results:
+        print("no finished runs to report")
+        return 1
+    cases = sorted({r["case"] for r in results}, key=list(CASES).index)
+    ep = design.eval_episodes
+    base = {c: baselines(CASES[c], ep) for c in cases}
+    with open(os.path.join(out, "baselines.json"), "w") as fh:
+        json.dump(base, fh, indent=2)
+    rep = build_report(results, failed, base, prov)
+    paths = write_report(rep, out)
+    print(survival_table(rep))
+    print()
+    print(rliable_markdown(rep))
+    print("\nwrote " + ", ".join(os.path.relpath(p) for p in paths))
+    if interrupted:
+        print(f"interrupted: continue with the same command and --resume (--out {args.out})")
+        return 130
+    return 1 if failed else 0
+
+
+__all__ = ["CASES", "Case", "Design", "EVAL_SEED", "baselines", "build_report", "evaluate", "normalized_score",
+           "run_benchmark", "train_eval_task", "write_report"]

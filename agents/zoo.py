@@ -1,0 +1,118 @@
+"""Hyperparameters in rl-baselines3-zoo's format (``configs/rl-zoo/<algo>.yml``), keyed by env id.
+
+The same files serve two clients:
+
+* rl-zoo3 itself::
+
+      python -m rl_zoo3.train --algo ppo --env TwinSat-v0 --gym-packages twinsat_gym -conf configs/rl-zoo/ppo.yml
+
+* ``twinsat rl-benchmark`` (:mod:`agents.rl_benchmark`), which reads them with
+  :func:`load_zoo_hyperparams` and builds the same SB3 model on the batched env
+  (:class:`twinsat_gym.envs.sb3.TwinSatSB3VecEnv`) with :func:`make_model`.
+
+Our reader is stricter than the zoo's: files are read with ``yaml.safe_load``; a key must be one
+of the zoo's own (``env_kwargs``, ``n_envs``, ``n_timesteps``, ``policy``, ``normalize``) or an
+argument of the algorithm's constructor, else a ``ValueError`` names the key and the file;
+``policy_kwargs`` and ``normalize`` must be YAML mappings (the zoo also accepts Python strings,
+which it ``eval``s; we refuse them).
+"""
+
+from __future__ import annotations
+
+import inspect
+import os
+from pathlib import Path
+
+ENV_ID = "TwinSat-v0"
+#: algorithms with a shipped hyperparameter file
+ALGOS = ("ppo", "sac")
+#: the zoo's own keys (not arguments of the algorithm)
+ZOO_KEYS = ("env_kwargs", "n_envs", "n_timesteps", "policy", "normalize")
+#: VecNormalize arguments accepted under ``normalize``
+NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs" / "rl-zoo"
+
+
+def algo_class(algo: str):
+    """The stable-baselines3 class of ``algo`` (``"ppo"`` or ``"sac"``)."""
+    if algo not in ALGOS:
+        raise ValueError(f"algo={algo!r} is not one of {ALGOS}")
+    import stable_baselines3
+
+    return getattr(stable_baselines3, algo.upper())
+
+
+def zoo_config_path(algo: str) -> Path:
+    """``configs/rl-zoo/<algo>.yml``."""
+    algo_class(algo)
+    return CONFIG_DIR / f"{algo}.yml"
+
+
+def load_zoo_hyperparams(algo: str, path=None) -> dict:
+    """The validated ``TwinSat-v0`` entry of an rl-zoo hyperparameter file (default
+    :func:`zoo_config_path`). ``n_timesteps`` becomes an int, ``normalize`` a dict of
+    VecNormalize arguments (``{}`` for none: ``false``; ``true`` means observations and rewards,
+    as in the zoo)."""
+    import yaml
+
+    cls = algo_class(algo)
+    path = Path(path) if path is not None else zoo_config_path(algo)
+    if not path.is_file():
+        raise ValueError(f"{algo} hyperparameters: no file {os.fspath(path)!r}")
+    with open(path) as fh:
+        raw = yaml.safe_load(fh)
+    if not isinstance(raw, dict) or ENV_ID not in raw or not isinstance(raw[ENV_ID], dict):
+        raise ValueError(f"{path}: needs a top-level mapping {ENV_ID!r} (rl-zoo layout, keyed by env id)")
+    hp = dict(raw[ENV_ID])
+    allowed = set(ZOO_KEYS) | (set(inspect.signature(cls.__init__).parameters) - {"self", "env", "policy"})
+    for key in hp:
+        if key not in allowed:
+            raise ValueError(f"{path}: unknown key {key!r} under {ENV_ID!r}; allowed are the zoo keys {ZOO_KEYS} "
+                             f"and the arguments of {cls.__name__}")
+    for key in ("policy_kwargs", "env_kwargs"):
+        if key in hp and not isinstance(hp[key], dict):
+            raise ValueError(f"{path}: {key}={hp[key]!r} must be a YAML mapping (Python strings are not evaluated)")
+    norm = hp.get("normalize", False)
+    if isinstance(norm, bool):
+        norm = {"norm_obs": True, "norm_reward": True} if norm else {}
+    if not isinstance(norm, dict) or any(k not in NORMALIZE_KEYS for k in norm):
+        raise ValueError(f"{path}: normalize={norm!r} must be true, false or a mapping with keys {NORMALIZE_KEYS}")
+    hp["normalize"] = norm
+    for key in ("n_envs", "n_timesteps"):
+        v = hp.get(key, 1 if key == "n_envs" else None)
+        if v is None or isinstance(v, bool) or not float(v).is_integer() or v < 1:
+            raise ValueError(f"{path}: {key}={v!r} must be a whole number >= 1")
+        hp[key] = int(v)
+    hp.setdefault("policy", "MlpPolicy")
+    hp.setdefault("env_kwargs", {})
+    return hp
+
+
+def algo_kwargs(hp: dict) -> dict:
+    """The entries of validated hyperparameters that go to the algorithm's constructor."""
+    return {k: v for k, v in hp.items() if k not in ZOO_KEYS}
+
+
+def make_model(algo: str, hp: dict, env_kwargs: dict, seed: int):
+    """``(model, vec_env)``: the SB3 model of ``algo`` with hyperparameters ``hp``
+    (:func:`load_zoo_hyperparams`) on ``hp["n_envs"]`` batched TwinSat envs with ``env_kwargs``,
+    wrapped in VecNormalize when ``hp["normalize"]`` asks for it; everything seeded by ``seed``."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from twinsat_gym.envs.sb3 import TwinSatSB3VecEnv
+
+    venv = TwinSatSB3VecEnv(hp["n_envs"], **env_kwargs)
+    venv.seed(seed)
+    kwargs = algo_kwargs(hp)
+    env = venv
+    if hp["normalize"]:
+        norm = dict(hp["normalize"])
+        if "gamma" in kwargs:
+            norm.setdefault("gamma", kwargs["gamma"])
+        env = VecNormalize(venv, **norm)
+    model = algo_class(algo)(hp["policy"], env, seed=seed, device="cpu", verbose=0, **kwargs)
+    return model, env
+
+
+__all__ = ["ALGOS", "CONFIG_DIR", "ENV_ID", "algo_class", "algo_kwargs", "load_zoo_hyperparams", "make_model",
+           "zoo_config_path"]

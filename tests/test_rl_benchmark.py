@@ -1,0 +1,165 @@
+"""The RL benchmark (agents.rl_benchmark) and the rl-zoo hyperparameter files (agents.zoo)."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+from agents import rl_benchmark as rb
+from agents.zoo import ALGOS, load_zoo_hyperparams, make_model
+
+
+# --------------------------------------------------------------------------- hyperparameter files
+@pytest.mark.parametrize("algo", ALGOS)
+def test_shipped_zoo_files_load_and_build(algo):
+    hp = load_zoo_hyperparams(algo)
+    assert hp["n_envs"] >= 1 and hp["n_timesteps"] >= 1 and hp["normalize"] == {"norm_obs": True,
+                                                                                  "norm_reward": False}
+    model, env = make_model(algo, hp, {"scenario": "short-tether"}, seed=0)
+    assert env.num_envs == hp["n_envs"] and type(model).__name__ == algo.upper()
+
+
+def test_zoo_file_errors_name_the_key_and_file(tmp_path):
+    p = tmp_path / "ppo.yml"
+    p.write_text("TwinSat-v0:\n  n_envs: 4\n  n_timesteps: 1000\n  learning_rat: 0.001\n")
+    with pytest.raises(ValueError, match=r"ppo\.yml.*learning_rat"):
+        load_zoo_hyperparams("ppo", p)
+    p.write_text("TwinSat-v0:\n  n_envs: 4\n  n_timesteps: 1000\n  policy_kwargs: 'dict(net_arch=[8])'\n")
+    with pytest.raises(ValueError, match="policy_kwargs.*not evaluated"):
+        load_zoo_hyperparams("ppo", p)
+    p.write_text("Pendulum-v1:\n  n_envs: 4\n")
+    with pytest.raises(ValueError, match="TwinSat-v0"):
+        load_zoo_hyperparams("ppo", p)
+    p.write_text("TwinSat-v0:\n  n_envs: 0\n  n_timesteps: 1000\n")
+    with pytest.raises(ValueError, match="n_envs=0"):
+        load_zoo_hyperparams("ppo", p)
+    with pytest.raises(ValueError, match="algo='a2c'"):
+        load_zoo_hyperparams("a2c")
+
+
+# --------------------------------------------------------------------------- design and scores
+def test_design_is_seed_major_and_skips_algorithms_without_a_budget():
+    d = rb.Design(("ppo", "sac"), ("short-tether", "short-tether-dr"), (0, 1))
+    runs = d.runs()
+    assert [r[2] for r in runs] == [0, 0, 0, 1, 1, 1]  # seed-major
+    assert ("sac", "short-tether-dr", 0, 200_000, 20_000) not in runs  # SAC is not run on the randomized cases
+    assert ("ppo", "short-tether-dr", 1, 2_000_000, 200_000) in runs
+    q = rb.Design(("sac",), ("short-tether-dr",), (0,), budget={"sac": 100}, eval_every={"sac": 1000})
+    assert q.runs() == [("sac", "short-tether-dr", 0, 100, 100)]  # eval interval capped at the budget
+
+
+def test_normalized_score_maps_passive_to_0_and_lqr_to_1():
+    base = {"passive": {"return": 60.0}, "lqr": {"return": 500.0}}
+    assert rb.normalized_score(60.0, base) == 0.0
+    assert rb.normalized_score(500.0, base) == 1.0
+    assert rb.normalized_score(610.0, base) == pytest.approx(1.25)
+    with pytest.raises(ValueError, match="not above"):
+        rb.normalized_score(1.0, {"passive": {"return": 5.0}, "lqr": {"return": 5.0}})
+
+
+def test_baselines_on_an_unstable_case():
+    b = rb.baselines(rb.CASES["small-offset"], episodes=4)
+    assert b["passive"]["survival"] == 0.0 and b["lqr"]["survival"] == 1.0
+    assert b["lqr"]["return"] > 400 > 100 > b["passive"]["return"]
+    assert b["lqr"]["peak_pitch_deg"] < 2.0 < 45.0 < b["passive"]["peak_pitch_deg"]
+
+
+def _fake_run(algo, case, seed, score_like, base):
+    ret = base["passive"]["return"] + score_like * (base["lqr"]["return"] - base["passive"]["return"])
+    return {"algo": algo, "case": case, "seed": seed, "budget": 100, "timesteps": 100, "wall_time_s": 1.0,
+            "curve": {"steps": [50, 100], "survival": [0.5, 1.0], "return": [ret / 2, ret],
+                      "peak_pitch_deg": [5.0, 1.0], "wall_s": [0.5, 1.0]},
+            "final": {"survival": 1.0 if score_like > 0.5 else 0.0, "return": ret, "peak_pitch_deg": 1.0},
+            "steps_to_target": 100 if score_like > 0.5 else None}
+
+
+def test_report_aggregates_with_rliable(tmp_path):
+    base = {"passive": {"return": 50.0, "survival": 0.0, "peak_pitch_deg": 47.0},
+            "lqr": {"return": 500.0, "survival": 1.0, "peak_pitch_deg": 0.4}}
+    bases = {"short-tether": base, "small-offset": base}
+    rng = np.random.default_rng(0)
+    res = [_fake_run("ppo", c, s, 0.9 + 0.05 * rng.standard_normal(), base) for c in bases for s in range(6)]
+    res += [_fake_run("sac", c, s, 0.2 + 0.05 * rng.standard_normal(), base) for c in bases for s in range(6)]
+    prov = {"command": "test", "git_commit": None, "created_utc": "now", "machine": "m"}
+    rep = rb.build_report(res, [("ppo/soft-tether/seed3", "Traceback...\nValueError: boom")], bases, prov, reps=500,
+                          poi_reps=100)
+    agg = rep["rliable"]["aggregates"]
+    assert agg["ppo"]["iqm"] == pytest.approx(0.9, abs=0.05) and agg["sac"]["iqm"] == pytest.approx(0.2, abs=0.05)
+    lo, hi = agg["ppo"]["iqm_ci"]
+    assert lo < agg["ppo"]["iqm"] < hi
+    assert agg["ppo"]["optimality_gap"] == pytest.approx(0.1, abs=0.05)
+    poi = rep["rliable"]["probability_of_improvement"]
+    assert poi["ppo>sac"]["p"] == 1.0 and poi["sac>ppo"]["p"] == 0.0 and poi["ppo>lqr"]["p"] < 0.5
+    assert poi["ppo>lqr"]["ci"][0] <= poi["ppo>lqr"]["p"] <= poi["ppo>lqr"]["ci"][1]
+    row = next(r for r in rep["rows"] if r["algo"] == "ppo" and r["case"] == "short-tether")
+    assert row["reached_target"] == 6 and row["median_steps_to_target"] == 100
+    paths = rb.write_report(rep, str(tmp_path))
+    assert all(os.path.isfile(p) for p in paths)
+    md = (tmp_path / "summary.md").read_text()
+    assert "IQM" in md and "boom" in md and "| ppo | short-tether |" in md
+    first = (tmp_path / "summary.csv").read_text().splitlines()[0]
+    assert first.startswith("algo,case")  # plain CSV, no comment lines
+    assert json.loads((tmp_path / "rl_benchmark.json").read_text())["rows"][0]["algo"] == "ppo"
+
+
+# --------------------------------------------------------------------------- runs through the sweep engine
+def test_train_eval_task_writes_a_run_folder(tmp_path):
+    out = rb.train_eval_task("ppo", "small-offset", 0, budget=8192, eval_every=4096, eval_episodes=2,
+                             run_dir=str(tmp_path / "r"))
+    assert out["curve"]["steps"][0] == 0 and out["curve"]["steps"][-1] == out["timesteps"] >= 8192
+    assert len(out["curve"]["survival"]) == len(out["curve"]["steps"]) == 3
+    for f in ("model.zip", "vecnormalize.pkl", "run.json"):
+        assert (tmp_path / "r" / f).is_file()
+    # the shipped-model loader reads the run back (algo from run.json)
+    from agents import make
+    from twinsat_gym.envs.vector_env import TwinSatVectorEnv
+
+    pol = make("ppo", TwinSatVectorEnv(2, scenario="small-offset", action_mode="offset"),
+               path=str(tmp_path / "r" / "model.zip"))
+    assert pol.obs_rms is not None
+    with pytest.raises(ValueError, match="budget=0"):
+        rb.train_eval_task("ppo", "small-offset", 0, budget=0, eval_every=1, eval_episodes=1, run_dir=str(tmp_path))
+    with pytest.raises(ValueError, match="case='nope'"):
+        rb.train_eval_task("ppo", "nope", 0, budget=1, eval_every=1, eval_episodes=1, run_dir=str(tmp_path))
+
+
+@pytest.mark.slow
+def test_crashed_run_is_recorded_and_resume_reruns_only_what_is_missing(tmp_path):
+    from twinsat_gym.sweep import run_tasks
+
+    ok = {"algo": "ppo", "case": "small-offset", "seed": 0, "budget": 512, "eval_every": 512, "eval_episodes": 1,
+          "run_dir": str(tmp_path / "a")}
+    bad = dict(ok, seed=1, budget=-5, run_dir=str(tmp_path / "b"))
+    store = rb.store_path(str(tmp_path), "ppo")
+    o1 = run_tasks(rb.TASK_PATH, [ok, bad], out_store=store, workers=1, chunk_size=1, progress=False)
+    assert o1.n_computed == 2 and o1.n_errors_run == 1
+    res, failed = rb.stored_results(str(tmp_path))
+    assert len(res) == 1 and len(failed) == 1 and "budget=-5" in failed[0][1]
+    o2 = run_tasks(rb.TASK_PATH, [ok, bad], out_store=store, workers=1, chunk_size=1, progress=False, resume=True)
+    assert o2.n_computed == 0 and o2.n_skipped == 2  # failed ones wait for --retry-errors
+    fixed = dict(bad, budget=512)
+    o3 = run_tasks(rb.TASK_PATH, [ok, fixed], out_store=store, workers=1, chunk_size=1, progress=False,
+                   resume=True)
+    assert o3.n_computed == 1 and o3.n_skipped == 1
+
+
+@pytest.mark.slow
+def test_rl_benchmark_command_quick(tmp_path, capsys):
+    from twinsat_gym.cli import main
+
+    args = ["rl-benchmark", "--quick", "--algos", "ppo", "--cases", "small-offset", "--eval-episodes", "2",
+            "--workers", "1", "--no-progress", "--out", str(tmp_path)]
+    assert main(args + ["--seeds", "0"]) == 0
+    assert main(args + ["--seeds", "0-1"]) == 2  # the store holds a run: continuing needs --resume
+    assert main(args + ["--seeds", "0-1", "--resume"]) == 0  # the second part of the same design
+    text = capsys.readouterr().out
+    assert "| ppo | small-offset |" in text and "IQM" in text
+    for f in ("summary.md", "summary.csv", "curves.csv", "rl_benchmark.json", "learning_curves.png",
+              "baselines.json", "results-ppo.sqlite"):
+        assert (tmp_path / f).is_file()
+    assert "1 run(s)" in text and "1 already stored" in text
+    assert main(["rl-benchmark", "--algos", "dqn", "--out", str(tmp_path)]) == 2
+    assert main(["rl-benchmark", "--seeds", "12", "--out", str(tmp_path)]) == 2
