@@ -111,9 +111,10 @@ def evaluate(policy, env_kwargs: dict, episodes: int, seed: int = EVAL_SEED) -> 
             "effort": float(np.mean(m["effort"]))}
 
 
-def baselines(case: Case, episodes: int) -> dict:
-    """Passive and discrete-LQR evaluations of ``case`` on the benchmark's evaluation episodes."""
-    return {name: evaluate(name, case.env_kwargs, episodes) for name in ("passive", "lqr")}
+def baselines(env_kwargs: dict, episodes: int) -> dict:
+    """Passive and discrete-LQR evaluations of a case (its ``env_kwargs``) on the benchmark's
+    evaluation episodes."""
+    return {name: evaluate(name, env_kwargs, episodes) for name in ("passive", "lqr")}
 
 
 def normalized_score(ret: float, base: dict) -> float:
@@ -126,11 +127,13 @@ def normalized_score(ret: float, base: dict) -> float:
 
 # ------------------------------------------------------------------------------------ one run
 def train_eval_task(algo: str, case: str, seed: int, budget: int, eval_every: int, eval_episodes: int,
-                    run_dir: str, hyperparams: dict | None = None, numba_threads: int = 1) -> dict:
+                    run_dir: str, hyperparams: dict | None = None, numba_threads: int = 1,
+                    env_overrides: dict | None = None) -> dict:
     """Train ``algo`` from scratch on ``case`` with ``seed`` for ``budget`` env steps, evaluating
     every ``eval_every`` steps (a sweep-engine task; see the module doc).
 
-    ``hyperparams``: the validated rl-zoo entry (default :func:`agents.zoo.load_zoo_hyperparams`).
+    ``hyperparams``: the validated rl-zoo entry (default :func:`agents.zoo.load_zoo_hyperparams`);
+    ``env_overrides``: env keyword arguments on top of the case's (an ablation of the interface).
     Writes ``model.zip``, ``vecnormalize.pkl`` (when normalizing) and ``run.json`` into
     ``run_dir``. Returns the curve (``steps``, ``survival``, ``return``, ``peak_pitch_deg``,
     ``wall_s`` lists), the final evaluation and ``steps_to_target`` (first evaluation with
@@ -149,18 +152,18 @@ def train_eval_task(algo: str, case: str, seed: int, budget: int, eval_every: in
     for name, v in (("budget", budget), ("eval_every", eval_every), ("eval_episodes", eval_episodes)):
         if isinstance(v, bool) or not isinstance(v, int) or v < 1:
             raise ValueError(f"{name}={v!r} is outside the allowed range [1, inf)")
-    c = CASES[case]
+    env_kwargs = {**CASES[case].env_kwargs, **(env_overrides or {})}
     hp = hyperparams if hyperparams is not None else load_zoo_hyperparams(algo)
     limit_threads(numba_threads, torch_threads=1)
     torch.set_num_threads(1)
     os.makedirs(run_dir, exist_ok=True)
     t0 = time.perf_counter()
-    model, env = make_model(algo, hp, c.env_kwargs, seed)
+    model, env = make_model(algo, hp, env_kwargs, seed)
     curve = {"steps": [], "survival": [], "return": [], "peak_pitch_deg": [], "wall_s": []}
 
     def checkpoint():
         obs_rms = getattr(env, "obs_rms", None)
-        ev = evaluate(lambda venv: PPOPolicy(venv, model=model, obs_rms=obs_rms), c.env_kwargs, eval_episodes)
+        ev = evaluate(lambda venv: PPOPolicy(venv, model=model, obs_rms=obs_rms), env_kwargs, eval_episodes)
         curve["steps"].append(int(model.num_timesteps))
         curve["wall_s"].append(round(time.perf_counter() - t0, 2))
         for k in ("survival", "return", "peak_pitch_deg"):
@@ -179,7 +182,7 @@ def train_eval_task(algo: str, case: str, seed: int, budget: int, eval_every: in
     out = {"algo": algo, "case": case, "seed": int(seed), "budget": int(budget), "timesteps": int(model.num_timesteps),
            "wall_time_s": round(time.perf_counter() - t0, 1), "curve": curve, "final": ev,
            "steps_to_target": reached[0] if reached else None}
-    rec = record({"algo": algo, "env_kwargs": c.env_kwargs, "hyperparameters": hp, "seed": int(seed),
+    rec = record({"algo": algo, "env_kwargs": env_kwargs, "hyperparameters": hp, "seed": int(seed),
                   "eval_seed": EVAL_SEED, "eval_episodes": int(eval_episodes), **out})
     with open(os.path.join(run_dir, "run.json"), "w") as fh:
         json.dump(rec, fh, indent=2, default=str)
@@ -195,8 +198,13 @@ class Design:
     cases: tuple
     seeds: tuple
     eval_episodes: int = 32
-    budget: dict | None = None  #: algo -> steps, overriding every case's budget (--quick, --budget)
+    budget: dict | None = None  #: algo -> steps, overriding every case's budget (--quick)
     eval_every: dict | None = None
+    env_overrides: dict = field(default_factory=dict)  #: env keyword arguments on top of every case's (ablations)
+
+    def env_kwargs(self, case: str) -> dict:
+        """The env keyword arguments of ``case`` in this design."""
+        return {**CASES[case].env_kwargs, **self.env_overrides}
 
     def runs(self) -> list:
         """(algo, case, seed, budget, eval_every) of every run, seed-major (so an interrupted
@@ -249,10 +257,13 @@ def run_benchmark(design: Design, out: str, *, select=None, backend: str = "loca
                 continue
             if select is None or select(algo, case, seed):
                 chosen.append(len(tasks))
-            tasks.append({"algo": algo, "case": case, "seed": seed, "budget": budget, "eval_every": every,
-                          "eval_episodes": design.eval_episodes, "hyperparams": hp,
-                          "run_dir": os.path.join(out, "runs", algo, case, f"seed{seed}"),
-                          "numba_threads": int(numba_threads)})
+            task = {"algo": algo, "case": case, "seed": seed, "budget": budget, "eval_every": every,
+                    "eval_episodes": design.eval_episodes, "hyperparams": hp,
+                    "run_dir": os.path.join(out, "runs", algo, case, f"seed{seed}"),
+                    "numba_threads": int(numba_threads)}
+            if design.env_overrides:  # (absent otherwise, so the tasks of the plain design keep their keys)
+                task["env_overrides"] = dict(design.env_overrides)
+            tasks.append(task)
             labels.append(f"{algo}/{case}/seed{seed}")
         if not chosen:
             continue
@@ -296,6 +307,10 @@ def _rliable_table(scores: dict, reps: int = 5000, poi_reps: int = 500, seed: in
     from rliable import library as rly
     from rliable import metrics
 
+    import warnings
+
+    # rliable hands arch a RandomState, which arch >= 7 deprecates (a FutureWarning, results unchanged)
+    warnings.filterwarnings("ignore", category=FutureWarning, module="arch.bootstrap")
     rs = np.random.RandomState(seed)
     agg = lambda x: np.array([metrics.aggregate_iqm(x), metrics.aggregate_optimality_gap(x, 1.0)])  # noqa: E731
     point, ci = rly.get_interval_estimates(scores, agg, reps=reps, random_state=rs)
@@ -342,14 +357,17 @@ def build_report(results: list, failed: list, base: dict, prov: dict, reps: int 
         runs = sorted(runs, key=lambda r: r["seed"])
         reached = [r["steps_to_target"] for r in runs if r["steps_to_target"] is not None]
         final_ok = [r for r in runs if r["final"]["survival"] >= TARGET_SURVIVAL]
-        score = [normalized_score(r["final"]["return"], base[case]) for r in runs]
+        try:
+            score = [normalized_score(r["final"]["return"], base[case]) for r in runs]
+        except ValueError:  # e.g. an ablation whose reward ranks the passive system above the LQR
+            score = [math.nan] * len(runs)
         rows.append({"algo": algo, "case": case, "kind": CASES[case].kind, "seeds": len(runs),
                      "budget": runs[0]["budget"], "reached_target": len(reached),
                      "final_at_target": len(final_ok),
                      "median_steps_to_target": float(np.median(reached)) if reached else None,
                      "final_survival": float(np.mean([r["final"]["survival"] for r in runs])),
                      "final_peak_pitch_deg": float(np.mean([r["final"]["peak_pitch_deg"] for r in runs])),
-                     "normalized_score": float(np.mean(score)),
+                     "normalized_score": float(np.mean(score)) if score else math.nan,
                      "wall_time_s": float(np.mean([r["wall_time_s"] for r in runs])),
                      "scores": score, "seed_list": [r["seed"] for r in runs]})
         steps = runs[0]["curve"]["steps"]
@@ -361,7 +379,7 @@ def build_report(results: list, failed: list, base: dict, prov: dict, reps: int 
     rliable = {}
     for algo in sorted({r["algo"] for r in rows}):
         # seeds x cases, over the cases every seed of this algorithm finished
-        mine = [r for r in rows if r["algo"] == algo]
+        mine = [r for r in rows if r["algo"] == algo and all(math.isfinite(v) for v in r["scores"])]
         seeds = sorted(set.intersection(*(set(r["seed_list"]) for r in mine))) if mine else []
         if len(seeds) < 2:
             continue
@@ -394,7 +412,7 @@ def survival_table(rep: dict) -> str:
                      f"{_fmt(r['median_steps_to_target'], ',.0f')} | "
                      f"{100 * r['final_survival']:.0f} % | {r['final_peak_pitch_deg']:.2f} (passive "
                      f"{b['passive']['peak_pitch_deg']:.2f}, LQR {b['lqr']['peak_pitch_deg']:.2f}) | "
-                     f"{r['normalized_score']:.2f} | {r['wall_time_s']:.0f} |")
+                     f"{_fmt(r['normalized_score'], '.2f')} | {r['wall_time_s']:.0f} |")
     return "\n".join(lines)
 
 
@@ -500,6 +518,42 @@ def write_report(rep: dict, out: str) -> list:
     return paths
 
 
+# ------------------------------------------------------------------------------------ shipping
+#: the cases whose seed-0 PPO run ships in ``models/`` (the compare cases)
+SHIP_CASES = ("nominal", "short-tether", "small-offset")
+
+
+def ship_runs(out: str, models_dir: str, algo: str = "ppo", seed: int = 0, cases=SHIP_CASES) -> list:
+    """Copy the seed-``seed`` run of ``algo`` on each case to ``models_dir`` as
+    ``<algo>-scratch-<scenario>-<mode>.zip`` with its ``.vecnormalize.pkl`` and its run record
+    (``.json``, marked ``"training": "from scratch"``). The seed is fixed in advance, not picked
+    as the best. Returns the written model paths."""
+    import shutil
+
+    written = []
+    for case in cases:
+        c = CASES[case]
+        run_dir = os.path.join(os.path.abspath(out), "runs", algo, case, f"seed{seed}")
+        rec_path = os.path.join(run_dir, "run.json")
+        if not os.path.isfile(rec_path):
+            raise ValueError(f"ship: no finished run {run_dir} (run the benchmark for {algo}/{case}/seed{seed} first)")
+        with open(rec_path) as fh:
+            rec = json.load(fh)
+        dest = os.path.join(models_dir, f"{algo}-scratch-{c.env_kwargs.get('scenario', case)}-"
+                                        f"{c.env_kwargs['action_mode']}")
+        os.makedirs(models_dir, exist_ok=True)
+        shutil.copyfile(os.path.join(run_dir, "model.zip"), dest + ".zip")
+        norm = os.path.join(run_dir, "vecnormalize.pkl")
+        if os.path.isfile(norm):
+            shutil.copyfile(norm, dest + ".vecnormalize.pkl")
+        rec = {**rec, "training": "from scratch (no behaviour cloning): twinsat rl-benchmark, seed fixed in advance",
+               "shipped_from": run_dir}
+        with open(dest + ".json", "w") as fh:
+            json.dump(rec, fh, indent=2, default=str)
+        written.append(dest + ".zip")
+    return written
+
+
 # ------------------------------------------------------------------------------------ command line
 def add_arguments(parser) -> None:
     parser.add_argument("--out", default="rl-benchmark", help="output folder (results-<algo>.sqlite, runs/, report)")
@@ -520,6 +574,12 @@ def add_arguments(parser) -> None:
     parser.add_argument("--retry-errors", action="store_true", help="with --resume: rerun failed runs too")
     parser.add_argument("--report-only", action="store_true",
                         help="no training: write the report from what the stores in OUT hold (e.g. mid-run)")
+    parser.add_argument("--env-override", action="append", default=[], metavar="KEY=VALUE",
+                        help="an env keyword argument on top of every case's (YAML value, e.g. length_range=0.1 or "
+                        "'reward_weights={survival: 0}'): an ablation of the interface, its own design (own --out)")
+    parser.add_argument("--ship", default=None, metavar="DIR",
+                        help=f"after the report, copy the seed-0 PPO runs of {', '.join(SHIP_CASES)} to DIR "
+                        "(e.g. models) as ppo-scratch-<scenario>-<mode>.zip")
     parser.add_argument("--numba-threads", type=int, default=1, help="numba threads per run")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -532,15 +592,38 @@ def quick_design(eval_episodes: int | None = None) -> Design:
                   dict(QUICK["budget"]), dict(QUICK["eval_every"]))
 
 
+def parse_overrides(items) -> dict:
+    """``["KEY=VALUE", ...]`` (YAML values) -> a dict of env keyword arguments, validated by the env."""
+    import yaml
+
+    from twinsat_gym.envs.vector_env import TwinSatVectorEnv
+
+    out = {}
+    for item in items or ():
+        key, sep, val = str(item).partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"--env-override={item!r} must be KEY=VALUE")
+        if key.strip() in ("scenario", "params", "action_mode"):
+            raise ValueError(f"--env-override={item!r}: {key.strip()} belongs to the case, not to an override")
+        out[key.strip()] = yaml.safe_load(val)
+    if out:
+        TwinSatVectorEnv(1, **out)  # a ValueError naming the argument, its value and the allowed range
+    return out
+
+
 def design_from_args(args):
     """(design, selection): the whole study (:data:`FULL`, or the quick one) and the
     ``(algos, cases, seeds)`` that this invocation runs and reports (subsets of the design)."""
     from .multiseed import parse_seeds
 
+    over = parse_overrides(getattr(args, "env_override", None))
     if args.quick:
         design = quick_design(args.eval_episodes)
     else:
         design = Design(FULL.algos, FULL.cases, FULL.seeds, args.eval_episodes or FULL.eval_episodes)
+    if over:
+        design = Design(design.algos, design.cases, design.seeds, design.eval_episodes, design.budget,
+                        design.eval_every, over)
     algos = parse_list(args.algos, design.algos, "--algos") if args.algos else design.algos
     cases = parse_list(args.cases, design.cases, "--cases") if args.cases else design.cases
     seeds = tuple(parse_seeds(args.seeds)) if args.seeds else design.seeds
@@ -589,7 +672,7 @@ def run(args) -> int:
         return 1
     cases = sorted({r["case"] for r in results}, key=list(CASES).index)
     ep = design.eval_episodes
-    base = {c: baselines(CASES[c], ep) for c in cases}
+    base = {c: baselines(design.env_kwargs(c), ep) for c in cases}
     with open(os.path.join(out, "baselines.json"), "w") as fh:
         json.dump(base, fh, indent=2)
     rep = build_report(results, failed, base, prov)
@@ -598,6 +681,9 @@ def run(args) -> int:
     print()
     print(rliable_markdown(rep))
     print("\nwrote " + ", ".join(os.path.relpath(p) for p in paths))
+    if args.ship:
+        for p in ship_runs(out, args.ship):
+            print(f"shipped {os.path.relpath(p)}")
     if interrupted:
         print(f"interrupted: continue with the same command and --resume (--out {args.out})")
         return 130

@@ -61,7 +61,7 @@ def test_normalized_score_maps_passive_to_0_and_lqr_to_1():
 
 
 def test_baselines_on_an_unstable_case():
-    b = rb.baselines(rb.CASES["small-offset"], episodes=4)
+    b = rb.baselines(rb.CASES["small-offset"].env_kwargs, episodes=4)
     assert b["passive"]["survival"] == 0.0 and b["lqr"]["survival"] == 1.0
     assert b["lqr"]["return"] > 400 > 100 > b["passive"]["return"]
     assert b["lqr"]["peak_pitch_deg"] < 2.0 < 45.0 < b["passive"]["peak_pitch_deg"]
@@ -140,10 +140,11 @@ def test_crashed_run_is_recorded_and_resume_reruns_only_what_is_missing(tmp_path
     assert len(res) == 1 and len(failed) == 1 and "budget=-5" in failed[0][1]
     o2 = run_tasks(rb.TASK_PATH, [ok, bad], out_store=store, workers=1, chunk_size=1, progress=False, resume=True)
     assert o2.n_computed == 0 and o2.n_skipped == 2  # failed ones wait for --retry-errors
-    fixed = dict(bad, budget=512)
-    o3 = run_tasks(rb.TASK_PATH, [ok, fixed], out_store=store, workers=1, chunk_size=1, progress=False,
-                   resume=True)
-    assert o3.n_computed == 1 and o3.n_skipped == 1
+    o3 = run_tasks(rb.TASK_PATH, [ok, bad], out_store=store, workers=1, chunk_size=1, progress=False, resume=True,
+                   retry_errors=True)
+    assert o3.n_computed == 1 and o3.n_skipped == 1  # only the failed run is tried again
+    with pytest.raises(ValueError, match="configuration changed"):  # a changed design needs its own store
+        run_tasks(rb.TASK_PATH, [ok, dict(bad, budget=512)], out_store=store, workers=1, progress=False, resume=True)
 
 
 @pytest.mark.slow
@@ -163,3 +164,41 @@ def test_rl_benchmark_command_quick(tmp_path, capsys):
     assert "1 run(s)" in text and "1 already stored" in text
     assert main(["rl-benchmark", "--algos", "dqn", "--out", str(tmp_path)]) == 2
     assert main(["rl-benchmark", "--seeds", "12", "--out", str(tmp_path)]) == 2
+    assert main(["rl-benchmark", "--env-override", "length_range=0.7", "--out", str(tmp_path)]) == 2
+    assert "length_range=0.7" in capsys.readouterr().err
+
+
+def test_env_overrides_are_parsed_validated_and_part_of_the_design():
+    over = rb.parse_overrides(["length_range=0.1", "reward_weights={survival: 0.0}"])
+    assert over == {"length_range": 0.1, "reward_weights": {"survival": 0.0}}
+    d = rb.Design(("ppo",), ("short-tether",), (0,), env_overrides=over)
+    assert d.env_kwargs("short-tether") == {"scenario": "short-tether", "action_mode": "length", **over}
+    for bad, msg in (("length_range", "KEY=VALUE"), ("scenario=nominal", "belongs to the case"),
+                     ("reward_weights={termination: 1}", "unknown key 'termination'")):
+        with pytest.raises(ValueError, match=msg):
+            rb.parse_overrides([bad])
+
+
+@pytest.mark.slow
+def test_rl_zoo3_trains_and_replays_with_the_shipped_hyperparameters(tmp_path):
+    """rl-zoo3 as a client: its own train and enjoy scripts on TwinSat-v0 with configs/rl-zoo/ppo.yml."""
+    import subprocess
+    import sys
+
+    from agents.zoo import zoo_config_path
+
+    logs = tmp_path / "logs"
+    base = [sys.executable, "-m"]
+    common = ["--algo", "ppo", "--env", "TwinSat-v0", "--gym-packages", "twinsat_gym", "-f", str(logs)]
+    env = dict(os.environ, MPLBACKEND="Agg")
+    train = subprocess.run(base + ["rl_zoo3.train", *common, "-conf", str(zoo_config_path("ppo")), "-n", "4096",
+                                   "--seed", "0", "--eval-freq", "-1", "--vec-env", "dummy"],
+                           capture_output=True, text=True, timeout=600, cwd=tmp_path, env=env)
+    assert train.returncode == 0, train.stderr[-2000:]
+    run = logs / "ppo" / "TwinSat-v0_1"
+    assert (run / "TwinSat-v0.zip").is_file() and (run / "TwinSat-v0" / "vecnormalize.pkl").is_file()
+    enjoy = subprocess.run(base + ["rl_zoo3.enjoy", *common, "--exp-id", "1", "--no-render", "-n", "520",
+                                   "--deterministic"], capture_output=True, text=True, timeout=600, cwd=tmp_path,
+                           env=env)
+    assert enjoy.returncode == 0, enjoy.stderr[-2000:]
+    assert "Loading running average" in enjoy.stdout and "Episode Length" in enjoy.stdout

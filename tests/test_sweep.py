@@ -276,3 +276,18 @@ def test_evaluate_task_through_the_cli_registration(tmp_path):
     r = o.results[0]
     assert r.ok, r.error
     assert r.metrics["survival_rate"] == 1.0 and 0.0 < r.metrics["alpha1_max_deg"] < 10.0
+
+
+def test_a_design_runs_in_parts_with_select(tmp_path):
+    """``select`` computes part of a design; the store belongs to the whole design, so the rest
+    follows with resume=True, and an index outside the design is refused."""
+    kws = [{"x": float(i)} for i in range(5)]
+    o1 = run_tasks("echo", kws, workers=1, out_store=tmp_path, select=[0, 3], progress=False)
+    assert o1.n_computed == 2 and o1.n_skipped == 0 and sorted(r.idx for r in o1.results) == [0, 3]
+    o2 = run_tasks("echo", kws, workers=1, out_store=tmp_path, select=[0, 1, 3], resume=True, progress=False)
+    assert o2.n_computed == 1 and o2.n_skipped == 2
+    o3 = run_tasks("echo", kws, workers=1, out_store=tmp_path, resume=True, progress=False)
+    assert o3.n_computed == 2 and sorted(r.idx for r in o3.results) == [0, 1, 2, 3, 4]
+    assert [r.metrics["x"] for r in sorted(o3.results, key=lambda r: r.idx)] == [0.0, 1.0, 2.0, 3.0, 4.0]
+    with pytest.raises(ValueError, match="outside the design"):
+        run_tasks("echo", kws, workers=1, out_store=tmp_path, select=[7], resume=True, progress=False)

@@ -13,4 +13,4 @@ TwinSat-v0:
   policy: MlpPolicy
   normalize: {norm_obs: true, norm_reward: false}
   n_steps: 256
-  batch_size: 256
+  batch_size: 1024
