@@ -12,7 +12,8 @@ evaluation and the ``twinsat compare`` main job.
 * ``pd`` (:mod:`.pd`) -- differential/common tether PD law on relative pitch and separation.
 * ``lqr`` (:mod:`.lqr`) -- discrete-time LQR on the ZOH model of the env's loop, from
   :func:`twinsat_gym.linearize`, with the slew-limited actuator in the state.
-* ``ppo`` (:mod:`.ppo`) -- a trained SB3 PPO model.
+* ``ppo`` (:mod:`.ppo`) -- a trained SB3 model (PPO; SAC too when its record says so).
+* ``sac`` -- the same for a model saved by SB3's SAC (``path=...``).
 
 CLI modules: :mod:`.train` (``twinsat train``), :mod:`.evaluate` (``twinsat evaluate``),
 :mod:`.compare` (``twinsat compare``).
@@ -20,7 +21,7 @@ CLI modules: :mod:`.train` (``twinsat train``), :mod:`.evaluate` (``twinsat eval
 
 from __future__ import annotations
 
-AGENTS = ("passive", "pd", "lqr", "ppo")
+AGENTS = ("passive", "pd", "lqr", "ppo", "sac")
 
 __all__ = ["AGENTS", "make"]
 
@@ -29,11 +30,16 @@ def make(name: str, env, **kwargs):
     """A policy by name for ``env`` (a TwinSat env, its vector env or the SB3 adapter).
 
     ``kwargs`` go to the agent: ``pd``: ``gains``; ``lqr``: ``q``, ``r``, ``discrete``,
-    ``actuator``, ``typical_command``, ``rate_weight``; ``ppo``: ``path`` (required) or ``model``.
-    ``"ppo:PATH"`` is accepted as a shorthand for ``make("ppo", env, path=PATH)``.
+    ``actuator``, ``typical_command``, ``rate_weight``; ``ppo``, ``sac``: ``path`` (required) or ``model``.
+    ``"ppo:PATH"`` (``"sac:PATH"``) is accepted as a shorthand for ``make("ppo", env, path=PATH)``.
     """
-    if isinstance(name, str) and name.startswith("ppo:"):
-        name, kwargs = "ppo", {**kwargs, "path": name[4:]}
+    for algo in ("ppo", "sac"):
+        if isinstance(name, str) and name.startswith(algo + ":"):
+            name, kwargs = algo, {**kwargs, "path": name[len(algo) + 1:]}
+    if name == "sac":
+        from .ppo import PPOPolicy
+
+        return PPOPolicy(env, **{"algo": "sac", **kwargs})
     if name == "passive":
         from .passive import PassivePolicy
 
@@ -50,4 +56,4 @@ def make(name: str, env, **kwargs):
         from .ppo import PPOPolicy
 
         return PPOPolicy(env, **kwargs)
-    raise ValueError(f"agent name={name!r} is not one of {AGENTS} (or 'ppo:PATH')")
+    raise ValueError(f"agent name={name!r} is not one of {AGENTS} (or 'ppo:PATH', 'sac:PATH')")

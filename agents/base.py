@@ -86,11 +86,9 @@ class ControlSpec:
         cfg = getattr(u, "config", None)
         slew_orbits = getattr(cfg, "slew_orbits", None) or getattr(u, "slew_orbits", None)
         rate = math.inf if not slew_orbits else 2.0 / (float(slew_orbits) * 2.0 * math.pi)
-        if cfg is not None and hasattr(cfg, "length_range"):
+        if hasattr(u, "nominal_action_scale"):
             # the nominal scale (a randomized episode's lengths differ; the design uses the nominal model)
-            cols = {"length": [4, 5, 6, 7], "offset": [0, 1, 2, 3], "length+offset": [4, 5, 6, 7, 0, 1, 2, 3]}
-            g = params.as_array()[5:13]
-            scale = np.array([cfg.length_range * g[j] if j >= 4 else cfg.offset_range for j in cols[u.action_mode]])
+            scale = np.asarray(u.nominal_action_scale, dtype=float)
         else:
             scale = np.asarray(u.action_scale, dtype=float)
             scale = scale[0] if scale.ndim == 2 else scale

@@ -59,7 +59,7 @@ class PPOPolicy(Policy):
     name = "ppo"
 
     def __init__(self, env, path: str | None = None, model=None, obs_rms=None, clip_obs: float = 10.0,
-                 epsilon: float = 1e-8):
+                 epsilon: float = 1e-8, algo: str | None = None):
         super().__init__(env)
         if model is None:
             if path is None:
@@ -67,8 +67,8 @@ class PPOPolicy(Policy):
             path = resolve_model_path(path)
             from .zoo import algo_class
 
-            # the record beside the model names its algorithm (rl-benchmark and shipped SAC runs); PPO otherwise
-            model = algo_class(model_metadata(path).get("algo", "ppo")).load(path, device="cpu")
+            # the algorithm: given, else named by the record beside the model (rl-benchmark runs), else PPO
+            model = algo_class(algo or model_metadata(path).get("algo", "ppo")).load(path, device="cpu")
             base = path[:-4] if path.endswith(".zip") else path
             norm = base + ".vecnormalize.pkl"
             if not os.path.isfile(norm):

@@ -278,6 +278,19 @@ def run_benchmark(design: Design, out: str, *, select=None, backend: str = "loca
     return outcomes
 
 
+def stored_invocations(out: str) -> list:
+    """Every invocation that wrote into the stores of ``out``: dicts with the store, the exact
+    command, when it started, its state and how many runs it computed."""
+    from twinsat_gym.sweep import ResultStore
+
+    rows = []
+    for a in DEFAULT_ALGOS:
+        if os.path.isfile(store_path(out, a)):
+            with ResultStore(store_path(out, a)) as st:
+                rows += [{"store": os.path.basename(st.path), **r} for r in st.runs()]
+    return rows
+
+
 def stored_results(out: str) -> tuple[list, list]:
     """(ok results' metrics, failed runs as (label, error)) from every algorithm's store in ``out``."""
     from twinsat_gym.sweep import ResultStore
@@ -304,10 +317,10 @@ def _rliable_table(scores: dict, reps: int = 5000, poi_reps: int = 500, seed: in
     P(Y > X) = 1 - P(X > Y) (ties count one half), so each pair is bootstrapped once; the
     probability of improvement is the costly one (a Mann-Whitney statistic per case and
     resample), hence its fewer resamples."""
+    import warnings
+
     from rliable import library as rly
     from rliable import metrics
-
-    import warnings
 
     # rliable hands arch a RandomState, which arch >= 7 deprecates (a FutureWarning, results unchanged)
     warnings.filterwarnings("ignore", category=FutureWarning, module="arch.bootstrap")
@@ -483,6 +496,13 @@ def write_report(rep: dict, out: str) -> list:
           f"the same seeded episodes as the baselines (seeds {EVAL_SEED}..).", "",
           "## Survival", "", survival_table(rep), "", "## Aggregate scores", "", rliable_markdown(rep), "",
           "![learning curves](learning_curves.png)", ""]
+    inv = prov.get("invocations") or []
+    if inv:
+        md += ["## The commands that computed these runs", "",
+               "Each invocation that wrote into the stores (a study run in parts has several):", ""]
+        md += [f"- `{r.get('command')}` ({r.get('store')}, started {r.get('started_at')}, {r.get('state')}, "
+               f"{r.get('n_computed')} run(s))" for r in inv]
+        md += [""]
     if rep["failed"]:
         md += ["## Failed runs (rerun with --resume --retry-errors)", ""]
         md += [f"- {f['run']}: {f['error'].strip().splitlines()[-1] if f['error'] else '?'}" for f in rep["failed"]]
@@ -667,6 +687,7 @@ def run(args) -> int:
                   f"({o.n_errors_run} failed), {o.n_skipped} already stored")
     results, failed = stored_results(out)
     results = [r for r in results if (r["algo"], r["case"], r["seed"]) in wanted]
+    prov["invocations"] = stored_invocations(out)
     if not results:
         print("no finished runs to report")
         return 1

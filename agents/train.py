@@ -17,18 +17,17 @@ files (SB3 logger: ``tensorboard --logdir DIR``). Training uses one torch thread
 machine is shared) and one numba thread (``--numba-threads``); the env itself is one compiled
 batched call per step (~5-15 k env steps/s with PPO updates on this machine).
 
-Warm start (``pretrain`` block of the config). Pure PPO from scratch does not learn these tasks
-within the budget: on small-offset (offset mode), 1,003,520 steps (99.7 s, configs/ppo/
-small-offset-scratch.yaml) left survival at 0/32 and the return at -459 against the passive -464.
-The length actuation is also extreme for a Gaussian policy: useful commands are ~1e-3 of the
-range (the tethers' pre-strain is ~2e-4, so a bigger differential command slackens a tether).
-So the shipped models are first behaviour-cloned from the discrete LQR
-(:func:`pretrain_policy`: DART-style noisy expert rollouts, actor mean fitted by MSE scaled by the
-expert's action RMS, critic fitted to the expert's discounted returns, observation normalization
-frozen from the expert data, exploration std set to ``explore_std`` times the expert's action RMS),
-then fine-tuned by PPO on the env's reward with a small learning rate and ``target_kl``. The
-periodic evaluation (seeds 10000 + seed.., disjoint from ``twinsat evaluate``'s default seeds)
-picks the shipped checkpoint, ``best_model.zip``.
+Warm start (optional ``pretrain`` block of the config): behaviour cloning of the discrete LQR
+before PPO (:func:`pretrain_policy`: DART-style noisy expert rollouts, actor mean fitted by MSE
+scaled by the expert's action RMS, critic fitted to the expert's discounted returns, observation
+normalization frozen from the expert data, exploration std set to ``explore_std`` times the
+expert's action RMS), then PPO fine-tuning with a small learning rate and ``target_kl``. With the
+first release's interface (a time-dependent termination penalty, a length box 500 times the
+tethers' stretch) PPO did not learn from scratch, so its shipped models were warm-started. With
+the current interface PPO and SAC learn from scratch (``twinsat rl-benchmark``, docs/rl.md), and
+the shipped models are trained from scratch; the warm start stays available. The periodic
+evaluation (seeds 10000 + seed.., disjoint from ``twinsat evaluate``'s default seeds) picks
+``best_model.zip``.
 """
 
 from __future__ import annotations

@@ -112,6 +112,9 @@ SHIPPED = list(shipped_models(MODELS_DIR))
 def test_the_issue_s_three_models_are_shipped():
     assert {(s, m) for s, m, _, _ in SHIPPED} >= {("nominal", "length"), ("short-tether", "length"),
                                                   ("small-offset", "offset")}
+    for _, _, path, meta in SHIPPED:  # trained from scratch, and named so
+        assert os.path.basename(path).startswith("ppo-scratch-") and meta["training"].startswith("from scratch")
+        assert not meta.get("pretrain") and meta["algo"] == "ppo" and meta["seed"] == 0
 
 
 @pytest.mark.parametrize("scenario,mode,path", [(s, m, p) for s, m, p, _ in SHIPPED])

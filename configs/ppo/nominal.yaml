@@ -1,8 +1,8 @@
 # PPO for TwinSat-v0, scenario nominal, action mode length (rl-baselines3-zoo layout, see agents/config.py).
 # twinsat train --config configs/ppo/nominal.yaml --seed 0 --ship-as models/nominal-length
 # The policy is first behaviour-cloned from the discrete LQR (pretrain block, DART-style noisy
-# rollouts), then fine-tuned by PPO on the env's reward. Pure PPO from scratch (no pretrain,
-# configs/ppo/small-offset-scratch.yaml) did not beat the passive baseline in 1M steps (agents/README.md).
+# rollouts), then fine-tuned by PPO on the env's reward: the warm-started alternative to learning from
+# scratch (the shipped models learn from scratch: twinsat rl-benchmark, configs/rl-zoo/ppo.yml, docs/rl.md).
 TwinSat-v0:
   env_kwargs: {scenario: nominal, action_mode: length}
   n_envs: 32

@@ -1,5 +1,5 @@
-# PPO from scratch (no LQR pretraining) on small-offset, offset mode: the baseline that shows why
-# the shipped models are warm-started. Not shipped. Measured result in agents/README.md.
+# PPO from scratch (no LQR pretraining) on small-offset, offset mode, with twinsat train's own
+# hyperparameters (the benchmark's are configs/rl-zoo/ppo.yml). Not shipped.
 # twinsat train --config configs/ppo/small-offset-scratch.yaml --seed 0 --out runs/small-offset-scratch-s0
 TwinSat-v0:
   env_kwargs: {scenario: small-offset, action_mode: offset}

@@ -287,6 +287,12 @@ class TwinSatEnv(gym.Env):
         return self._scale.copy()
 
     @property
+    def nominal_action_scale(self) -> np.ndarray:
+        """(m,) physical deviation per unit action of the nominal parameters (a randomized
+        episode's :attr:`action_scale` follows its own tether lengths)."""
+        return self._nominal_setup.scale.copy()
+
+    @property
     def geometry_names(self) -> tuple:
         """Names of the actuated geometry entries, in action order."""
         return tuple(GEOMETRY_NAMES[j] for j in self._idx)

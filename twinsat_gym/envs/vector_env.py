@@ -194,6 +194,12 @@ class TwinSatVectorEnv(VectorEnv):
         return self._Scale.copy()
 
     @property
+    def nominal_action_scale(self) -> np.ndarray:
+        """(m,) physical deviation per unit action of the nominal parameters (what a controller
+        designed on the nominal model uses)."""
+        return self._nominal_setup.scale.copy()
+
+    @property
     def nsub(self) -> np.ndarray:
         return self._Nsub.copy()
 
