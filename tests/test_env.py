@@ -346,6 +346,10 @@ def test_step_record_matches_the_scalar_model():
     (dict(offset_range=0.0), "offset_range"),
     (dict(slew_orbits=0.0), "slew_orbits"),
     (dict(reward_weights={"torque": 1.0}), "reward_weights"),
+    (dict(reward_weights={"termination": 1.0}), "unknown key 'termination'"),  # the first release's key
+    (dict(reward_weights={"survival": 500.0}), r"reward_weights\['survival'\]=500.0"),
+    (dict(reward_weights={"termination_penalty": -1.0}), "termination_penalty"),
+    (dict(length_range=0.0), "length_range=0.0"),
     (dict(reward_weights={"angle": -1.0}), "reward_weights"),
     (dict(reward_weights={"angle": 0.0, "effort": 0.0, "slew": 0.0}), "reward_weights"),
     (dict(reward_weights=[1, 2]), "reward_weights"),
@@ -475,3 +479,14 @@ def test_reset_info_names_the_integration_path():
     _, info = env.reset(seed=0)
     assert info["integrator"] == env.integrator == "rk4" and info["substeps"] == env.nsub
     assert TwinSatEnv().reset(seed=0)[1]["substeps"] > info["substeps"]  # stiffer tethers, more substeps
+
+
+def test_signature_defaults_agree_with_the_defaults_table():
+    import inspect
+
+    from twinsat_gym.envs.core import ENV_DEFAULTS, make_config
+    from twinsat_gym.envs.vector_env import TwinSatVectorEnv
+
+    for fn in (TwinSatEnv.__init__, TwinSatVectorEnv.__init__, make_config):
+        sig = inspect.signature(fn).parameters
+        assert {k: sig[k].default for k in ENV_DEFAULTS} == ENV_DEFAULTS, fn

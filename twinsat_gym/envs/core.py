@@ -207,11 +207,11 @@ class EnvConfig:
         return np.array([r[1] for r in observation_layout(self.action_mode)])
 
 
-#: the environment arguments' defaults (one table for TwinSatEnv, TwinSatVectorEnv and make_config)
+#: the environment arguments' defaults: the signatures of TwinSatEnv, TwinSatVectorEnv and make_config
+#: agree with this table (tested), and a scenario's env_kwargs apply to arguments left at it
 ENV_DEFAULTS = dict(action_mode="length", steps_per_orbit=100, max_orbits=5, rate_range=0.05,
                     length_range=DEFAULT_LENGTH_RANGE, offset_range=DEFAULT_OFFSET_RANGE, slew_orbits=0.02,
                     angle_limit_deg=45.0, max_strain=0.03, min_separation=DEFAULT_MIN_SEPARATION, omega_h=0.5)
-_SIGNATURE_DEFAULTS = ENV_DEFAULTS
 
 
 def make_config(params=None, scenario=None, action_mode="length", steps_per_orbit=100, max_orbits=5,
@@ -231,7 +231,7 @@ def make_config(params=None, scenario=None, action_mode="length", steps_per_orbi
                      slew_orbits=slew_orbits, angle_limit_deg=angle_limit_deg, max_strain=max_strain,
                      min_separation=min_separation, omega_h=omega_h)
         for k, v in sc.env_kwargs.items():
-            if given[k] == _SIGNATURE_DEFAULTS[k]:
+            if given[k] == ENV_DEFAULTS[k]:
                 given[k] = v
         (action_mode, steps_per_orbit, max_orbits, rate_range, length_range, offset_range, slew_orbits,
          angle_limit_deg, max_strain, min_separation, omega_h) = given.values()
