@@ -455,12 +455,17 @@ def plot_curves(rep: dict, path: str) -> None:
     cases = [c for c in CASES if any(k.endswith("/" + c) for k in rep["curves"])]
     if not cases:
         return
-    fig, axes = plt.subplots(2, len(cases), figsize=(3.2 * len(cases), 5.4), squeeze=False)
+    ncol = min(5, len(cases))
+    blocks = -(-len(cases) // ncol)  # cases wrap into blocks of two rows (return, survival)
+    fig, axes = plt.subplots(2 * blocks, ncol, figsize=(3.2 * ncol, 2.7 * 2 * blocks), squeeze=False)
+    for k in range(len(cases), blocks * ncol):
+        for i in range(2):
+            axes[2 * (k // ncol) + i, k % ncol].set_visible(False)
     colors = {"ppo": "tab:blue", "sac": "tab:orange"}
     for j, case in enumerate(cases):
         b = rep["baselines"][case]
         for i, key in enumerate(("return", "survival")):
-            ax = axes[i, j]
+            ax = axes[2 * (j // ncol) + i, j % ncol]
             for algo in sorted({k.split("/")[0] for k in rep["curves"]}):
                 cv = rep["curves"].get(f"{algo}/{case}")
                 if not cv or not cv["steps"]:
@@ -476,7 +481,7 @@ def plot_curves(rep: dict, path: str) -> None:
             ax.set_xlabel("env steps (1e3)")
             ax.set_ylabel("eval return" if key == "return" else "eval survival (%)")
             if i == 0:
-                ax.set_title(case, fontsize=9)
+                ax.set_title(f"{case} ({CASES[case].kind})", fontsize=9)
             ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=7)
     prov = rep["provenance"]
@@ -576,10 +581,11 @@ def ship_runs(out: str, models_dir: str, algo: str = "ppo", seed: int = 0, cases
 
 # ------------------------------------------------------------------------------------ command line
 def add_arguments(parser) -> None:
-    parser.add_argument("--out", default="rl-benchmark", help="output folder (results-<algo>.sqlite, runs/, report)")
+    parser.add_argument("--out", default=None, help="output folder (results-<algo>.sqlite, runs/, report); "
+                        "default rl-benchmark, or rl-benchmark-quick with --quick")
     parser.add_argument("--quick", action="store_true",
                         help=f"cases {','.join(QUICK['cases'])}, seeds 0-1, short budgets: the pipeline in minutes "
-                        "(its own design: give it its own --out)")
+                        "(its own design, so its own --out)")
     parser.add_argument("--algos", default=None, help="run and report only these algorithms (default ppo,sac)")
     parser.add_argument("--cases", default=None, help=f"run and report only these cases (default all: "
                         f"{','.join(CASES)})")
@@ -665,6 +671,8 @@ def run(args) -> int:
         raise ValueError("--retry-errors applies only with --resume")
     design, (algos, cases, seeds) = design_from_args(args)
     limit_threads(args.numba_threads)
+    if args.out is None:
+        args.out = "rl-benchmark-quick" if args.quick else "rl-benchmark"
     out = os.path.abspath(args.out)
     prov = record({"design": asdict(design), "selection": {"algos": algos, "cases": cases, "seeds": seeds},
                    "out": out})
