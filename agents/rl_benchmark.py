@@ -34,10 +34,12 @@ bootstrap band across seeds), ``curves.csv`` and ``summary.csv`` (plain CSV), ``
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
 import time
+import warnings
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -310,41 +312,81 @@ def stored_results(out: str) -> tuple[list, list]:
 
 
 # ------------------------------------------------------------------------------------ the report
-def _rliable_table(scores: dict, reps: int = 5000, poi_reps: int = 500, seed: int = 0) -> dict:
-    """IQM and optimality gap (gamma = 1: the LQR's level) per algorithm, and the probability of
-    improvement of each algorithm over each other one and over the LQR (a score of 1), with
-    stratified-bootstrap 95 % intervals (rliable). ``scores``: algo -> (n_seeds, n_cases).
-    P(Y > X) = 1 - P(X > Y) (ties count one half), so each pair is bootstrapped once; the
-    probability of improvement is the costly one (a Mann-Whitney statistic per case and
-    resample), hence its fewer resamples."""
-    import warnings
+@contextlib.contextmanager
+def _quiet_rliable():
+    """rliable hands arch a RandomState, which arch >= 7 deprecates (a FutureWarning; results unchanged)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", category=FutureWarning, module="arch.bootstrap")
+        yield
 
+
+def _aggregates(mat: np.ndarray, reps: int, poi_reps: int, seed: int = 0) -> dict:
+    """IQM, optimality gap (gamma = 1: the LQR's level) and the probability of improvement over
+    the LQR (a constant score of 1; ties count one half) of one algorithm's normalized scores
+    ``mat`` (n_seeds, n_cases), with stratified-bootstrap 95 % intervals (rliable); with one
+    seed the point values only."""
     from rliable import library as rly
     from rliable import metrics
 
-    # rliable hands arch a RandomState, which arch >= 7 deprecates (a FutureWarning, results unchanged)
-    warnings.filterwarnings("ignore", category=FutureWarning, module="arch.bootstrap")
+    iqm, gap = metrics.aggregate_iqm(mat), metrics.aggregate_optimality_gap(mat, 1.0)
+    p_lqr = metrics.probability_of_improvement(mat, np.ones_like(mat))
+    out = {"iqm": float(iqm), "optimality_gap": float(gap), "p_over_lqr": float(p_lqr),
+           "iqm_ci": None, "optimality_gap_ci": None, "p_over_lqr_ci": None}
+    if mat.shape[0] < 2:
+        return out
     rs = np.random.RandomState(seed)
     agg = lambda x: np.array([metrics.aggregate_iqm(x), metrics.aggregate_optimality_gap(x, 1.0)])  # noqa: E731
-    point, ci = rly.get_interval_estimates(scores, agg, reps=reps, random_state=rs)
-    table = {a: {"iqm": float(point[a][0]), "iqm_ci": [float(ci[a][0, 0]), float(ci[a][1, 0])],
-                 "optimality_gap": float(point[a][1]), "optimality_gap_ci": [float(ci[a][0, 1]), float(ci[a][1, 1])]}
-             for a in scores}
-    names = list(scores)
+    with _quiet_rliable():
+        _, ci = rly.get_interval_estimates({"a": mat}, agg, reps=reps, random_state=rs)
+        out["iqm_ci"] = [float(ci["a"][0, 0]), float(ci["a"][1, 0])]
+        out["optimality_gap_ci"] = [float(ci["a"][0, 1]), float(ci["a"][1, 1])]
+        out["p_over_lqr_ci"] = _poi_ci(mat, np.ones_like(mat), poi_reps, rs)
+    return out
+
+
+def _poi_ci(x: np.ndarray, y: np.ndarray, reps: int, rs) -> list:
+    """95 % stratified-bootstrap interval of rliable's probability of improvement P(X > Y)."""
+    from rliable import library as rly
+    from rliable import metrics
+
+    _, ci = rly.get_interval_estimates({"p": (x, y)}, metrics.probability_of_improvement, reps=reps,
+                                       random_state=rs)
+    lo, hi = (float(v) for v in np.ravel(ci["p"])[:2])
+    return [lo, hi]
+
+
+def _rliable_table(per_algo: dict, reps: int = 5000, poi_reps: int = 500, seed: int = 0) -> dict:
+    """rliable's statistics of the normalized scores. ``per_algo``: algo -> {"cases", "seeds",
+    "matrix" (n_seeds, n_cases)} (its own complete runs). Per algorithm: :func:`_aggregates` over its
+    own cases and seeds. Per pair of algorithms: the probability of improvement over their shared
+    cases and seeds (at least two), P(Y > X) = 1 - P(X > Y). Each pair is bootstrapped once; the
+    probability of improvement is the costly statistic (a Mann-Whitney statistic per case and
+    resample), hence its fewer resamples."""
+    from rliable import metrics
+
+    aggregates = {a: {"cases": v["cases"], "seeds": v["seeds"], **_aggregates(v["matrix"], reps, poi_reps, seed)}
+                  for a, v in per_algo.items()}
     pairs = {}
-    todo = [(x, y, scores[y]) for i, x in enumerate(names) for y in names[i + 1:]]
-    todo += [(x, "lqr", np.ones_like(scores[x])) for x in names]
-    for x, y, sy in todo:
-        if sy.shape != scores[x].shape:
-            continue
-        k = f"{x}>{y}"
-        p, pci = rly.get_interval_estimates({k: (scores[x], sy)}, metrics.probability_of_improvement,
-                                            reps=poi_reps, random_state=rs)
-        lo, hi = (float(v) for v in np.ravel(pci[k])[:2])
-        pairs[k] = {"p": float(np.squeeze(p[k])), "ci": [lo, hi]}
-        if y != "lqr":
-            pairs[f"{y}>{x}"] = {"p": 1.0 - pairs[k]["p"], "ci": [1.0 - hi, 1.0 - lo]}
-    return {"aggregates": table, "probability_of_improvement": pairs, "reps": reps, "poi_reps": poi_reps}
+    names = sorted(per_algo)
+    rs = np.random.RandomState(seed)
+    for i, x in enumerate(names):
+        for y in names[i + 1:]:
+            vx, vy = per_algo[x], per_algo[y]
+            cases = [c for c in vx["cases"] if c in vy["cases"]]
+            seeds = [s for s in vx["seeds"] if s in vy["seeds"]]
+            if not cases or len(seeds) < 2:
+                continue
+
+            def sub(v, cases=cases, seeds=seeds):
+                return v["matrix"][np.ix_([v["seeds"].index(s) for s in seeds], [v["cases"].index(c) for c in cases])]
+
+            mx, my = sub(vx), sub(vy)
+            p = float(metrics.probability_of_improvement(mx, my))
+            with _quiet_rliable():
+                lo, hi = _poi_ci(mx, my, poi_reps, rs)
+            pairs[f"{x}>{y}"] = {"p": p, "ci": [lo, hi], "cases": cases, "seeds": seeds}
+            pairs[f"{y}>{x}"] = {"p": 1.0 - p, "ci": [1.0 - hi, 1.0 - lo], "cases": cases, "seeds": seeds}
+    return {"aggregates": aggregates, "probability_of_improvement": pairs, "reps": reps, "poi_reps": poi_reps}
 
 
 def _band(values: np.ndarray, seed: int = 0) -> tuple:
@@ -354,8 +396,9 @@ def _band(values: np.ndarray, seed: int = 0) -> tuple:
     if values.shape[0] < 2:
         m = values.mean(axis=0)
         return m, m, m
-    point, ci = rly.get_interval_estimates({"x": values}, lambda x: np.mean(x, axis=0), reps=2000,
-                                           random_state=np.random.RandomState(seed))
+    with _quiet_rliable():
+        point, ci = rly.get_interval_estimates({"x": values}, lambda x: np.mean(x, axis=0), reps=2000,
+                                               random_state=np.random.RandomState(seed))
     return point["x"], ci["x"][0], ci["x"][1]
 
 
@@ -389,23 +432,16 @@ def build_report(results: list, failed: list, base: dict, prov: dict, reps: int 
             "steps": steps, "n_seeds": len(same),
             **{k: np.array([r["curve"][k] for r in same], dtype=float).tolist()
                for k in ("survival", "return", "peak_pitch_deg")}}
-    rliable = {}
+    per_algo = {}
     for algo in sorted({r["algo"] for r in rows}):
-        # seeds x cases, over the cases every seed of this algorithm finished
+        # seeds x cases: the cases with finite scores, the seeds every one of them finished
         mine = [r for r in rows if r["algo"] == algo and all(math.isfinite(v) for v in r["scores"])]
         seeds = sorted(set.intersection(*(set(r["seed_list"]) for r in mine))) if mine else []
-        if len(seeds) < 2:
+        if not seeds:
             continue
         mat = np.array([[r["scores"][r["seed_list"].index(s)] for r in mine] for s in seeds])
-        rliable[algo] = {"cases": [r["case"] for r in mine], "seeds": seeds, "matrix": mat}
-    stats = {}
-    if rliable:
-        common = sorted(set.intersection(*(set(v["cases"]) for v in rliable.values())))
-        common_seeds = sorted(set.intersection(*(set(v["seeds"]) for v in rliable.values())))
-        mats = {a: np.array([[v["matrix"][v["seeds"].index(s), v["cases"].index(c)] for c in common]
-                             for s in common_seeds]) for a, v in rliable.items()}
-        if common and len(common_seeds) >= 2:
-            stats = {"cases": common, "seeds": common_seeds, **_rliable_table(mats, reps, poi_reps)}
+        per_algo[algo] = {"cases": [r["case"] for r in mine], "seeds": seeds, "matrix": mat}
+    stats = _rliable_table(per_algo, reps, poi_reps) if per_algo else {}
     return {"provenance": prov, "rows": rows, "curves": curves, "rliable": stats, "baselines": base,
             "failed": [{"run": lab, "error": err} for lab, err in failed]}
 
@@ -429,20 +465,27 @@ def survival_table(rep: dict) -> str:
     return "\n".join(lines)
 
 
+def _ci(v) -> str:
+    return "(one seed: no interval)" if v is None else f"[{v[0]:.3f}, {v[1]:.3f}]"
+
+
 def rliable_markdown(rep: dict) -> str:
     st = rep["rliable"]
     if not st:
-        return "(fewer than two seeds on the shared cases: no interval estimates)"
-    lines = [f"Over the cases {', '.join(st['cases'])} and seeds {st['seeds'][0]}-{st['seeds'][-1]} "
-             f"({len(st['seeds'])}); normalized score 0 = passive, 1 = discrete LQR; 95 % stratified-bootstrap "
-             "intervals (rliable).", "",
-             "| algorithm | IQM | optimality gap (to the LQR) |", "|---|---|---|"]
+        return "(no complete runs to aggregate)"
+    lines = ["Normalized score 0 = passive, 1 = discrete LQR; 95 % stratified-bootstrap intervals (rliable), over "
+             "each algorithm's own cases and seeds.", "",
+             "| algorithm | cases x seeds | IQM | optimality gap (to the LQR) | P(algorithm > LQR) |",
+             "|---|---|---|---|---|"]
     for a, v in st["aggregates"].items():
-        lines.append(f"| {a} | {v['iqm']:.3f} [{v['iqm_ci'][0]:.3f}, {v['iqm_ci'][1]:.3f}] | "
-                     f"{v['optimality_gap']:.3f} [{v['optimality_gap_ci'][0]:.3f}, {v['optimality_gap_ci'][1]:.3f}] |")
-    lines += ["", "| probability of improvement | P | 95 % CI |", "|---|---|---|"]
-    for k, v in st["probability_of_improvement"].items():
-        lines.append(f"| P({k.replace('>', ' > ')}) | {v['p']:.3f} | [{v['ci'][0]:.3f}, {v['ci'][1]:.3f}] |")
+        lines.append(f"| {a} | {len(v['cases'])} x {len(v['seeds'])} | {v['iqm']:.3f} {_ci(v['iqm_ci'])} | "
+                     f"{v['optimality_gap']:.3f} {_ci(v['optimality_gap_ci'])} | "
+                     f"{v['p_over_lqr']:.3f} {_ci(v['p_over_lqr_ci'])} |")
+    if st["probability_of_improvement"]:
+        lines += ["", "| probability of improvement | shared cases x seeds | P | 95 % CI |", "|---|---|---|---|"]
+        for k, v in st["probability_of_improvement"].items():
+            lines.append(f"| P({k.replace('>', ' > ')}) | {len(v['cases'])} x {len(v['seeds'])} | {v['p']:.3f} | "
+                         f"{_ci(v['ci'])} |")
     return "\n".join(lines)
 
 

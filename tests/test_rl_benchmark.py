@@ -91,9 +91,15 @@ def test_report_aggregates_with_rliable(tmp_path):
     lo, hi = agg["ppo"]["iqm_ci"]
     assert lo < agg["ppo"]["iqm"] < hi
     assert agg["ppo"]["optimality_gap"] == pytest.approx(0.1, abs=0.05)
+    assert agg["ppo"]["p_over_lqr"] < 0.5 and agg["ppo"]["p_over_lqr_ci"][0] <= agg["ppo"]["p_over_lqr"]
     poi = rep["rliable"]["probability_of_improvement"]
-    assert poi["ppo>sac"]["p"] == 1.0 and poi["sac>ppo"]["p"] == 0.0 and poi["ppo>lqr"]["p"] < 0.5
-    assert poi["ppo>lqr"]["ci"][0] <= poi["ppo>lqr"]["p"] <= poi["ppo>lqr"]["ci"][1]
+    assert poi["ppo>sac"]["p"] == 1.0 and poi["sac>ppo"]["p"] == 0.0 and poi["ppo>sac"]["seeds"] == list(range(6))
+    # an algorithm with one seed on fewer cases still gets its point values, and no pair with the others
+    one = res[:6] + [_fake_run("sac", "short-tether", 0, 0.5, base)]
+    rep1 = rb.build_report(one, [], bases, prov, reps=200, poi_reps=50)
+    assert rep1["rliable"]["aggregates"]["sac"]["iqm_ci"] is None and rep1["rliable"]["aggregates"]["sac"]["iqm"] == 0.5
+    assert rep1["rliable"]["probability_of_improvement"] == {}
+    assert "one seed: no interval" in rb.rliable_markdown(rep1)
     row = next(r for r in rep["rows"] if r["algo"] == "ppo" and r["case"] == "short-tether")
     assert row["reached_target"] == 6 and row["median_steps_to_target"] == 100
     paths = rb.write_report(rep, str(tmp_path))
