@@ -434,9 +434,15 @@ def build_report(results: list, failed: list, base: dict, prov: dict, reps: int 
                for k in ("survival", "return", "peak_pitch_deg")}}
     per_algo = {}
     for algo in sorted({r["algo"] for r in rows}):
-        # seeds x cases: the cases with finite scores, the seeds every one of them finished
-        mine = [r for r in rows if r["algo"] == algo and all(math.isfinite(v) for v in r["scores"])]
-        seeds = sorted(set.intersection(*(set(r["seed_list"]) for r in mine))) if mine else []
+        # seeds x cases: the largest complete block (cases with finite scores x seeds all of them
+        # finished), e.g. the cases that ran seeds 0-4 rather than every case at seed 0
+        rows_a = [r for r in rows if r["algo"] == algo and all(math.isfinite(v) for v in r["scores"])]
+        best = (0, [], [])
+        for cand in {tuple(r["seed_list"]) for r in rows_a}:
+            mine_c = [r for r in rows_a if set(cand) <= set(r["seed_list"])]
+            if len(mine_c) * len(cand) > best[0]:
+                best = (len(mine_c) * len(cand), mine_c, sorted(cand))
+        _, mine, seeds = best
         if not seeds:
             continue
         mat = np.array([[r["scores"][r["seed_list"].index(s)] for r in mine] for s in seeds])
