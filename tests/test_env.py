@@ -140,14 +140,11 @@ def test_reward_is_survival_minus_bounded_cost_and_markovian():
     env = TwinSatEnv(scenario="short-tether", reward_weights={"termination_penalty": 7.0, "survival": 0.5})
     for seed in (0, 1):
         env.reset(seed=seed)
-        k = 0
-        while True:
-            k += 1
+        te = tr = False
+        while not (te or tr):
             obs, r, te, tr, info = env.step(np.zeros(4))
-            if te or tr:
-                break
-            assert 0.5 - 1.0 <= r <= 0.5
-        assert te and r == pytest.approx(-(0.8 * info["cost_terms"][0]) / 1.0 - 7.0)
+            assert te or 0.5 - 1.0 <= r <= 0.5
+        assert te and r == pytest.approx(-0.8 * info["cost_terms"][0] - 7.0)  # zero action: no effort, no slew
     # passive nominal: the survival reward less the angle cost, below 1 but not by much
     env = TwinSatEnv(reward_weights={"effort": 0.0, "slew": 0.0})
     env.reset(seed=0)
@@ -490,3 +487,16 @@ def test_signature_defaults_agree_with_the_defaults_table():
     for fn in (TwinSatEnv.__init__, TwinSatVectorEnv.__init__, make_config):
         sig = inspect.signature(fn).parameters
         assert {k: sig[k].default for k in ENV_DEFAULTS} == ENV_DEFAULTS, fn
+
+
+def test_random_policy_table_counts_every_episode_end():
+    from twinsat_gym.envs.scenario_table import random_policy_markdown, random_policy_rows
+
+    rows = random_policy_rows(episodes=4, seed=0, modes=("length",), names=("short-tether", "shuttle"))
+    assert [r["name"] for r in rows] == ["short-tether", "shuttle"]
+    st = rows[0]
+    assert st["survival"] == 0.0 and sum(st["reasons"].values()) == 4  # unstable: every random episode ends early
+    assert 1 <= st["mean_length"] < st["max_steps"] == 500
+    for r in rows:  # an episode either ends by a stop or survives all of its steps
+        assert sum(r["reasons"].values()) == round((1 - r["survival"]) * 4)
+    assert "| short-tether | length |" in random_policy_markdown(rows)

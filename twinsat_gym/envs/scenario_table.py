@@ -54,11 +54,12 @@ def markdown(rows) -> str:
     return head + "\n".join(lines) + "\n"
 
 
-def random_policy_rows(episodes: int = 100, seed: int = 0, modes=("length", "offset"), progress: bool = False) -> list:
+def random_policy_rows(episodes: int = 100, seed: int = 0, modes=("length", "offset"), progress: bool = False,
+                       names=None) -> list:
     """Per scenario and action mode: mean episode length (steps, of the episode's maximum),
     survival and the termination reasons of the uniform-random policy (actions U(-1, 1)^m from
     ``np.random.default_rng(seed)``) on ``episodes`` seeded episodes (sub-env i: seed ``seed + i``),
-    at the environment's defaults."""
+    at the environment's defaults. ``names``: the scenarios (default all)."""
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes={episodes!r} must be an integer in [1, inf)")
     from tqdm import tqdm
@@ -66,7 +67,8 @@ def random_policy_rows(episodes: int = 100, seed: int = 0, modes=("length", "off
     from .vector_env import TwinSatVectorEnv
 
     rows = []
-    for name in tqdm(list(SCENARIOS), desc="random policy", disable=not progress, file=sys.stderr):
+    for name in tqdm(list(SCENARIOS) if names is None else list(names), desc="random policy", disable=not progress,
+                     file=sys.stderr):
         for mode in modes:
             venv = TwinSatVectorEnv(episodes, scenario=name, action_mode=mode)
             rng = np.random.default_rng(seed)
