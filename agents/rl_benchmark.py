@@ -597,22 +597,28 @@ def write_report(rep: dict, out: str) -> list:
 SHIP_CASES = ("nominal", "short-tether", "small-offset")
 
 
-def ship_runs(out: str, models_dir: str, algo: str = "ppo", seed: int = 0, cases=SHIP_CASES) -> list:
-    """Copy the seed-``seed`` run of ``algo`` on each case to ``models_dir`` as
-    ``<algo>-scratch-<scenario>-<mode>.zip`` with its ``.vecnormalize.pkl`` and its run record
-    (``.json``, marked ``"training": "from scratch"``). The seed is fixed in advance, not picked
-    as the best. Returns the written model paths."""
+def ship_runs(out: str, models_dir: str, algo: str = "ppo", seeds=range(5), cases=SHIP_CASES) -> list:
+    """Copy, for each case, the best of the finished runs of ``algo`` with ``seeds`` to
+    ``models_dir`` as ``<algo>-scratch-<scenario>-<mode>.zip`` with its ``.vecnormalize.pkl`` and
+    its run record (``.json``, marked ``"training": "from scratch"``). Best = the highest final
+    (survival, return) on the benchmark's own evaluation episodes (seeds 10000..), which are
+    disjoint from ``twinsat compare``'s and the tests' episodes. Returns the written model paths."""
     import shutil
 
     written = []
     for case in cases:
         c = CASES[case]
-        run_dir = os.path.join(os.path.abspath(out), "runs", algo, case, f"seed{seed}")
-        rec_path = os.path.join(run_dir, "run.json")
-        if not os.path.isfile(rec_path):
-            raise ValueError(f"ship: no finished run {run_dir} (run the benchmark for {algo}/{case}/seed{seed} first)")
-        with open(rec_path) as fh:
-            rec = json.load(fh)
+        found = []
+        for seed in seeds:
+            run_dir = os.path.join(os.path.abspath(out), "runs", algo, case, f"seed{seed}")
+            rec_path = os.path.join(run_dir, "run.json")
+            if os.path.isfile(rec_path):
+                with open(rec_path) as fh:
+                    rec = json.load(fh)
+                found.append(((rec["final"]["survival"], rec["final"]["return"]), seed, run_dir, rec))
+        if not found:
+            raise ValueError(f"ship: no finished run of {algo}/{case} with seeds {list(seeds)} in {out}")
+        _, seed, run_dir, rec = max(found, key=lambda f: (f[0], -f[1]))
         dest = os.path.join(models_dir, f"{algo}-scratch-{c.env_kwargs.get('scenario', case)}-"
                                         f"{c.env_kwargs['action_mode']}")
         os.makedirs(models_dir, exist_ok=True)
@@ -620,8 +626,9 @@ def ship_runs(out: str, models_dir: str, algo: str = "ppo", seed: int = 0, cases
         norm = os.path.join(run_dir, "vecnormalize.pkl")
         if os.path.isfile(norm):
             shutil.copyfile(norm, dest + ".vecnormalize.pkl")
-        rec = {**rec, "training": "from scratch (no behaviour cloning): twinsat rl-benchmark, seed fixed in advance",
-               "shipped_from": run_dir}
+        rec = {**rec, "training": "from scratch (no behaviour cloning): twinsat rl-benchmark; the best final "
+               f"evaluation of seeds {sorted(f[1] for f in found)} (evaluation seeds {EVAL_SEED}..)",
+               "shipped_from": run_dir, "candidates": {f"seed{f[1]}": f[3]["final"] for f in found}}
         with open(dest + ".json", "w") as fh:
             json.dump(rec, fh, indent=2, default=str)
         written.append(dest + ".zip")
@@ -653,8 +660,8 @@ def add_arguments(parser) -> None:
                         help="an env keyword argument on top of every case's (YAML value, e.g. length_range=0.1 or "
                         "'reward_weights={survival: 0}'): an ablation of the interface, its own design (own --out)")
     parser.add_argument("--ship", default=None, metavar="DIR",
-                        help=f"after the report, copy the seed-0 PPO runs of {', '.join(SHIP_CASES)} to DIR "
-                        "(e.g. models) as ppo-scratch-<scenario>-<mode>.zip")
+                        help=f"after the report, copy the best of seeds 0-4 of PPO on {', '.join(SHIP_CASES)} "
+                        "(by their final evaluation) to DIR (e.g. models) as ppo-scratch-<scenario>-<mode>.zip")
     parser.add_argument("--numba-threads", type=int, default=1, help="numba threads per run")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 

@@ -114,7 +114,7 @@ def test_the_issue_s_three_models_are_shipped():
                                                   ("small-offset", "offset")}
     for _, _, path, meta in SHIPPED:  # trained from scratch, and named so
         assert os.path.basename(path).startswith("ppo-scratch-") and meta["training"].startswith("from scratch")
-        assert not meta.get("pretrain") and meta["algo"] == "ppo" and meta["seed"] == 0
+        assert not meta.get("pretrain") and meta["algo"] == "ppo" and f"seed{meta['seed']}" in meta["candidates"]
 
 
 @pytest.mark.parametrize("scenario,mode,path", [(s, m, p) for s, m, p, _ in SHIPPED])
