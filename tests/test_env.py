@@ -496,7 +496,7 @@ def test_random_policy_table_counts_every_episode_end():
     assert [r["name"] for r in rows] == ["short-tether", "shuttle"]
     st = rows[0]
     assert st["survival"] == 0.0 and sum(st["reasons"].values()) == 4  # unstable: every random episode ends early
-    assert 1 <= st["mean_length"] < st["max_steps"] == 500
+    assert st["mean_length"] >= 1 and st["mean_length"] < st["max_steps"] == 500
     for r in rows:  # an episode either ends by a stop or survives all of its steps
         assert sum(r["reasons"].values()) == round((1 - r["survival"]) * 4)
     assert "| short-tether | length |" in random_policy_markdown(rows)
