@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from twinsat_gym.cli import main
@@ -39,12 +41,14 @@ def test_import_contracts_hold():
 def test_twinsat_simulate_writes_plot_csv_json(tmp_path, capsys):
     rc = main(["simulate", "--C", "2e4", "--orbits", "1", "--samples-per-orbit", "50", "--out", str(tmp_path)])
     assert rc == 0
-    csv_text = (tmp_path / "simulation.csv").read_text().splitlines()
-    assert csv_text[0].startswith("# command:")
-    header = [line for line in csv_text if not line.startswith("#")][0].split(",")
-    assert header[:3] == ["theta", "orbits", "alpha1"]
-    rows = [line for line in csv_text if not line.startswith("#")][1:]
-    assert len(rows) == 51
+    with open(tmp_path / "simulation.csv", newline="") as fh:  # a plain CSV: header row, then data
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0])[:3] == ["theta", "orbits", "alpha1"] and len(rows) == 51
+    arr = np.genfromtxt(tmp_path / "simulation.csv", delimiter=",", names=True)
+    assert arr.shape == (51,) and np.isfinite(arr["alpha1"]).all() and arr["theta"][0] == 0.0
+    side = json.loads((tmp_path / "simulation.provenance.json").read_text())
+    assert side["file"] == "simulation.csv" and side["rows"] == 51 and side["columns"][:2] == ["theta", "orbits"]
+    assert side["provenance"]["params"]["C"] == 2e4 and "git_commit" in side["provenance"]
     meta = json.loads((tmp_path / "simulation.json").read_text())
     assert meta["provenance"]["params"]["C"] == 2e4
     assert (tmp_path / "simulation.png").stat().st_size > 10_000

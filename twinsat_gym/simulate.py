@@ -7,7 +7,6 @@ units of L_ref, rates are d/dtheta.
 
 from __future__ import annotations
 
-import csv
 import math
 import time
 from dataclasses import dataclass, field
@@ -105,17 +104,19 @@ class Trajectory:
         out["jacobi"] = self.jacobi
         return out
 
-    def to_csv(self, path, header_lines=()) -> None:
-        """Write :meth:`table` as CSV; ``header_lines`` are written first as ``# ...`` comments."""
+    def to_csv(self, path, provenance: dict | None = None) -> tuple:
+        """Write :meth:`table` as a plain CSV (header row, then one row per sample, ``.12g``) and its
+        provenance as ``<name>.provenance.json`` beside it: ``provenance`` (a
+        :func:`twinsat_gym.provenance.record`; default: one made now, with the parameters and the
+        run's settings). Returns both paths."""
+        from . import provenance as prov
+
+        if provenance is None:
+            provenance = prov.record({"params": self.params.to_dict(), "simulate": self.settings})
         tab = self.table()
-        with open(path, "w", newline="") as fh:
-            for line in header_lines:
-                fh.write(f"# {line}\n")
-            w = csv.writer(fh)
-            w.writerow(list(tab))
-            cols = [tab[k] for k in tab]
-            for r in range(len(self.theta)):
-                w.writerow([f"{c[r]:.12g}" for c in cols])
+        cols = [tab[k] for k in tab]
+        rows = ([f"{c[r]:.12g}" for c in cols] for r in range(len(self.theta)))
+        return prov.write_csv(path, list(tab), rows, provenance)
 
     def plot(self, ax=None, title=None, labels=("alpha1", "alpha2", "beta"), **kw):
         """Pitch angles in degrees against orbits (the paper's figure style). Returns the axes."""

@@ -19,15 +19,15 @@ Sections (``--sections``, default all):
    machine's drift is common to both sums.
 6. numba compile time cold (empty cache) and warm, and the import time (fresh subprocesses).
 
-Writes ``benchmark.md`` (docs-ready tables), ``benchmark.csv`` (one row per measurement) and
-``benchmark.json`` (rows, configuration, machine, exact command) into ``--out``.
+Writes ``benchmark.md`` (docs-ready tables), ``benchmark.csv`` (one row per measurement, plain CSV),
+``benchmark.provenance.json`` (the CSV's provenance) and ``benchmark.json`` (rows, configuration,
+machine, exact command) into ``--out``.
 Sections whose dependencies are missing print a "not available" row instead of failing.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 import os
@@ -605,12 +605,14 @@ def section5(b: Bench) -> None:
 
     from agents.config import load_config, ppo_kwargs
 
-    cfg_path = Path(__file__).resolve().parents[1] / "configs" / "ppo" / "small-offset.yaml"
+    from twinsat_gym.resources import config_file
+
+    cfg_path = config_file("ppo", "small-offset.yaml")
     cfg = load_config(cfg_path)
     torch.set_num_threads(int(cfg.get("torch_threads") or 1))
     ep_len = 500  # TwinSat's default episode: 5 orbits x 100 steps
     setups = [  # (label, n_envs, env kwargs, PPO kwargs, VecNormalize, is the target)
-        (f"shipped config {cfg_path.relative_to(cfg_path.parents[2])}", cfg["n_envs"], cfg["env_kwargs"],
+        ("shipped config configs/ppo/small-offset.yaml", cfg["n_envs"], cfg["env_kwargs"],
          ppo_kwargs(cfg), bool(cfg.get("normalize")), True),
         ("16 envs, nominal/length, batch 512, 5 epochs, lr 3e-4, [64, 64]", 16, {},
          dict(n_steps=128, batch_size=512, n_epochs=5, learning_rate=3e-4, policy_kwargs=dict(net_arch=[64, 64])),
@@ -788,14 +790,13 @@ def print_tables(rows, sections) -> None:
 
 def write_outputs(out_dir: Path, bench: Bench, sections, command: str, config: dict, mach: dict,
                   elapsed: float) -> None:
+    from twinsat_gym import provenance
+
     out_dir.mkdir(parents=True, exist_ok=True)
-    with open(out_dir / "benchmark.csv", "w", newline="") as fh:
-        fh.write(f"# command: {command}\n")
-        w = csv.writer(fh)
-        names = list(Row.__dataclass_fields__)
-        w.writerow(names)
-        for r in bench.rows:
-            w.writerow([asdict(r)[k] for k in names])
+    names = list(Row.__dataclass_fields__)
+    provenance.write_csv(out_dir / "benchmark.csv", names, [asdict(r) for r in bench.rows],
+                         provenance.record({"config": config, "machine_details": mach, "elapsed_s": elapsed},
+                                           command=command))
     mach_lines = "\n".join(f"- {k}: {v}" for k, v in mach.items())
     md = (f"## Benchmark\n\nCommand: `{command}`\n\nConfiguration: `{json.dumps(config)}`\n\n"
           f"Machine:\n{mach_lines}\n\nWall time of the run: {elapsed:.0f} s. Generated "
@@ -841,14 +842,18 @@ def _passive_rerun(bench: Bench, args, sections) -> None:
     it can only be compared in a new process.
     """
     with tempfile.TemporaryDirectory() as d:
-        cmd = [sys.executable, "-m", "scripts.benchmark", "--sections", ",".join(map(str, sections)), "--out", d,
+        cmd = [sys.executable, "-m", "twinsat_gym.benchmarks.speed", "--sections", ",".join(map(str, sections)), "--out", d,
                "--repeats", str(args.repeats), "--seed", str(args.seed), "--no-progress", "--omp-subprocess"]
         if args.quick:
             cmd.append("--quick")
-        env = dict(os.environ, OMP_WAIT_POLICY="PASSIVE")
+        # the child imports the same twinsat_gym as this process (a checkout on PYTHONPATH included)
+        import twinsat_gym
+
+        here = str(Path(twinsat_gym.__file__).resolve().parents[1])
+        env = dict(os.environ, OMP_WAIT_POLICY="PASSIVE",
+                   PYTHONPATH=os.pathsep.join([here, *filter(None, [os.environ.get("PYTHONPATH")])]))
         try:
-            subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=3600, check=True,
-                           cwd=str(Path(__file__).resolve().parents[1]))
+            subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=3600, check=True, cwd=d)
             for r in json.loads((Path(d) / "benchmark.json").read_text())["rows"]:
                 bench.rows.append(Row(**r))
         except (subprocess.SubprocessError, OSError, ValueError, KeyError) as exc:

@@ -11,7 +11,8 @@ from ._common import add_params_arguments, params_from_args
 
 DESCRIPTION = ("Simulate the tethered twin-satellite pitch dynamics from given initial rates and write "
                "<out>/simulation.png (pitch angles in degrees vs orbits, the paper's style), "
-               "<out>/simulation.csv (every state, strain, tension and the Jacobi integral) and "
+               "<out>/simulation.csv (every state, strain, tension and the Jacobi integral; plain CSV, its provenance in "
+               "simulation.provenance.json) and "
                "<out>/simulation.json (settings, summary and provenance).")
 
 
@@ -45,7 +46,7 @@ def run(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rec = provenance.record({"params": params.to_dict(), "simulate": traj.settings})
-    traj.to_csv(out / "simulation.csv", header_lines=provenance.header_lines(rec))
+    traj.to_csv(out / "simulation.csv", rec)
     summary = {"status": traj.message, "method": traj.method, "l_e": traj.l_e, "nfev": traj.nfev,
                "wall_time_s": traj.wall_time, "max_amplitude_deg": traj.max_amplitudes_deg(),
                "jacobi_drift": float(abs(traj.jacobi[-1] - traj.jacobi[0]))}

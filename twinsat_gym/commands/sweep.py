@@ -1,7 +1,9 @@
 """``twinsat sweep``: run a parameter sweep from a YAML config on a local process pool or Ray.
 
-Front layer: composes the sweep engine, its stores and plots; registers the ``evaluate`` task of
-the ``agents`` package by its dotted path (so the engine itself never imports ``agents``).
+An application over the sweep engine (:mod:`twinsat_gym.sweep`): composes the engine, its stores
+and plots, and registers the ``evaluate`` task of the ``agents`` package
+(:func:`register_agent_tasks`, an ``import`` the layer contract sees; the engine itself never
+imports ``agents``: its workers resolve a task by its dotted path).
 """
 
 from __future__ import annotations
@@ -9,8 +11,8 @@ from __future__ import annotations
 import os
 import shlex
 
-from .backends import BACKENDS
-from .tasks import TASKS, register_task
+from ..sweep.backends import BACKENDS
+from ..sweep.tasks import TASKS, register_task, task_path
 
 DESCRIPTION = (
     "Run a sweep (configs/sweeps/*.yaml) of simulate / stability / evaluate tasks over a grid or random design, "
@@ -20,8 +22,12 @@ DESCRIPTION = (
     "every task succeeded, 1 when some task failed (each error is stored), 130 when interrupted."
 )
 
-#: tasks of higher layers, registered here (front layer) by dotted path
-register_task("evaluate", "agents.sweep_tasks:evaluate_task")
+def register_agent_tasks() -> None:
+    """Register the tasks of the agents layer with the sweep engine: ``evaluate``
+    (:func:`agents.sweep_tasks.evaluate_task`). Imports only ``agents.sweep_tasks`` (light)."""
+    from agents import sweep_tasks
+
+    register_task("evaluate", task_path(sweep_tasks.evaluate_task))
 
 
 def _positive_int(name):
@@ -63,10 +69,11 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from .design import expand, load_config
-    from .engine import run_sweep
-    from .report import plot_outcome, summary_text, write_csv, write_markdown
+    from ..sweep.design import expand, load_config
+    from ..sweep.engine import run_sweep
+    from ..sweep.report import plot_outcome, summary_text, write_csv, write_markdown
 
+    register_agent_tasks()
     config = load_config(args.config)
     out = args.out or os.path.join("runs", "sweeps", config.name)
     command = _reconstruct(args)
@@ -86,14 +93,14 @@ def run(args) -> int:
     with open(os.path.join(out, "config.yaml"), "w") as fh:
         fh.write(f"# {command}\n# config hash {outcome.config_hash}\n")
         yaml.safe_dump(config.to_dict(), fh, sort_keys=False)
-    write_csv(outcome, os.path.join(out, "results.csv"))
+    write_csv(outcome, os.path.join(out, "results.csv"), command)
     plot_file = None
     if not args.no_plot:
         plot_file = plot_outcome(outcome, config, os.path.join(out, f"{config.name}.png"), command)
     write_markdown(outcome, config, os.path.join(out, "summary.md"), command, plot_file)
     print(summary_text(outcome, title=f"sweep {config.name} -> {out}"))
-    print(f"\nwrote {out}/results.sqlite, results.csv, summary.md, config.yaml" + (f", {os.path.basename(plot_file)}"
-                                                                                  if plot_file else ""))
+    print(f"\nwrote {out}/results.sqlite, results.csv (+ .provenance.json), summary.md, config.yaml"
+          + (f", {os.path.basename(plot_file)}" if plot_file else ""))
     if outcome.interrupted:
         print(f"interrupted: {len(outcome.results)}/{outcome.n_total} tasks stored; continue with "
               f"twinsat sweep --config {args.config} --out {out} --resume")

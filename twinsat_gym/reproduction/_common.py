@@ -1,20 +1,19 @@
-"""Shared plumbing of the paper-reproduction scripts: configs, provenance, figure saving.
+"""Shared plumbing of the paper reproduction: configs, provenance, figure saving.
 
-Every figure module ``scripts/figN.py`` reads ``configs/paper/figN.yaml`` through
+Every figure module ``twinsat_gym/reproduction/figN.py`` reads ``configs/paper/figN.yaml`` through
 :func:`load_config` (``yaml.safe_load`` + validation; bad entries raise ``ValueError`` naming the
 file, the key, its value and what is allowed), and saves its figure with :func:`save_figure`,
 which stamps the exact command, config file (with its SHA-256) and versions on the figure, in the
-PNG metadata and in a JSON sidecar next to it.
+PNG metadata and in a JSON sidecar next to it. Provenance records come from
+:mod:`twinsat_gym.provenance`; the configs are found by :mod:`twinsat_gym.resources`.
 """
 
 from __future__ import annotations
 
 import hashlib
-import json
 import math
 import os
 import platform
-import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
@@ -23,12 +22,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from twinsat_gym import provenance as _prov
+from twinsat_gym import resources
 from twinsat_gym.params import SystemParams
 
-#: repository root (scripts/ lives directly under it)
-ROOT = Path(__file__).resolve().parents[1]
-#: default directory of the per-figure configs
-CONFIG_DIR = ROOT / "configs" / "paper"
+#: default directory of the per-figure configs (``configs/paper``, shipped as package data)
+CONFIG_DIR = resources.config_dir("paper")
 
 RUN_KEYS = {"orbits", "samples_per_orbit", "rtol", "atol", "angle_limit_deg"}
 GREEK = {"alpha1": r"$\alpha_1$", "alpha2": r"$\alpha_2$", "beta": r"$\beta$"}
@@ -58,39 +57,28 @@ def default_context(context: Context | None, module: str, out_dir, quick: bool) 
     """``context`` or, when a figure function is called directly, one naming that call."""
     if context is not None:
         return context
-    return Context(command=f"python -c \"import scripts.{module} as m; m.run({str(out_dir)!r}, quick={quick})\"")
-
-
-def git_commit() -> dict:
-    """``{"commit": sha or None, "dirty": bool or None}`` of the checkout (read-only git calls)."""
-    try:
-        sha = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True,
-                             timeout=10, check=True).stdout.strip()
-        st = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no"],
-                            capture_output=True, text=True, timeout=10, check=True).stdout.strip()
-        return {"commit": sha or None, "dirty": bool(st)}
-    except (OSError, subprocess.SubprocessError):
-        return {"commit": None, "dirty": None}
+    return Context(command=f"python -c \"import twinsat_gym.reproduction.{module} as m; m.run({str(out_dir)!r}, quick={quick})\"")
 
 
 def versions() -> dict:
     """Versions of Python and of the packages the reproduction depends on."""
-    import matplotlib
-    import numba
-    import scipy
-
-    import twinsat_gym
-
-    return {"python": platform.python_version(), "twinsat_gym": twinsat_gym.__version__, "numpy": np.__version__,
-            "scipy": scipy.__version__, "numba": numba.__version__, "matplotlib": matplotlib.__version__,
-            "yaml": getattr(yaml, "__version__", "?")}
+    return _prov.versions(("twinsat_gym", "numpy", "scipy", "numba", "matplotlib", "pyyaml"))
 
 
 def provenance(context: Context) -> dict:
-    """Command, versions, git commit, machine and time of a run (JSON-serializable)."""
-    return {"command": context.command, "versions": versions(), **git_commit(),
-            "platform": platform.platform(), "cpu_count": os.cpu_count(),
-            "utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(context.started))}
+    """The :func:`twinsat_gym.provenance.record` of a run (command from ``context``), plus
+    platform, CPU count and the run's start time ``utc`` (JSON-serializable)."""
+    return _prov.record({"platform": platform.platform(), "cpu_count": os.cpu_count(),
+                         "utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(context.started))},
+                        command=context.command)
+
+
+def config_label(path) -> str:
+    """A config file as ``configs/<kind>/<name>`` when it is a shipped one, else its path."""
+    try:
+        return str(Path("configs") / Path(path).resolve().relative_to(resources.config_dir().resolve()))
+    except ValueError:
+        return str(path)
 
 
 # --------------------------------------------------------------------------- configs
@@ -245,12 +233,12 @@ def ensure_dir(out_dir) -> Path:
 
 def stamp(cfg: dict, context: Context) -> str:
     """One line for a figure's foot: command, config file and hash, package version and commit."""
-    g = git_commit()
-    commit = (g["commit"] or "no-git")[:10] + ("+dirty" if g["dirty"] else "")
-    rel = os.path.relpath(cfg["_path"], ROOT) if cfg.get("_path") else "?"
+    g = _prov.git_commit()
+    commit = (g or "no-git")[:10] + ("+dirty" if g and g.endswith("-dirty") else "")
+    rel = config_label(cfg["_path"]) if cfg.get("_path") else "?"
     q = ", quick" if cfg.get("_quick") else ""
     return (f"{context.command}  |  {rel} (sha256 {cfg.get('_sha256', '?')[:12]}{q})"
-            f"  |  twinsat_gym {versions()['twinsat_gym']} @ {commit}")
+            f"  |  twinsat_gym {versions().get('twinsat_gym', '?')} @ {commit}")
 
 
 def save_figure(fig, path: Path, cfg: dict, context: Context, extra: dict | None = None) -> list:
@@ -272,61 +260,16 @@ def save_figure(fig, path: Path, cfg: dict, context: Context, extra: dict | None
     return [path, side]
 
 
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, (np.floating, float)):
-        v = float(x)
-        return v if math.isfinite(v) else str(v)
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (np.bool_,)):
-        return bool(x)
-    if isinstance(x, Path):
-        return str(x)
-    return x
-
-
 def write_json(path: Path, obj) -> Path:
-    with open(path, "w") as fh:
-        json.dump(_jsonable(obj), fh, indent=2, ensure_ascii=False)
-        fh.write("\n")
-    return Path(path)
+    return _prov.write_json(path, obj)
 
 
-def header_lines(cfg: dict, context: Context) -> list:
-    """``# ...`` comment lines for CSV files: what made them."""
-    return [f"made by: {context.command}", f"config: {cfg.get('_path')} sha256 {cfg.get('_sha256')}",
-            f"quick: {cfg.get('_quick')}", f"twinsat_gym {versions()['twinsat_gym']}, commit {git_commit()['commit']}"]
-
-
-def write_csv(path: Path, columns: dict, header=()) -> Path:
-    """Write equal-length columns (name -> sequence) as CSV with ``# `` header comments."""
-    import csv
-
-    names = list(columns)
-    n = {len(v) for v in columns.values()}
-    if len(n) > 1:
-        raise ValueError(f"write_csv: columns of unequal length {n}")
-    with open(path, "w", newline="") as fh:
-        for line in header:
-            fh.write(f"# {line}\n")
-        w = csv.writer(fh)
-        w.writerow(names)
-        for r in range(n.pop() if n else 0):
-            row = []
-            for c in names:
-                v = columns[c][r]
-                if isinstance(v, (float, np.floating)):
-                    row.append(f"{float(v):.10g}")
-                else:
-                    row.append(v)
-            w.writerow(row)
-    return Path(path)
+def write_csv(path: Path, columns: dict, cfg: dict, context: Context) -> tuple:
+    """Write equal-length columns (name -> sequence) as a plain CSV (floats ``.10g``) and its
+    ``<name>.provenance.json`` (the run's provenance, the config file and its hash). Returns both paths."""
+    rec = provenance(context)
+    rec.update(config_file=cfg.get("_path"), config_sha256=cfg.get("_sha256"), quick=cfg.get("_quick"))
+    return _prov.write_columns(path, columns, rec, float_format=".10g")
 
 
 def tex(label: str) -> str:

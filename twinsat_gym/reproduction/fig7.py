@@ -102,12 +102,12 @@ def run(out_dir, quick: bool = False, context: cm.Context | None = None, engine:
             rows["completed"].append(bool(d["stable_sim"][i]))
             for j, ang in enumerate(cl.ANGLES):
                 rows[f"|{ang}|max_deg"].append(float(d["amp_deg"][i, j]))
-    csv = cm.write_csv(Path(out) / f"{NAME}.csv", rows, cm.header_lines(cfg, ctx))
+    csv, csv_prov = cm.write_csv(Path(out) / f"{NAME}.csv", rows, cfg, ctx)
     fig = _plot(cfg, p, data, {"lt0": (lt_crit, 2.0), "a_hat": (a_crit, 0.03)}, runs["angle_limit_deg"])
     files = cm.save_figure(fig, Path(out) / f"{NAME}.png", cfg, ctx,
                            extra={"claims": [c.to_dict() for c in claims], "data_file": csv.name,
                                   "critical_exact": {"lt0": lt_crit, "a_hat": a_crit}, "engine": engine_record(eng)})
-    return {"name": NAME, "files": [*files, csv], "claims": claims, "config": cfg, "data": data,
+    return {"name": NAME, "files": [*files, csv, csv_prov], "claims": claims, "config": cfg, "data": data,
             "engine": engine_record(eng),
             "seconds": time.perf_counter() - t0}
 

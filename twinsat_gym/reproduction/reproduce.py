@@ -1,14 +1,13 @@
 """``twinsat reproduce [--quick] --out DIR``: the paper's Figs. 2-7, Table 1 and stability maps,
 and ``report.md`` with every checkable claim (paper's value, ours, agree or not).
 
-Each step is a module of ``scripts/`` with ``run(out_dir, quick) -> dict`` and its parameters in
-``configs/paper/<name>.yaml``; the agree/disagree column comes from ``scripts/claims.py``, the
+Each step is a module of this package (:mod:`twinsat_gym.reproduction`) with ``run(out_dir, quick) -> dict`` and its parameters in
+``configs/paper/<name>.yaml``; the agree/disagree column comes from :mod:`~twinsat_gym.reproduction.claims`, the
 same functions ``tests/test_reproduce.py`` asserts on.
 """
 
 from __future__ import annotations
 
-import importlib
 import json
 import os
 import shlex
@@ -18,16 +17,20 @@ from pathlib import Path
 
 from . import _common as cm
 from . import claims as cl
+from . import fig2, fig3, fig4, fig5, fig6, fig7, stability_maps, table1
 from .sweeps import ENGINES, check_engine
 
 DESCRIPTION = (
     "Reproduce Kumar & Kumar's Figs. 2-7, Table 1 and stability criteria from the simulator, and write report.md: "
-    "every checkable claim of the paper with our number and whether it agrees (criteria in scripts/claims.py). "
+    "every checkable claim of the paper with our number and whether it agrees (criteria in twinsat_gym/reproduction/claims.py). "
     "--quick (coarser sweeps, shorter runs) takes well under a minute; the full run a few minutes."
 )
 STEPS = ("fig2", "fig3", "fig4", "fig5", "table1", "fig6", "fig7", "stability_maps")
 #: the steps whose grids ``--engine sweep`` sends to the sweep engine (``twinsat_gym.sweep``)
 ENGINE_STEPS = ("fig6", "fig7", "stability_maps")
+#: step -> its module (each has ``run(out_dir, quick, context=...) -> dict``)
+STEP_MODULES = {"fig2": fig2, "fig3": fig3, "fig4": fig4, "fig5": fig5, "table1": table1, "fig6": fig6, "fig7": fig7,
+                "stability_maps": stability_maps}
 FIGURE_TEXT = {
     "fig2": "Fig. 2: influence of the nature of the initial pitching rates (classes 1 and 2).",
     "fig3": "Fig. 3: the mass-distribution parameter Ir = Ir1 = Ir2 = 1, 0, -1 (class 1).",
@@ -42,7 +45,8 @@ FIGURE_TEXT = {
 def add_arguments(parser) -> None:
     """Options of ``twinsat reproduce``."""
     parser.add_argument("--out", default="out/reproduce", metavar="DIR",
-                        help="output directory (created): figN.png, table1.csv, stability_maps.png, report.md, ...")
+                        help="output directory (created): figN.png, table1.csv (+ .provenance.json), stability_maps.png, "
+                             "report.md, ...")
     parser.add_argument("--quick", action="store_true",
                         help="coarser sweeps and shorter runs (the same claims, checked on less data)")
     parser.add_argument("--only", nargs="+", choices=STEPS, default=None, metavar="STEP",
@@ -105,7 +109,7 @@ def run_all(out_dir, quick: bool, steps=STEPS, context: cm.Context | None = None
     of in-process compiled batches; the grids (``configs/paper/*.yaml``) and the numbers are the same."""
     check_engine(engine, backend, address)
     eng_call = "" if engine == "batched" else f", engine={engine!r}, backend={backend!r}, address={address!r}"
-    ctx = context or cm.Context(command=f"python -c \"import scripts.reproduce as r; r.run_all({str(out_dir)!r}, "
+    ctx = context or cm.Context(command=f"python -c \"import twinsat_gym.reproduction.reproduce as r; r.run_all({str(out_dir)!r}, "
                                          f"quick={quick}, steps={tuple(steps)!r}{eng_call})\"")
     out = cm.ensure_dir(out_dir)
     bad = [s for s in steps if s not in STEPS]
@@ -123,7 +127,7 @@ def run_all(out_dir, quick: bool, steps=STEPS, context: cm.Context | None = None
     for s in it:
         if bar is not None:
             bar.set_postfix_str(s)
-        mod = importlib.import_module(f"scripts.{s}")
+        mod = STEP_MODULES[s]
         if s in ENGINE_STEPS:
             results[s] = mod.run(out, quick, context=ctx, engine=engine, backend=backend, address=address)
         else:
@@ -152,7 +156,7 @@ def _engine_line(engine: dict | None, results: dict) -> list:
     if not steps or not engine:
         return []
     if engine["engine"] == "batched":
-        how = "in-process compiled batches (`scripts/sweeps.py`)"
+        how = "in-process compiled batches (`twinsat_gym/reproduction/sweeps.py`)"
     else:
         where = f"Ray at `{engine['address']}`" if engine["address"] else (
             "a local Ray instance" if engine["backend"] == "ray" else "a local process pool")
@@ -167,15 +171,16 @@ def write_report(out: Path, results: dict, claims: list, ctx: cm.Context, quick:
     prov = cm.provenance(ctx)
     summ = cl.summary(claims)
     v = prov["versions"]
-    commit = prov["commit"] or "unknown (not a git checkout)"
-    if prov["dirty"]:
-        commit += " (with uncommitted changes)"
+    commit = prov["git_commit"] or "unknown (not a git checkout)"
+    if commit.endswith("-dirty"):
+        commit = commit[:-len("-dirty")] + " (with uncommitted changes)"
     L = ["# Reproduction of Kumar & Kumar, *Auto-Attitude Stabilization of a Twin-Satellite System Through Very "
          "Short Tethers*", "",
          f"Made by `{ctx.command}` ({'quick: coarser sweeps, shorter runs' if quick else 'full run'}) on "
          f"{prov['utc']} in {seconds:.1f} s.", "",
-         f"twinsat_gym {v['twinsat_gym']}, git commit {commit}; Python {v['python']}, numpy {v['numpy']}, scipy "
-         f"{v['scipy']}, numba {v['numba']}, matplotlib {v['matplotlib']}; {prov['platform']}, "
+         f"twinsat_gym {v.get('twinsat_gym', '?')}, git commit {commit}; Python {v['python']}, numpy "
+         f"{v.get('numpy')}, scipy {v.get('scipy')}, numba {v.get('numba')}, matplotlib {v.get('matplotlib')}; "
+         f"{prov['platform']}, "
          f"{prov['cpu_count']} CPUs.", "",
          *_engine_line(extra.get("engine"), results),
          "Every figure is simulated with the full nonlinear model (`twinsat_gym.simulate`, DOP853, rtol 1e-10, "
@@ -192,7 +197,7 @@ def write_report(out: Path, results: dict, claims: list, ctx: cm.Context, quick:
             L.append(f"- **{c.id}** ({c.source}): *{c.statement}*. Paper: {c.paper}; ours: {c.ours}. {c.note}")
         L.append("")
     L += ["## Claims", "",
-          "Criteria are fixed in `scripts/claims.py` before any run; the tests (`tests/test_reproduce.py`) assert "
+          "Criteria are fixed in `twinsat_gym/reproduction/claims.py` before any run; the tests (`tests/test_reproduce.py`) assert "
           "the same verdicts.", "",
           "| # | source | the paper's claim | paper | ours | agree? | criterion |", "|---|---|---|---|---|---|---|"]
     for i, c in enumerate(claims, 1):
@@ -226,7 +231,7 @@ def write_report(out: Path, results: dict, claims: list, ctx: cm.Context, quick:
         for s in figs:
             r = results[s]
             L += [f"### {s}", "", FIGURE_TEXT.get(s, ""), "", f"![{s}]({s}.png)", "",
-                  f"Config: `{os.path.relpath(r['config']['_path'], cm.ROOT)}` "
+                  f"Config: `{cm.config_label(r['config']['_path'])}` "
                   f"(sha256 `{r['config']['_sha256'][:12]}`); "
                   f"{r['seconds']:.1f} s.", ""]
     if "stability_maps" in results:
@@ -266,7 +271,7 @@ def copy_docs(out: Path, docs: Path) -> list:
             continue
         text = text.replace(f"![{s}]({s}.png)", f"*(`{s}.png` is written to the output directory by the command "
                                                 f"above; not committed.)*")
-    head = ("<!-- Generated by scripts/reproduce.py; do not edit by hand. Regenerate with the command below. -->\n\n")
+    head = ("<!-- Generated by `twinsat reproduce` (twinsat_gym/reproduction/reproduce.py); do not edit by hand. Regenerate with the command below. -->\n\n")
     (docs / "reproduction.md").write_text(head + text)
     files.append(docs / "reproduction.md")
     return files

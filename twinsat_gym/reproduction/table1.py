@@ -104,13 +104,12 @@ def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict
     table = rows(C, a_hat, names, scan)
     claims = [cl.table1_l_ref(table), cl.table1_l0_rounded(table), cl.table1_l0_sufficient(table),
               cl.table1_short_tethers(table)]
-    csv = cm.write_csv(Path(out) / f"{NAME}.csv", {c: [r[c] for r in table] for c in COLUMNS},
-                       cm.header_lines(cfg, ctx))
+    csv, csv_prov = cm.write_csv(Path(out) / f"{NAME}.csv", {c: [r[c] for r in table] for c in COLUMNS}, cfg, ctx)
     md = Path(out) / f"{NAME}.md"
     md.write_text(markdown(table))
     side = cm.write_json(Path(out) / f"{NAME}.json", {"file": csv.name, "provenance": cm.provenance(ctx),
                                                       "config": {k: v for k, v in cfg.items() if not k.startswith("_")},
                                                       "config_file": cfg["_path"], "config_sha256": cfg["_sha256"],
                                                       "rows": table, "claims": [c.to_dict() for c in claims]})
-    return {"name": NAME, "files": [csv, md, side], "claims": claims, "rows": table, "config": cfg,
+    return {"name": NAME, "files": [csv, csv_prov, md, side], "claims": claims, "rows": table, "config": cfg,
             "seconds": time.perf_counter() - t0}

@@ -15,7 +15,6 @@ Plot kinds (the config's ``plot`` mapping):
 
 from __future__ import annotations
 
-import csv
 import math
 import os
 import platform
@@ -64,22 +63,27 @@ def _point_keys(results) -> list:
     return list(keys)
 
 
-def write_csv(outcome, path) -> str:
+def write_csv(outcome, path, command: str | None = None) -> str:
     """One row per task: idx, label, swept axes, status, seed, elapsed (s), metrics, error (first line).
+    A plain CSV; its provenance (``command``, config hash, backend, counts) goes to
+    ``<name>.provenance.json`` beside it (:func:`twinsat_gym.provenance.write_csv`).
 
     A swept axis or metric whose name collides with a fixed column is prefixed ``axis_`` / ``metric_``."""
+    from .. import provenance
+
     res = outcome.results
     pk, mk = _point_keys(res), _metric_keys(res)
     fixed = {"idx", "label", "status", "seed", "elapsed_s", "error"}
     head = ["idx", "label", *[f"axis_{k}" if k in fixed else k for k in pk], "status", "seed", "elapsed_s",
             *[f"metric_{k}" if k in fixed or k in pk else k for k in mk], "error"]
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(head)
-        for r in res:
-            m = r.metrics or {}
-            w.writerow([r.idx, r.label, *[r.point.get(k, "") for k in pk], r.status, r.seed, f"{r.elapsed:.6g}",
-                        *[_fmt(m.get(k, "")) for k in mk], (r.error or "").splitlines()[0] if r.error else ""])
+    rows = []
+    for r in res:
+        m = r.metrics or {}
+        rows.append([r.idx, r.label, *[r.point.get(k, "") for k in pk], r.status, r.seed, f"{r.elapsed:.6g}",
+                     *[_fmt(m.get(k, "")) for k in mk], (r.error or "").splitlines()[0] if r.error else ""])
+    rec = provenance.record({"config_hash": outcome.config_hash, "backend": outcome.backend,
+                             "tasks": outcome.n_total, "errors": outcome.n_errors}, command=command)
+    provenance.write_csv(path, head, rows, rec)
     return str(path)
 
 

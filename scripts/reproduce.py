@@ -1,0 +1,16 @@
+#!/usr/bin/env python
+"""``python scripts/reproduce.py [options]``: the same as ``twinsat reproduce [options]`` (see ``--help``).
+
+A thin entry point: the logic lives in the package (:mod:`twinsat_gym.reproduction`); this file
+only lets a checkout run it without installing. It imports the checkout it sits in.
+"""
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from twinsat_gym.cli import main  # noqa: E402 - after the checkout is put first on sys.path
+
+if __name__ == "__main__":
+    sys.exit(main(["reproduce", *sys.argv[1:]]))

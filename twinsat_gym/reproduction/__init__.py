@@ -1,0 +1,12 @@
+"""Reproduction of Kumar & Kumar's paper: Figs. 2-7, Table 1, the stability maps and ``report.md``
+(an application over the physics and analysis layers; ``twinsat reproduce`` runs it).
+
+- :mod:`.reproduce`: the ``twinsat reproduce`` command (``add_arguments``, ``run``, ``run_all``)
+  and the report;
+- :mod:`.fig2` ... :mod:`.fig7`, :mod:`.table1`, :mod:`.stability_maps`: one module per step, each
+  with ``run(out_dir, quick, context=...) -> dict`` and its parameters in ``configs/paper/<step>.yaml``;
+- :mod:`.claims`: every checkable claim of the paper and its agree/disagree criterion (the tests
+  assert the same functions);
+- :mod:`.sweeps`: the batched grids of Figs. 6-7 and the stability maps (or the sweep engine);
+- :mod:`._common`, :mod:`._response`: config loading and validation, figure and CSV output.
+"""

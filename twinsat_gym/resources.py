@@ -1,0 +1,65 @@
+"""Where the shipped configs and models are: the one place every reader asks.
+
+The YAML configs live in the repository's top-level ``configs/`` (``env/``, ``paper/``, ``ppo/``,
+``rl-zoo/``, ``sweeps/``) and the shipped PPO models in ``agents/models/``. Both are package data:
+
+- **built wheel / ``pip install .``:** setuptools maps ``configs/`` onto the package directory
+  ``twinsat_gym/configs/`` (``package-dir`` in ``pyproject.toml``), so the configs sit inside the
+  installed ``twinsat_gym`` and are found with :func:`importlib.resources.files`;
+- **editable install or a plain checkout on ``PYTHONPATH``:** there is no ``twinsat_gym/configs/``;
+  the configs are the checkout's own ``configs/`` beside the imported ``twinsat_gym/`` (never those
+  of another checkout, whatever else is installed).
+
+The models are data of the ``agents`` package (``agents/models/``) and are found with
+:func:`importlib.resources.files` in every case. Both functions return ``pathlib.Path`` objects
+(installed packages are plain directories), so a path can be printed, recorded in provenance and
+passed to ``--config``.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+from pathlib import Path
+
+#: the config kinds (subfolders of ``configs/``)
+CONFIG_KINDS = ("env", "paper", "ppo", "rl-zoo", "sweeps")
+
+
+def _as_path(traversable) -> Path:
+    path = Path(str(traversable))
+    if not path.exists():
+        raise FileNotFoundError(f"{traversable} is not a directory on the file system (zipped installs are not "
+                                "supported: install twinsat_gym unzipped, as pip does)")
+    return path
+
+
+def config_dir(kind: str | None = None) -> Path:
+    """The directory of the shipped configs (``kind`` one of :data:`CONFIG_KINDS`), or their root."""
+    if kind is not None and kind not in CONFIG_KINDS:
+        raise ValueError(f"kind={kind!r} is not a config kind; choose from {', '.join(CONFIG_KINDS)}")
+    packaged = importlib.resources.files("twinsat_gym") / "configs"
+    if packaged.is_dir():  # installed from a wheel (or a non-editable pip install)
+        root = _as_path(packaged)
+    else:  # a checkout (editable install or PYTHONPATH): configs/ beside twinsat_gym/
+        root = Path(__file__).resolve().parent.parent / "configs"
+        if not root.is_dir():
+            raise FileNotFoundError(f"the shipped configs are missing: neither {packaged} nor {root} exists")
+    return root if kind is None else root / kind
+
+
+def config_file(kind: str, name: str) -> Path:
+    """``configs/<kind>/<name>`` (``name`` with its ``.yaml``/``.yml`` suffix); ValueError if absent."""
+    path = config_dir(kind) / name
+    if not path.is_file():
+        have = sorted(p.name for p in config_dir(kind).iterdir() if p.suffix in (".yaml", ".yml"))
+        raise ValueError(f"config {kind}/{name} does not exist; shipped {kind} configs: {', '.join(have)}")
+    return path
+
+
+def models_dir() -> Path:
+    """The directory of the shipped PPO models (``agents/models/``: ``<name>.zip``, ``.json``,
+    ``.vecnormalize.pkl``)."""
+    return _as_path(importlib.resources.files("agents") / "models")
+
+
+__all__ = ["CONFIG_KINDS", "config_dir", "config_file", "models_dir"]
