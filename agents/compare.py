@@ -3,7 +3,7 @@
     twinsat compare                 # 100 seeded episodes per agent and scenario, report in ./compare_report
     twinsat compare --quick         # 8 episodes each (a smoke run, ~20 s)
 
-For every shipped PPO model (``models/*.zip`` with its ``.json`` record: scenario, action mode,
+For every shipped PPO model (``agents/models/*.zip``, package data, with its ``.json`` record: scenario, action mode,
 env kwargs) the four agents run on the same seeded episodes of that scenario with that action mode;
 scenarios in :data:`DEFAULT_CASES` without a shipped model still get passive, PD and LQR. Prints a
 table per scenario (means; survival with its 95 % bootstrap CI) and writes the report folder:
@@ -18,14 +18,16 @@ import glob
 import json
 import os
 import time
-from pathlib import Path
 
 import numpy as np
+
+from twinsat_gym import resources
 
 DESCRIPTION = __doc__.split("\n\n")[0]
 #: (scenario, action_mode) evaluated even without a shipped model
 DEFAULT_CASES = (("nominal", "length"), ("short-tether", "length"), ("small-offset", "offset"))
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+#: the shipped PPO models (``agents/models/``, package data; :func:`twinsat_gym.resources.models_dir`)
+MODELS_DIR = resources.models_dir()
 
 
 def add_arguments(parser) -> None:
@@ -55,7 +57,11 @@ def shipped_models(folder) -> list:
 
 
 def cases(models_dir) -> list:
-    """The comparison cases: one per shipped model plus the default cases without a model."""
+    """The comparison cases: one per shipped model plus the default cases without a model
+    (ValueError when ``models_dir`` is not a folder: a missing model folder is not silently skipped)."""
+    if not os.path.isdir(str(models_dir)):
+        raise ValueError(f"--models={str(models_dir)!r} is not a folder of PPO models (*.zip + *.json); the shipped "
+                         f"ones are in {MODELS_DIR}")
     found = shipped_models(models_dir)
     out = []
     seen = set()
@@ -112,7 +118,7 @@ def plot_overview(all_results: dict, path: str, prov: dict):
 
 
 def run(args) -> int:
-    from twinsat_gym.provenance import record
+    from twinsat_gym.provenance import record, write_csv
 
     from .config import equivalent_command, limit_threads
     from .evaluate import evaluate_agents, markdown_table, terminal_table, write_outputs
@@ -163,13 +169,10 @@ def run(args) -> int:
     lines += ["## Columns", ""] + [f"* `{m}`: {METRIC_INFO[m]}" for m in METRICS]
     with open(os.path.join(args.out, "summary.md"), "w") as fh:
         fh.write("\n".join(lines) + "\n")
-    with open(os.path.join(args.out, "summary.csv"), "w") as fh:
-        fh.write(f"# command: {prov['command']}\ncase,agent,metric,mean,low,high,method,n\n")
-        for name, res in all_results.items():
-            for a, r in res.items():
-                for m in METRICS:
-                    d = r["summary"][m]
-                    fh.write(f"{name},{a},{m},{d['mean']:.8g},{d['low']:.8g},{d['high']:.8g},{d['method']},{d['n']}\n")
+    write_csv(os.path.join(args.out, "summary.csv"), ["case", "agent", "metric", "mean", "low", "high", "method", "n"],
+              ([name, a, m, f"{d['mean']:.8g}", f"{d['low']:.8g}", f"{d['high']:.8g}", d["method"], d["n"]]
+               for name, res in all_results.items() for a, r in res.items() for m in METRICS
+               for d in (r["summary"][m],)), prov)
     with open(os.path.join(args.out, "summary.json"), "w") as fh:
         json.dump({"provenance": prov, "results": {n: {a: r["summary"] for a, r in res.items()}
                                                    for n, res in all_results.items()}}, fh, indent=2, default=str)

@@ -295,13 +295,13 @@ def plot_metrics(results: dict, path: str, prov: dict, title: str = "",
 
 
 def write_outputs(results: dict, out: str, prov: dict, title: str = "") -> dict:
-    """table.md, summary.csv, episodes.csv, results.json, response.png, metrics.png in ``out``."""
-    from twinsat_gym.provenance import header_lines
+    """table.md, summary.csv, episodes.csv (plain CSVs, each with its ``.provenance.json``),
+    results.json, response.png, metrics.png in ``out``."""
+    from twinsat_gym.provenance import write_csv
 
     from .multiseed import interval_note
 
     os.makedirs(out, exist_ok=True)
-    head = "\n".join("# " + ln for ln in header_lines(prov))
     md = markdown_table(results)
     groups = {label: r for label, r in results.items() if "per_seed" in r}
     seed_txt = ""
@@ -325,22 +325,22 @@ def write_outputs(results: dict, out: str, prov: dict, title: str = "") -> dict:
             for s, pr in r.get("per_seed", {}).items():
                 yield f"{label}/s{s}", pr, "episodes"
 
-    with open(os.path.join(out, "summary.csv"), "w") as fh:
-        fh.write(head + "\nagent,metric,mean,low,high,method,n,interval_over\n")
-        for label, r, over in _flat():
-            for m in METRICS:
-                d = r["summary"][m]
-                fh.write(f"{label},{m},{d['mean']:.8g},{d['low']:.8g},{d['high']:.8g},{d['method']},{d['n']},"
-                         f"{over}\n")
-    with open(os.path.join(out, "episodes.csv"), "w") as fh:
-        fh.write(head + "\nagent,seed,termination_reason," + ",".join(METRICS) + "\n")
+    write_csv(os.path.join(out, "summary.csv"),
+              ["agent", "metric", "mean", "low", "high", "method", "n", "interval_over"],
+              ([label, m, f"{r['summary'][m]['mean']:.8g}", f"{r['summary'][m]['low']:.8g}",
+                f"{r['summary'][m]['high']:.8g}", r["summary"][m]["method"], r["summary"][m]["n"], over]
+               for label, r, over in _flat() for m in METRICS), prov)
+
+    def _episode_rows():
         for label, r, over in _flat():
             if over == "seeds":  # the group's episodes are those of its seeds, written per seed
                 continue
             ep = r["episodes"]
             for i in range(ep.n):
-                fh.write(f"{label},{int(ep.seeds[i])},{ep.reason[i]}," +
-                         ",".join(f"{r['metrics'][m][i]:.8g}" for m in METRICS) + "\n")
+                yield [label, int(ep.seeds[i]), ep.reason[i], *(f"{r['metrics'][m][i]:.8g}" for m in METRICS)]
+
+    write_csv(os.path.join(out, "episodes.csv"), ["agent", "seed", "termination_reason", *METRICS], _episode_rows(),
+              prov)
 
     def _reasons(r):
         eps = [pr["episodes"] for pr in r["per_seed"].values()] if "per_seed" in r else [r["episodes"]]
@@ -391,5 +391,6 @@ def run(args) -> int:
     write_outputs(results, out, prov, title=title)
     print(f"{title}: {args.episodes} seeded episodes (seeds {args.seed}..{args.seed + args.episodes - 1})")
     print(terminal_table(results))
-    print(f"outputs in {out}/ (table.md, summary.csv, episodes.csv, results.json, response.png, metrics.png)")
+    print(f"outputs in {out}/ (table.md, summary.csv, episodes.csv (+ .provenance.json), results.json, response.png, "
+          "metrics.png)")
     return 0

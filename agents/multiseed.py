@@ -1,15 +1,18 @@
 """Multi-seed PPO training and across-seed aggregation (issue 7, "Multi-seed training").
 
 A single-seed RL result is not a result: PPO's outcome varies between seeds as much as between
-algorithms. This module trains one PPO run per seed as tasks of the sweep engine
-(:func:`twinsat_gym.sweep.run_tasks`, local process pool or Ray) and aggregates evaluations
-across seeds::
+algorithms. :mod:`agents.train` trains one PPO run per seed as tasks of the sweep engine
+(:func:`twinsat_gym.sweep.run_tasks`, local process pool or Ray); this module holds what the
+training and the evaluation share and does not import either: parsing seeds, the run folders,
+the stored design, the per-seed and across-seed summaries and reports, and the aggregation of
+evaluations across seeds::
 
     twinsat train --config configs/ppo/nominal.yaml --seeds 0-9 [--backend local|ray] [--address ADDR] \\
         [--out runs/nominal-seeds] [--timesteps N] [--resume]
     twinsat evaluate --scenario nominal --agents passive,lqr,ppo-seeds:runs/nominal-seeds --episodes 100
 
-Training (:func:`train_seeds`): each seed is one task (:func:`train_seed_task`) with its own run
+Training (:func:`agents.train.train_seeds`): each seed is one task
+(:func:`agents.train.train_seed_task`) with its own run
 folder ``<out>/seed<N>`` (the usual ``twinsat train`` folder: ``model.zip``, ``best_model.zip``,
 ``config.yaml``, ``run.json`` whose ``command`` is the single-seed command reproducing that run).
 Results go to the store ``<out>/seeds.sqlite`` (one row per seed, written as each run finishes;
@@ -35,8 +38,6 @@ import time
 
 import numpy as np
 
-#: the task function's dotted path (what the workers import)
-TASK_PATH = "agents.multiseed:train_seed_task"
 STORE_FILE = "seeds.sqlite"
 #: largest seed accepted by --seeds (numpy/torch accept up to 2**32 - 1; EVAL_SEED offsets are added)
 MAX_SEED = 2**31 - 1
@@ -112,94 +113,6 @@ def _set_aside(run_dir: str) -> str | None:
     return dest
 
 
-def _best_row(rows: list) -> dict:
-    """The periodic evaluation the training kept as ``best_model.zip`` (max of (survival, return))."""
-    best = None
-    for r in rows:
-        if best is None or (r["survival"], r["mean_return"]) > (best["survival"], best["mean_return"]):
-            best = r
-    return best or {}
-
-
-#: git commit of the checkout when this worker process ran its first task (≈ when it loaded the code)
-_WORKER_START: dict = {}
-
-
-def _worker_code_commit() -> str | None:
-    """The checkout's git commit when this process first ran a training task. A long-lived worker
-    keeps the code it imported then, so this (not the commit at the end of a run) names the code
-    that computed the run when the checkout changes during a multi-seed training."""
-    if "commit" not in _WORKER_START:
-        from twinsat_gym.provenance import git_commit
-
-        _WORKER_START["commit"] = git_commit()
-    return _WORKER_START["commit"]
-
-
-def train_seed_task(config: dict, seed: int, run_dir: str, config_path: str | None = None,
-                    equivalent: str | None = None, numba_threads: int = 1) -> dict:
-    """One PPO training run of the multi-seed set (a sweep-engine task, run in a worker).
-
-    Parameters
-    ----------
-    config : validated hyperparameters (the ``TwinSat-v0`` mapping of a ``configs/ppo`` file, as
-        returned by :func:`agents.config.load_config`); validated again here.
-    seed : seed of PPO, torch and the envs (integer in [0, 2**31 - 1]).
-    run_dir : the run folder (absolute path; on a cluster, on a filesystem every node shares). An
-        existing folder is moved aside to ``<run_dir>.old-<UTC time>`` first (a rerun after an
-        interruption starts clean; nothing is deleted).
-    config_path, equivalent : recorded in ``run.json`` (``equivalent`` becomes its ``command``: the
-        single-seed ``twinsat train`` line that reproduces this run).
-    numba_threads : numba threads of the batched env (1: one core per task).
-
-    Uses one torch thread. Returns JSON-able metrics: ``seed``, ``run_dir``, ``timesteps``,
-    ``wall_time_s``, the final and the best periodic evaluation (``final_survival``,
-    ``final_return``, ``final_max_angle_deg``, ``best_timesteps``, ``best_survival``,
-    ``best_return``; on the training's own evaluation episodes, seeds 10000 + seed), the passive
-    baseline on those episodes, the pretraining's scaled BC error, ``policy_sha256`` of the final
-    model's weights, ``replaced`` (where an earlier folder was moved, or None),
-    ``worker_code_commit`` (the checkout's commit when this worker started, see
-    :func:`_worker_code_commit`) and ``git_commit_at_end``.
-    """
-    from twinsat_gym.provenance import command_line
-
-    from .config import limit_threads, validate_config
-    from .train import EVAL_SEED, train
-
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
-        raise ValueError(f"seed={seed!r} is outside the allowed range [0, {MAX_SEED}]")
-    if not isinstance(run_dir, str) or not run_dir:
-        raise ValueError(f"run_dir={run_dir!r} must be a non-empty path")
-    cfg = validate_config({"TwinSat-v0": config}, where="config")
-    cfg["torch_threads"] = 1  # one core per task: torch.set_num_threads(1) in train()
-    limit_threads(numba_threads, torch_threads=1)
-    code_commit = _worker_code_commit()
-    replaced = _set_aside(run_dir)
-    rec = train(cfg, seed, run_dir, progress=False, config_path=config_path, equivalent=equivalent,
-                extra={"command": equivalent or command_line(), "process_command": command_line(),
-                       "multiseed": {"out": os.path.dirname(run_dir),
-                                     "store": os.path.join(os.path.dirname(run_dir), STORE_FILE),
-                                     "numba_threads": int(numba_threads), "replaced": replaced,
-                                     "worker_code_commit": code_commit}})
-    rows = rec["evaluations"]
-    last = rows[-1] if rows else {}
-    best = _best_row(rows)
-    pre = rec.get("pretrain") or {}
-    return {
-        "seed": int(seed), "run_dir": run_dir, "timesteps": int(rec["timesteps"]),
-        "wall_time_s": float(rec["wall_time_s"]), "eval_seed": int(EVAL_SEED + seed),
-        "eval_episodes": int(cfg["eval_episodes"]),
-        "final_survival": last.get("survival"), "final_return": last.get("mean_return"),
-        "final_max_angle_deg": last.get("mean_max_angle_deg"),
-        "best_timesteps": best.get("timesteps"), "best_survival": best.get("survival"),
-        "best_return": best.get("mean_return"),
-        "passive_survival": last.get("passive_survival"), "passive_return": last.get("passive_mean_return"),
-        "bc_scaled_mse": pre.get("bc_scaled_mse"),
-        "policy_sha256": _policy_sha256(os.path.join(run_dir, "model.zip")),
-        "replaced": replaced, "worker_code_commit": code_commit, "git_commit_at_end": rec.get("git_commit"),
-    }
-
-
 # ------------------------------------------------------------------------------------ training driver
 #: per-seed columns of the training summary (metric key, header)
 TRAIN_COLUMNS = (("timesteps", "steps"), ("wall_time_s", "wall s"), ("final_survival", "final surv"),
@@ -210,42 +123,6 @@ TRAIN_AGGREGATE = ("final_survival", "final_return", "final_max_angle_deg", "bes
                    "wall_time_s")
 
 
-def train_seeds(cfg: dict, seeds, out: str, *, backend: str = "local", address: str | None = None,
-                workers: int | None = None, num_cpus: int | None = None, task_cpus: float = 1.0,
-                resume: bool = False, retry_errors: bool = False, progress: bool = True,
-                config_path: str | None = None, equivalent_for=None, numba_threads: int = 1,
-                command: str | None = None):
-    """Train one PPO run per seed through :func:`twinsat_gym.sweep.run_tasks`; returns the SweepOutcome.
-
-    ``cfg``: validated hyperparameters; ``seeds``: list of ints (see :func:`parse_seeds`); ``out``:
-    output folder (made absolute; ``<out>/seed<N>`` run folders and the store ``<out>/seeds.sqlite``).
-    ``equivalent_for(seed, run_dir) -> str`` gives each run's single-seed command for its record.
-    The other arguments are those of :func:`~twinsat_gym.sweep.run_tasks` (one seed per chunk).
-    """
-    from twinsat_gym.sweep import run_tasks
-
-    seeds = list(seeds)
-    if not seeds:
-        raise ValueError("seeds is empty: give at least one seed")
-    out = os.path.abspath(out)
-    os.makedirs(out, exist_ok=True)
-    cpath = os.path.abspath(config_path) if config_path else None
-    tasks = []
-    for s in seeds:
-        rd = seed_run_dir(out, s)
-        tasks.append({"config": cfg, "seed": int(s), "run_dir": rd, "config_path": cpath,
-                      "equivalent": equivalent_for(s, rd) if equivalent_for else None,
-                      "numba_threads": int(numba_threads)})
-    record_cfg = {"task": TASK_PATH, "config_file": cpath, "seeds": seeds, "hyperparameters": cfg,
-                  "numba_threads": int(numba_threads), "torch_threads": 1}
-    _check_stored_design(os.path.join(out, STORE_FILE), record_cfg, resume)
-    return run_tasks(TASK_PATH, tasks, backend=backend, address=address, out_store=os.path.join(out, STORE_FILE),
-                     workers=workers, num_cpus=num_cpus, task_cpus=task_cpus, chunk_size=1, resume=resume,
-                     retry_errors=retry_errors, progress=progress, labels=[f"seed{s}" for s in seeds],
-                     points=[{"seed": int(s)} for s in seeds], config=record_cfg, command=command,
-                     desc="train seeds")
-
-
 def _check_stored_design(store_path: str, record_cfg: dict, resume: bool) -> None:
     """Explain (``ValueError`` naming the flag) why an existing store cannot be resumed with these settings."""
     if not (resume and os.path.isfile(store_path)):
@@ -254,7 +131,7 @@ def _check_stored_design(store_path: str, record_cfg: dict, resume: bool) -> Non
 
     with ResultStore(store_path) as st:
         old = st.get_meta("config")
-    if not isinstance(old, dict) or old.get("task") != TASK_PATH:
+    if not isinstance(old, dict) or old.get("task") != record_cfg["task"]:
         return
     if old.get("seeds") != record_cfg["seeds"]:
         raise ValueError(f"--seeds: {store_path} was made for seeds {old.get('seeds')}; --resume continues exactly "
@@ -344,8 +221,9 @@ def summary_table(summary: dict, markdown: bool = False) -> str:
 
 
 def write_training_report(out: str, outcome, summary: dict, prov: dict) -> list[str]:
-    """``summary.md``, ``seeds.csv`` and ``multiseed.json`` in ``out`` (each names the command)."""
-    from twinsat_gym.provenance import header_lines
+    """``summary.md``, ``seeds.csv`` (plain CSV, + ``seeds.provenance.json``) and ``multiseed.json``
+    in ``out`` (each names the command)."""
+    from twinsat_gym.provenance import provenance_path, write_csv
 
     files = []
     p = os.path.join(out, "summary.md")
@@ -362,12 +240,9 @@ def write_training_report(out: str, outcome, summary: dict, prov: dict) -> list[
     p = os.path.join(out, "seeds.csv")
     keys = ["seed", "status", "elapsed_s", "worker"] + [k for k, _ in TRAIN_COLUMNS] + [
         "final_max_angle_deg", "passive_survival", "bc_scaled_mse", "policy_sha256", "run_dir", "error"]
-    with open(p, "w") as fh:
-        fh.write("\n".join("# " + ln for ln in header_lines(prov)) + "\n" + ",".join(keys) + "\n")
-        for r in summary["rows"]:
-            fh.write(",".join(_f(r.get(k), ".8g").replace(",", ";") if r.get(k) is not None else ""
-                              for k in keys) + "\n")
-    files.append(p)
+    write_csv(p, keys, ([_f(r.get(k), ".8g") if r.get(k) is not None else "" for k in keys]
+                        for r in summary["rows"]), prov)
+    files += [p, str(provenance_path(p))]
     p = os.path.join(out, "multiseed.json")
     with open(p, "w") as fh:
         json.dump({"provenance": prov, "backend": outcome.backend, "workers": outcome.workers,

@@ -2,7 +2,7 @@
 ``agents.make("ppo", env, path=...)``.
 
 ``path`` is a ``.zip`` saved by ``model.save`` (``twinsat train`` writes ``model.zip`` in its run
-folder and ``models/`` ships some). If ``<name>.vecnormalize.pkl`` (shipped models) or
+folder and ``agents/models/`` ships some, as package data). If ``<name>.vecnormalize.pkl`` (shipped models) or
 ``vecnormalize.pkl`` (run folders) lies beside it (training with ``normalize: true``), its
 observation statistics are applied before the network, as SB3's ``VecNormalize`` does. A
 ``<name>.json`` (or ``run.json`` in a run folder) beside the model holds its training
@@ -18,15 +18,17 @@ import pickle
 
 import numpy as np
 
+from twinsat_gym import resources
+
 from .base import Policy, unwrap
 
-#: the shipped models
-MODELS_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "models")
+#: the shipped models (``agents/models/``, package data; :func:`twinsat_gym.resources.models_dir`)
+MODELS_DIR = str(resources.models_dir())
 
 
 def resolve_model_path(path: str) -> str:
     """``path`` if it is a file, else a shipped model by name (``nominal-length`` ->
-    ``models/nominal-length.zip``); ``ValueError`` if neither exists."""
+    ``agents/models/nominal-length.zip``); ``ValueError`` if neither exists."""
     if os.path.isfile(path):
         return path
     for cand in (os.path.join(MODELS_DIR, path), os.path.join(MODELS_DIR, path + ".zip")):

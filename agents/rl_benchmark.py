@@ -27,9 +27,9 @@ Outputs in ``<out>``: ``summary.md`` (the survival table: per algorithm and case
 reached 95 % survival and at how many steps; the rliable table: IQM, optimality gap and
 probability of improvement with stratified-bootstrap 95 % intervals; the exact commands),
 ``learning_curves.png`` (evaluation return and survival against env steps, mean with a 95 %
-bootstrap band across seeds), ``curves.csv`` and ``summary.csv`` (plain CSV), ``rl_benchmark.json``
-(everything, with provenance), ``baselines.json``, and per run ``runs/<algo>/<case>/seed<N>/``
-(``model.zip``, ``vecnormalize.pkl``, ``run.json``).
+bootstrap band across seeds), ``curves.csv`` and ``summary.csv`` (plain CSV, each with its
+``.provenance.json``), ``rl_benchmark.json`` (everything, with provenance), ``baselines.json``,
+and per run ``runs/<algo>/<case>/seed<N>/`` (``model.zip``, ``vecnormalize.pkl``, ``run.json``).
 """
 
 from __future__ import annotations
@@ -566,22 +566,20 @@ def write_report(rep: dict, out: str) -> list:
     paths.append(p)
     cols = ["algo", "case", "kind", "seeds", "budget", "reached_target", "final_at_target", "median_steps_to_target",
             "final_survival", "final_peak_pitch_deg", "normalized_score", "wall_time_s"]
-    p = os.path.join(out, "summary.csv")
-    with open(p, "w") as fh:
-        fh.write(",".join(cols) + "\n")
-        for r in rep["rows"]:
-            fh.write(",".join("" if r[c] is None else str(r[c]) for c in cols) + "\n")
-    paths.append(p)
-    p = os.path.join(out, "curves.csv")
-    with open(p, "w") as fh:
-        fh.write("algo,case,seed_index,steps,survival,return,peak_pitch_deg\n")
+    from twinsat_gym.provenance import write_csv
+
+    paths += [str(f) for f in write_csv(os.path.join(out, "summary.csv"), cols,
+                                        ([r[c] for c in cols] for r in rep["rows"]), prov)]
+
+    def _curve_rows():
         for key, cv in rep["curves"].items():
             algo, case = key.split("/")
             for s in range(cv["n_seeds"]):
                 for k, st in enumerate(cv["steps"]):
-                    fh.write(f"{algo},{case},{s},{st},{cv['survival'][s][k]},{cv['return'][s][k]},"
-                             f"{cv['peak_pitch_deg'][s][k]}\n")
-    paths.append(p)
+                    yield [algo, case, s, st, cv["survival"][s][k], cv["return"][s][k], cv["peak_pitch_deg"][s][k]]
+
+    paths += [str(f) for f in write_csv(os.path.join(out, "curves.csv"), ["algo", "case", "seed_index", "steps",
+                                        "survival", "return", "peak_pitch_deg"], _curve_rows(), prov)]
     p = os.path.join(out, "rl_benchmark.json")
     with open(p, "w") as fh:
         json.dump({k: v for k, v in rep.items()}, fh, indent=2, default=lambda o: np.asarray(o).tolist())

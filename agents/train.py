@@ -4,7 +4,8 @@
     twinsat train --config configs/ppo/nominal.yaml --seeds 0-9 [--backend local|ray] [--address ADDR] \\
         [--out runs/nominal-seeds] [--timesteps N] [--resume]
 
-Multi-seed (``--seeds``, see :mod:`agents.multiseed`): one run per seed as tasks of the sweep
+Multi-seed (``--seeds``: :func:`train_seeds`; summaries in :mod:`agents.multiseed`): one run per
+seed as tasks of the sweep
 engine (local process pool or Ray), run folders ``<out>/seed<N>``, results in
 ``<out>/seeds.sqlite`` (``--resume`` trains only the missing seeds), a per-seed and across-seed
 summary at the end (``summary.md``, ``seeds.csv``, ``multiseed.json``).
@@ -324,12 +325,11 @@ def train_one(config, seed: int, out: str, timesteps: int | None = None, numba_t
     ``config``: a ``configs/ppo`` YAML path (read in the worker) or a validated hyperparameter
     mapping; ``out``: the run folder (give an absolute path: Ray workers may run elsewhere);
     ``timesteps`` overrides ``n_timesteps`` (integer >= 1). Returns the metrics of
-    :func:`agents.multiseed.train_seed_task` (``twinsat train --seeds`` uses that task directly).
+    :func:`train_seed_task` (``twinsat train --seeds`` uses that task directly).
     """
     import shlex
 
     from .config import load_config
-    from .multiseed import train_seed_task
 
     path = None
     if isinstance(config, (str, os.PathLike)):
@@ -351,6 +351,136 @@ def train_one(config, seed: int, out: str, timesteps: int | None = None, numba_t
         parts += ["--numba-threads", str(numba_threads), "--no-progress"]
         equivalent = " ".join(shlex.quote(p) for p in parts)
     return train_seed_task(cfg, seed, out, config_path=path, equivalent=equivalent, numba_threads=numba_threads)
+
+
+# ------------------------------------------------------------------------------ multi-seed training
+#: the per-seed training task's dotted path (what the sweep engine's workers import)
+TASK_PATH = "agents.train:train_seed_task"
+
+
+def _best_row(rows: list) -> dict:
+    """The periodic evaluation the training kept as ``best_model.zip`` (max of (survival, return))."""
+    best = None
+    for r in rows:
+        if best is None or (r["survival"], r["mean_return"]) > (best["survival"], best["mean_return"]):
+            best = r
+    return best or {}
+
+
+#: git commit of the checkout when this worker process ran its first task (≈ when it loaded the code)
+_WORKER_START: dict = {}
+
+
+def _worker_code_commit() -> str | None:
+    """The checkout's git commit when this process first ran a training task. A long-lived worker
+    keeps the code it imported then, so this (not the commit at the end of a run) names the code
+    that computed the run when the checkout changes during a multi-seed training."""
+    if "commit" not in _WORKER_START:
+        from twinsat_gym.provenance import git_commit
+
+        _WORKER_START["commit"] = git_commit()
+    return _WORKER_START["commit"]
+
+
+def train_seed_task(config: dict, seed: int, run_dir: str, config_path: str | None = None,
+                    equivalent: str | None = None, numba_threads: int = 1) -> dict:
+    """One PPO training run of the multi-seed set (a sweep-engine task, run in a worker).
+
+    Parameters
+    ----------
+    config : validated hyperparameters (the ``TwinSat-v0`` mapping of a ``configs/ppo`` file, as
+        returned by :func:`agents.config.load_config`); validated again here.
+    seed : seed of PPO, torch and the envs (integer in [0, 2**31 - 1]).
+    run_dir : the run folder (absolute path; on a cluster, on a filesystem every node shares). An
+        existing folder is moved aside to ``<run_dir>.old-<UTC time>`` first (a rerun after an
+        interruption starts clean; nothing is deleted).
+    config_path, equivalent : recorded in ``run.json`` (``equivalent`` becomes its ``command``: the
+        single-seed ``twinsat train`` line that reproduces this run).
+    numba_threads : numba threads of the batched env (1: one core per task).
+
+    Uses one torch thread. Returns JSON-able metrics: ``seed``, ``run_dir``, ``timesteps``,
+    ``wall_time_s``, the final and the best periodic evaluation (``final_survival``,
+    ``final_return``, ``final_max_angle_deg``, ``best_timesteps``, ``best_survival``,
+    ``best_return``; on the training's own evaluation episodes, seeds 10000 + seed), the passive
+    baseline on those episodes, the pretraining's scaled BC error, ``policy_sha256`` of the final
+    model's weights, ``replaced`` (where an earlier folder was moved, or None),
+    ``worker_code_commit`` (the checkout's commit when this worker started, see
+    :func:`_worker_code_commit`) and ``git_commit_at_end``.
+    """
+    from twinsat_gym.provenance import command_line
+
+    from .config import limit_threads, validate_config
+    from .multiseed import MAX_SEED, STORE_FILE, _policy_sha256, _set_aside
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        raise ValueError(f"seed={seed!r} is outside the allowed range [0, {MAX_SEED}]")
+    if not isinstance(run_dir, str) or not run_dir:
+        raise ValueError(f"run_dir={run_dir!r} must be a non-empty path")
+    cfg = validate_config({"TwinSat-v0": config}, where="config")
+    cfg["torch_threads"] = 1  # one core per task: torch.set_num_threads(1) in train()
+    limit_threads(numba_threads, torch_threads=1)
+    code_commit = _worker_code_commit()
+    replaced = _set_aside(run_dir)
+    rec = train(cfg, seed, run_dir, progress=False, config_path=config_path, equivalent=equivalent,
+                extra={"command": equivalent or command_line(), "process_command": command_line(),
+                       "multiseed": {"out": os.path.dirname(run_dir),
+                                     "store": os.path.join(os.path.dirname(run_dir), STORE_FILE),
+                                     "numba_threads": int(numba_threads), "replaced": replaced,
+                                     "worker_code_commit": code_commit}})
+    rows = rec["evaluations"]
+    last = rows[-1] if rows else {}
+    best = _best_row(rows)
+    pre = rec.get("pretrain") or {}
+    return {
+        "seed": int(seed), "run_dir": run_dir, "timesteps": int(rec["timesteps"]),
+        "wall_time_s": float(rec["wall_time_s"]), "eval_seed": int(EVAL_SEED + seed),
+        "eval_episodes": int(cfg["eval_episodes"]),
+        "final_survival": last.get("survival"), "final_return": last.get("mean_return"),
+        "final_max_angle_deg": last.get("mean_max_angle_deg"),
+        "best_timesteps": best.get("timesteps"), "best_survival": best.get("survival"),
+        "best_return": best.get("mean_return"),
+        "passive_survival": last.get("passive_survival"), "passive_return": last.get("passive_mean_return"),
+        "bc_scaled_mse": pre.get("bc_scaled_mse"),
+        "policy_sha256": _policy_sha256(os.path.join(run_dir, "model.zip")),
+        "replaced": replaced, "worker_code_commit": code_commit, "git_commit_at_end": rec.get("git_commit"),
+    }
+
+
+def train_seeds(cfg: dict, seeds, out: str, *, backend: str = "local", address: str | None = None,
+                workers: int | None = None, num_cpus: int | None = None, task_cpus: float = 1.0,
+                resume: bool = False, retry_errors: bool = False, progress: bool = True,
+                config_path: str | None = None, equivalent_for=None, numba_threads: int = 1,
+                command: str | None = None):
+    """Train one PPO run per seed through :func:`twinsat_gym.sweep.run_tasks`; returns the SweepOutcome.
+
+    ``cfg``: validated hyperparameters; ``seeds``: list of ints (see :func:`agents.multiseed.parse_seeds`); ``out``:
+    output folder (made absolute; ``<out>/seed<N>`` run folders and the store ``<out>/seeds.sqlite``).
+    ``equivalent_for(seed, run_dir) -> str`` gives each run's single-seed command for its record.
+    The other arguments are those of :func:`~twinsat_gym.sweep.run_tasks` (one seed per chunk).
+    """
+    from twinsat_gym.sweep import run_tasks
+
+    from .multiseed import STORE_FILE, _check_stored_design, seed_run_dir
+
+    seeds = list(seeds)
+    if not seeds:
+        raise ValueError("seeds is empty: give at least one seed")
+    out = os.path.abspath(out)
+    os.makedirs(out, exist_ok=True)
+    cpath = os.path.abspath(config_path) if config_path else None
+    tasks = []
+    for s in seeds:
+        rd = seed_run_dir(out, s)
+        tasks.append({"config": cfg, "seed": int(s), "run_dir": rd, "config_path": cpath,
+                      "equivalent": equivalent_for(s, rd) if equivalent_for else None,
+                      "numba_threads": int(numba_threads)})
+    record_cfg = {"task": TASK_PATH, "config_file": cpath, "seeds": seeds, "hyperparameters": cfg,
+                  "numba_threads": int(numba_threads), "torch_threads": 1}
+    _check_stored_design(os.path.join(out, STORE_FILE), record_cfg, resume)
+    return run_tasks(TASK_PATH, tasks, backend=backend, address=address, out_store=os.path.join(out, STORE_FILE),
+                     workers=workers, num_cpus=num_cpus, task_cpus=task_cpus, chunk_size=1, resume=resume,
+                     retry_errors=retry_errors, progress=progress, labels=[f"seed{s}" for s in seeds],
+                     points=[{"seed": int(s)} for s in seeds], config=record_cfg, command=command,
+                     desc="train seeds")
 
 
 def ship(run_dir: str, dest: str, rec: dict) -> str:
@@ -419,7 +549,7 @@ def run_seeds(args, cfg: dict, name: str) -> int:
     from twinsat_gym.provenance import record
 
     from .config import equivalent_command
-    from .multiseed import parse_seeds, summary_table, train_seeds, training_summary, write_training_report
+    from .multiseed import parse_seeds, summary_table, training_summary, write_training_report
 
     seeds = parse_seeds(args.seeds, flag="--seeds")
     if args.seed is not None:

@@ -23,6 +23,8 @@ import inspect
 import os
 from pathlib import Path
 
+from twinsat_gym import resources
+
 ENV_ID = "TwinSat-v0"
 #: algorithms with a shipped hyperparameter file
 ALGOS = ("ppo", "sac")
@@ -30,7 +32,8 @@ ALGOS = ("ppo", "sac")
 ZOO_KEYS = ("env_kwargs", "n_envs", "n_timesteps", "policy", "normalize")
 #: VecNormalize arguments accepted under ``normalize``
 NORMALIZE_KEYS = ("norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma", "epsilon")
-CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs" / "rl-zoo"
+#: ``configs/rl-zoo`` (package data, found by :func:`twinsat_gym.resources.config_dir`)
+CONFIG_DIR = resources.config_dir("rl-zoo")
 
 
 def algo_class(algo: str):

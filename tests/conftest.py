@@ -1,8 +1,18 @@
-"""Fixtures shared by several test modules."""
+"""Fixtures shared by several test modules, and the test process's own settings.
+
+The test process is an entry point like the ``twinsat`` command, so it makes the same process
+settings (:func:`twinsat_gym.cli.configure_process`) before any test runs: ``OMP_WAIT_POLICY=PASSIVE``
+(numba's idle OpenMP threads sleep instead of spinning on this shared machine) and the refresh of
+stale numba caches after a kernel source changed (numba issue 6845; ``twinsat_gym._kernel_cache``).
+"""
 
 from __future__ import annotations
 
 import pytest
+
+from twinsat_gym.cli import configure_process
+
+configure_process()
 
 #: a PPO config small enough for a smoke training of a few seconds (LQR warm start included)
 TINY_PPO_YAML = """

@@ -10,7 +10,7 @@ import json
 
 import pytest
 
-from scripts import benchmark
+from twinsat_gym.benchmarks import speed as benchmark
 
 
 def _args(tmp_path, *extra):
@@ -26,9 +26,10 @@ def test_quick_benchmark_writes_its_tables(tmp_path, capsys):
     md = (tmp_path / "benchmark.md").read_text()
     assert "Command: `" in md and "Machine:" in md
     assert "### 1. simulate vs SciPy solve_ivp" in md and "### 4. cost per orbit" in md
-    with open(tmp_path / "benchmark.csv") as fh:
-        lines = [ln for ln in fh if not ln.startswith("#")]
-    rows = list(csv.DictReader(lines))
+    with open(tmp_path / "benchmark.csv", newline="") as fh:  # a plain CSV
+        rows = list(csv.DictReader(fh))
+    prov = json.loads((tmp_path / "benchmark.provenance.json").read_text())
+    assert prov["file"] == "benchmark.csv" and prov["rows"] == len(rows) and prov["provenance"]["command"]
     names = [r["name"] for r in rows]
     assert "scipy DOP853 + plain-Python rhs (a)" in names
     assert any(n.startswith("TARGET simulate >= 100x") for n in names)

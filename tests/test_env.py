@@ -18,9 +18,10 @@ from twinsat_gym.envs import SCENARIOS, get_scenario, observation_layout, save_e
 from twinsat_gym.envs.core import TERMINATION_REASONS
 from twinsat_gym.envs.scenarios import load_scenario, scenario_to_dict
 from twinsat_gym.envs.twinsat_env import TwinSatEnv
+from twinsat_gym.resources import config_dir
 
 MODES = ("length", "offset", "length+offset")
-CONFIG_DIR = __import__("pathlib").Path(__file__).resolve().parents[1] / "configs" / "env"
+CONFIG_DIR = config_dir("env")
 # the one warning a headless machine must give: check_env makes a render_mode="human" copy
 HEADLESS_HUMAN = "needs an interactive matplotlib backend"
 

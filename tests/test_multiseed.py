@@ -6,6 +6,7 @@ synthetic numbers. Budget: under 60 s on 2 shared cores."""
 
 from __future__ import annotations
 
+import csv
 import json
 import sqlite3
 
@@ -206,12 +207,12 @@ def test_evaluate_across_seeds(seeds_run, tmp_path):
         assert (g["summary"][metric]["low"], g["summary"][metric]["high"]) == (pytest.approx(lo), pytest.approx(hi))
     assert g["per_seed"]["0"]["summary"]["return"]["n"] == 3  # per-seed intervals are over episodes
     assert js["agents"]["lqr"]["summary"]["survived"]["mean"] == 1.0
-    csv_rows = [ln.split(",") for ln in (ev / "summary.csv").read_text().splitlines() if not ln.startswith("#")]
+    csv_rows = list(csv.reader((ev / "summary.csv").open(newline="")))  # plain CSV
     assert csv_rows[0][-1] == "interval_over"
     agents_in_csv = {r[0] for r in csv_rows[1:]}
     assert agents_in_csv == {"lqr", "ppo-seeds", "ppo-seeds/s0", "ppo-seeds/s1"}
     assert {r[-1] for r in csv_rows[1:] if r[0] == "ppo-seeds"} == {"seeds"}
-    eps = [ln.split(",") for ln in (ev / "episodes.csv").read_text().splitlines() if not ln.startswith("#")]
+    eps = list(csv.reader((ev / "episodes.csv").open(newline="")))
     assert sorted({r[0] for r in eps[1:]}) == ["lqr", "ppo-seeds/s0", "ppo-seeds/s1"] and len(eps) == 1 + 3 * 3
     assert [r[1] for r in eps[1:4]] == ["5", "6", "7"]  # the same seeded episodes for every model
     table = (ev / "table.md").read_text()
@@ -230,7 +231,7 @@ def test_evaluate_rejects_bad_seed_folders(tmp_path, capsys):
 @pytest.mark.ray
 def test_seeds_on_ray_match_local(ray_local, seeds_run, tmp_path):
     from agents.config import load_config
-    from agents.multiseed import train_seeds
+    from agents.train import train_seeds
 
     _, cfg, out = seeds_run
     o = train_seeds(load_config(cfg), [0, 1], str(tmp_path / "ray"), backend="ray", progress=False,

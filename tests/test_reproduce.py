@@ -8,6 +8,7 @@ One quick run of all steps is shared by the module (``quick_run``); it takes ~15
 from __future__ import annotations
 
 import csv
+import json
 import math
 import re
 import shutil
@@ -16,11 +17,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from scripts import _common as cm
-from scripts import claims as cl
-from scripts import reproduce, stability_maps, sweeps
 from twinsat_gym.analysis import eq13_conditions, stability_map
 from twinsat_gym.presets import CLASS1, CLASS2
+from twinsat_gym.reproduction import _common as cm
+from twinsat_gym.reproduction import claims as cl
+from twinsat_gym.reproduction import reproduce, stability_maps, sweeps
 from twinsat_gym.simulate import simulate
 
 #: the verdict each claim must have. The False ones are real disagreements with the paper,
@@ -114,8 +115,13 @@ def test_critical_values(quick_run):
 
 def test_table1_csv(quick_run):
     out = quick_run[1]
-    with open(out / "table1.csv") as fh:
-        rows = list(csv.DictReader(line for line in fh if not line.startswith("#")))
+    with open(out / "table1.csv", newline="") as fh:  # a plain CSV: header row, then data
+        rows = list(csv.DictReader(fh))
+    side = json.loads((out / "table1.provenance.json").read_text())
+    assert side["file"] == "table1.csv" and side["rows"] == len(rows) and side["columns"] == list(rows[0])
+    assert side["provenance"]["config_file"].endswith("table1.yaml") and side["provenance"]["command"]
+    arr = np.genfromtxt(out / "table1.csv", delimiter=",", names=True, dtype=None, encoding="utf-8")
+    assert arr.shape == (len(rows),) and np.all(arr["L_ref_m"] > 0)
     assert [r["system"] for r in rows] == ["light", "medium", "heavy", "light-medium", "shuttle"]
     for col in ("system", "L_ref_m", "L0_min_m_paper", "L0_min_m_approx", "L0_min_m_exact", "m1_kg", "Iz2_kgm2", "Ir1"):
         assert col in rows[0]
@@ -184,7 +190,7 @@ def _config_copy(tmp_path):
 
 
 def test_config_validation(tmp_path):
-    from scripts import fig2
+    from twinsat_gym.reproduction import fig2
 
     d = _config_copy(tmp_path)
     text = (d / "fig2.yaml").read_text()

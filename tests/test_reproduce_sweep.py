@@ -15,9 +15,9 @@ import sqlite3
 import numpy as np
 import pytest
 
-from scripts import _common as cm
-from scripts import fig6, fig7, reproduce, stability_maps, sweeps
 from twinsat_gym.presets import CLASS1
+from twinsat_gym.reproduction import _common as cm
+from twinsat_gym.reproduction import fig6, fig7, reproduce, stability_maps, sweeps
 
 RTOL = 1e-9
 

@@ -11,18 +11,18 @@ import sqlite3
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import twinsat_gym
+from twinsat_gym.resources import config_dir
 from twinsat_gym.sweep import ResultStore, SweepConfig, expand, load_config, run_sweep, run_tasks, task_seed
 from twinsat_gym.sweep.design import apply_axis, grid_values
 from twinsat_gym.sweep.tasks import echo_task, simulate_task, stability_task
 
-ROOT = Path(__file__).resolve().parents[1]
-TINY = ROOT / "configs" / "sweeps" / "tiny.yaml"
+SWEEP_CONFIGS = config_dir("sweeps")
+TINY = SWEEP_CONFIGS / "tiny.yaml"
 
 
 def echo_config(n=6, sleep=0.0, fail_at=(), seed=0):
@@ -79,7 +79,7 @@ def test_task_seeds_deterministic_and_distinct():
 
 def test_shipped_configs_expand():
     n = {}
-    for path in sorted((ROOT / "configs" / "sweeps").glob("*.yaml")):
+    for path in sorted(SWEEP_CONFIGS.glob("*.yaml")):
         cfg = load_config(path)
         n[cfg.name] = len(expand(cfg))
     assert n["tiny"] == 6

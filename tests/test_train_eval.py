@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import glob
 import json
 import os
@@ -77,8 +78,13 @@ def test_evaluate_writes_outputs(smoke_run, tmp_path):
     assert s["passive"]["summary"]["survived"]["mean"] == 0.0
     assert s["lqr"]["summary"]["survived"]["mean"] == 1.0
     assert "| lqr |" in (out / "table.md").read_text()
-    lines = [ln for ln in (out / "episodes.csv").read_text().splitlines() if not ln.startswith("#")]
-    assert len(lines) == 1 + 3 * 3 and lines[1].split(",")[1] == "7"
+    with open(out / "episodes.csv", newline="") as fh:  # a plain CSV, its provenance beside it
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 3 * 3 and rows[0]["seed"] == "7" and rows[0]["agent"] == "passive"
+    side = json.loads((out / "episodes.provenance.json").read_text())
+    assert side["columns"] == list(rows[0]) and side["provenance"]["env_kwargs"]["action_mode"] == "offset"
+    summary = np.genfromtxt(out / "summary.csv", delimiter=",", names=True, dtype=None, encoding="utf-8")
+    assert set(summary["agent"]) >= {"passive", "lqr"} and summary.dtype.names[:3] == ("agent", "metric", "mean")
 
 
 def test_evaluate_rejects_bad_agents(tmp_path, capsys):

@@ -3,27 +3,18 @@ wrapped as the Gymnasium environment ``TwinSat-v0``.
 
 Physics and analysis (``SystemParams``, ``simulate``, ``analyze_stability``, ``critical_value``,
 ``linearize``) need only numpy, scipy and numba. Importing the package also registers
-``TwinSat-v0`` with Gymnasium when Gymnasium is installed.
+``TwinSat-v0`` with Gymnasium when Gymnasium is installed, and does nothing else: no environment
+variables, no file writes. The process settings of the ``twinsat`` command
+(``OMP_WAIT_POLICY=PASSIVE``, the refresh of stale numba caches) are made by its entry point,
+:func:`twinsat_gym.cli.configure_process`; a program using the library makes them itself if it
+wants them (README, "Performance").
 """
 
 from __future__ import annotations
 
-import os
-
-# numba's OpenMP threads spin while idle by default; on a shared or oversubscribed machine (PPO
-# with torch threads, other jobs) a parallel step then costs milliseconds instead of
-# microseconds (measured: 0.3x vs 1.8x of Pendulum-v1 at N = 1024 under load). Sleeping idle
-# threads cost ~30 % on an idle machine. Set OMP_WAIT_POLICY yourself to choose otherwise; this
-# only takes effect when the OpenMP runtime is not yet loaded (import twinsat_gym first).
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-
-from ._kernel_cache import refresh_stale_caches  # noqa: E402
-
-refresh_stale_caches()  # before any kernel module is imported: numba must not load a stale cache
-
-from . import presets  # noqa: E402
-from .params import SystemParams  # noqa: E402
-from .simulate import Trajectory, simulate  # noqa: E402
+from . import presets
+from .params import SystemParams
+from .simulate import Trajectory, simulate
 
 __version__ = "0.1.0"
 

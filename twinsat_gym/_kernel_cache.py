@@ -4,9 +4,14 @@ numba's ``cache=True`` keys a compiled function on the modification time and siz
 source file. The kernels inline functions from other modules (every RK4 tile stage inlines
 ``kernel.rhs_point``, which uses ``vecmath.sincos``), so after an edit or a ``git pull`` that
 changes only ``kernel.py``, the cached tile kernel of ``integrators.py`` would keep running the old
-right-hand side (numba issue 6845; seen here while developing). At import we hash the kernel
-sources together; when the hash differs from the one stored beside the cache, every kernel
-source file's modification time is refreshed, which makes numba recompile all of them once.
+right-hand side (numba issue 6845; seen here while developing). :func:`refresh_stale_caches`
+hashes the kernel sources together; when the hash differs from the one stored beside the cache,
+every kernel source file's modification time is refreshed, which makes numba recompile all of
+them once. It is not run at import (importing a library must not touch files): the entry points
+call it before any kernel runs -- the ``twinsat`` command (:func:`twinsat_gym.cli.configure_process`,
+also used by ``scripts/``) and the test suite (``tests/conftest.py``). A developer who edits a
+kernel source and runs it from their own program calls it first, or clears numba's cache
+(``__pycache__/*.nbi``/``*.nbc`` beside the sources).
 Nothing happens when the sources are unchanged (a hash of ~100 KB, well under a millisecond), and
 nothing fails when the installation is read-only (numba then caches elsewhere, under the same
 file-stamp rule; delete that cache after editing a kernel).

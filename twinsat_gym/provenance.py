@@ -6,7 +6,7 @@ The one provenance module of the package (every writer of a figure, table or CSV
 - :func:`write_csv` writes a **plain CSV** (one header row, then data; no comment lines, so
   ``csv.DictReader``, ``numpy.genfromtxt(names=True)`` and ``pandas.read_csv`` read it as is) and
   its provenance beside it as ``<name>.provenance.json`` (:func:`provenance_path`);
-- :func:`footer` gives a one-line summary for plot footers and Markdown reports.
+- :func:`footer` and :func:`header_lines` give text for plot footers and Markdown reports.
 """
 
 from __future__ import annotations
@@ -96,6 +96,17 @@ def footer(rec: dict) -> str:
     return f"{rec['command']}  |  git {rec.get('git_commit')}  |  {rec.get('created_utc')}"
 
 
+def header_lines(rec: dict) -> list:
+    """Provenance as short text lines (for plot footers and Markdown; CSVs get a JSON file instead)."""
+    vers = ", ".join(f"{k} {v}" for k, v in rec["versions"].items())
+    lines = [f"command: {rec['command']}", f"created: {rec['created_utc']}", f"versions: {vers}",
+             f"git: {rec['git_commit']}"]
+    for k, v in rec.items():
+        if k not in ("command", "created_utc", "versions", "git_commit", "machine"):
+            lines.append(f"{k}: {v}")
+    return lines
+
+
 def provenance_path(csv_path) -> Path:
     """``dir/name.csv`` -> ``dir/name.provenance.json``."""
     p = Path(csv_path)
@@ -178,5 +189,6 @@ def write_columns(path, columns: dict, rec: dict | None, float_format: str | Non
     return write_csv(path, names, ([columns[c][r] for c in names] for r in range(n)), rec, float_format)
 
 
-__all__ = ["PACKAGES", "PROVENANCE_SUFFIX", "checkout_root", "command_line", "footer", "git_commit", "jsonable",
+__all__ = ["PACKAGES", "PROVENANCE_SUFFIX", "checkout_root", "command_line", "footer", "git_commit", "header_lines",
+           "jsonable",
            "machine", "provenance_path", "record", "versions", "write_columns", "write_csv", "write_json"]

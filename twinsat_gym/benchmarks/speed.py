@@ -604,7 +604,6 @@ def section5(b: Bench) -> None:
     from stable_baselines3.common.vec_env import VecNormalize
 
     from agents.config import load_config, ppo_kwargs
-
     from twinsat_gym.resources import config_file
 
     cfg_path = config_file("ppo", "small-offset.yaml")
@@ -842,7 +841,8 @@ def _passive_rerun(bench: Bench, args, sections) -> None:
     it can only be compared in a new process.
     """
     with tempfile.TemporaryDirectory() as d:
-        cmd = [sys.executable, "-m", "twinsat_gym.benchmarks.speed", "--sections", ",".join(map(str, sections)), "--out", d,
+        cmd = [sys.executable, "-m", "twinsat_gym.benchmarks.speed", "--sections", ",".join(map(str, sections)),
+               "--out", d,
                "--repeats", str(args.repeats), "--seed", str(args.seed), "--no-progress", "--omp-subprocess"]
         if args.quick:
             cmd.append("--quick")

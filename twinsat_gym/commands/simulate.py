@@ -11,7 +11,8 @@ from ._common import add_params_arguments, params_from_args
 
 DESCRIPTION = ("Simulate the tethered twin-satellite pitch dynamics from given initial rates and write "
                "<out>/simulation.png (pitch angles in degrees vs orbits, the paper's style), "
-               "<out>/simulation.csv (every state, strain, tension and the Jacobi integral; plain CSV, its provenance in "
+               "<out>/simulation.csv (every state, strain, tension and the Jacobi integral; a plain CSV, its "
+               "provenance in "
                "simulation.provenance.json) and "
                "<out>/simulation.json (settings, summary and provenance).")
 

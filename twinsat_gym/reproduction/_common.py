@@ -57,7 +57,8 @@ def default_context(context: Context | None, module: str, out_dir, quick: bool) 
     """``context`` or, when a figure function is called directly, one naming that call."""
     if context is not None:
         return context
-    return Context(command=f"python -c \"import twinsat_gym.reproduction.{module} as m; m.run({str(out_dir)!r}, quick={quick})\"")
+    return Context(command=f"python -c \"import twinsat_gym.reproduction.{module} as m; "
+                           f"m.run({str(out_dir)!r}, quick={quick})\"")
 
 
 def versions() -> dict:

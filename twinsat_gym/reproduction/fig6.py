@@ -93,7 +93,8 @@ def run(out_dir, quick: bool = False, context: cm.Context | None = None, engine:
     files = cm.save_figure(_plot(cfg, p, rates, data), Path(out) / f"{NAME}.png", cfg, ctx,
                            extra={"claims": [c.to_dict() for c in claims], "data_file": csv.name,
                                   "engine": engine_record(eng)})
-    return {"name": NAME, "files": [*files, csv, csv_prov], "claims": claims, "config": cfg, "engine": engine_record(eng),
+    return {"name": NAME, "files": [*files, csv, csv_prov], "claims": claims, "config": cfg,
+            "engine": engine_record(eng),
             "data": {"rates": rates, **{k: d["amp_deg"] for k, d in data.items()}},
             "seconds": time.perf_counter() - t0}
 
