@@ -1,5 +1,5 @@
 # Fig. 2 of Kumar & Kumar: influence of the nature of the initial pitching rates, classes 1 and 2.
-# Read by scripts/fig2.py (yaml.safe_load, validated there; SystemParams fields named as in the paper).
+# Read by twinsat_gym/reproduction/fig2.py (yaml.safe_load, validated there; SystemParams fields named as in the paper).
 figure: fig2
 title: "Fig. 2: influence of the nature of pitching rates on pitch response"
 caption: >-

@@ -1,6 +1,6 @@
 # Fig. 6 of Kumar & Kumar (caption lost in the text): maximum librational amplitudes against the
 # initial pitch rate, for alpha1', alpha2', beta' separately and all three together (class 1).
-# Read by scripts/fig6.py; every (direction, rate) is one simulation, run batched.
+# Read by twinsat_gym/reproduction/fig6.py; every (direction, rate) is one simulation, run batched.
 figure: fig6
 title: "Fig. 6: maximum librational amplitudes vs initial pitch rate (class 1)"
 caption: >-

@@ -1,6 +1,6 @@
 # Fig. 7 of Kumar & Kumar: maximum amplitudes |alpha1|max, |alpha2|max against Ir (= Ir1 = Ir2),
 # l_t0 and a_hat, one at a time, the others at the nominal class-1 values (class 1, C = 1e4,
-# alpha1' = 0.01). Read by scripts/fig7.py; all points run batched; unstable points are marked
+# alpha1' = 0.01). Read by twinsat_gym/reproduction/fig7.py; all points run batched; unstable points are marked
 # from the exact eigenvalues and the runs stop once a pitch angle passes angle_limit_deg.
 figure: fig7
 title: "Fig. 7: maximum librational amplitudes vs Ir, l_t0 and a_hat (class 1)"

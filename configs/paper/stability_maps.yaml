@@ -1,7 +1,7 @@
 # Stability maps: the exact stable region (eigenvalues of the full model's Jacobian at its exact
 # equilibrium) over (l_t0, C) and (l_t0, a_hat), with the paper's Eq. 13 boundaries drawn over it.
 # One row of maps per system; Eq. 13 was derived for Ir = 1, g = 1 (class 1), class 2 shows how it
-# fares outside that. Read by scripts/stability_maps.py.
+# fares outside that. Read by twinsat_gym/reproduction/stability_maps.py.
 figure: stability_maps
 title: "Exact stability regions and the paper's Eq. 13 boundaries"
 caption: >-

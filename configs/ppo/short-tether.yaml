@@ -1,5 +1,5 @@
 # PPO for TwinSat-v0, scenario short-tether, action mode length (rl-baselines3-zoo layout, see agents/config.py).
-# twinsat train --config configs/ppo/short-tether.yaml --seed 0 --ship-as models/short-tether-length
+# twinsat train --config configs/ppo/short-tether.yaml --seed 0 --ship-as agents/models/short-tether-length
 # The policy is first behaviour-cloned from the discrete LQR (pretrain block, DART-style noisy
 # rollouts), then fine-tuned by PPO on the env's reward: the warm-started alternative to learning from
 # scratch (the shipped models learn from scratch: twinsat rl-benchmark, configs/rl-zoo/ppo.yml, docs/rl.md).

@@ -1,5 +1,5 @@
 # PPO for TwinSat-v0, scenario small-offset, action mode offset (rl-baselines3-zoo layout, see agents/config.py).
-# twinsat train --config configs/ppo/small-offset.yaml --seed 0 --ship-as models/small-offset-offset
+# twinsat train --config configs/ppo/small-offset.yaml --seed 0 --ship-as agents/models/small-offset-offset
 # The policy is first behaviour-cloned from the discrete LQR (pretrain block, DART-style noisy
 # rollouts), then fine-tuned by PPO on the env's reward: the warm-started alternative to learning from
 # scratch (the shipped models learn from scratch: twinsat rl-benchmark, configs/rl-zoo/ppo.yml, docs/rl.md).
