@@ -112,8 +112,14 @@ def validate_config(raw: dict, where: str = "config") -> dict:
 
 
 def load_config(path) -> dict:
-    """Read and validate a ``configs/ppo`` YAML file (``yaml.safe_load``)."""
+    """Read and validate a ``configs/ppo`` YAML file (``yaml.safe_load``). A path that does not
+    exist may name a shipped config (``nominal``, ``configs/ppo/nominal.yaml``;
+    :func:`twinsat_gym.resources.resolve_config`)."""
     import yaml
+
+    from twinsat_gym.resources import resolve_config
+
+    path = resolve_config(path, "ppo")
 
     try:
         with open(path) as fh:

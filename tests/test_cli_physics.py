@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import subprocess
 import sys
 
@@ -84,3 +85,27 @@ def test_help_exits_cleanly():
         with pytest.raises(SystemExit) as exc:
             main(argv)
         assert exc.value.code == 0
+
+
+def test_import_has_no_side_effects():
+    """``import twinsat_gym`` sets no environment variable and does not touch the kernel-cache stamps;
+    the ``twinsat`` entry point makes those process settings (``cli.configure_process``)."""
+    code = ("import os, sys\n"
+            "import twinsat_gym, twinsat_gym.envs, agents\n"
+            "assert 'OMP_WAIT_POLICY' not in os.environ, os.environ.get('OMP_WAIT_POLICY')\n"
+            "assert 'twinsat_gym._kernel_cache' not in sys.modules\n"
+            "from twinsat_gym import cli\n"
+            "cli.configure_process()\n"
+            "assert os.environ['OMP_WAIT_POLICY'] == 'PASSIVE'\n"
+            "print('ok')\n")
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
+
+
+def test_every_command_module_is_imported_by_its_loader():
+    from twinsat_gym.cli import COMMANDS
+
+    for name, (loader, _) in COMMANDS.items():
+        mod = loader()
+        assert callable(mod.add_arguments) and callable(mod.run), name

@@ -83,3 +83,15 @@ def test_wheel_installs_and_runs_outside_the_checkout(tmp_path):
     assert "no shipped PPO model" not in out.stdout
     results = json.loads((run_dir / "cmp" / "summary.json").read_text())["results"]
     assert all("ppo" in agents_ for agents_ in results.values())
+
+
+def test_a_shipped_config_is_found_by_name_from_any_folder(tmp_path, monkeypatch):
+    from agents.config import load_config
+    from twinsat_gym.sweep import load_config as load_sweep
+
+    monkeypatch.chdir(tmp_path)  # no configs/ here
+    assert resources.resolve_config("configs/ppo/nominal.yaml", "ppo") == resources.config_dir("ppo") / "nominal.yaml"
+    assert load_config("configs/ppo/nominal.yaml")["env_kwargs"]["scenario"] == "nominal"
+    assert load_sweep("tiny").name
+    with pytest.raises(ValueError, match="missing.yaml"):
+        load_config("configs/ppo/missing.yaml")

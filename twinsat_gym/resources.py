@@ -56,10 +56,27 @@ def config_file(kind: str, name: str) -> Path:
     return path
 
 
+def resolve_config(path, kind: str) -> Path:
+    """``path`` when it names an existing file; else the shipped config it names: ``<name>``,
+    ``<name>.yaml`` or ``configs/<kind>/<name>.yaml`` (so the README's ``--config configs/ppo/nominal.yaml``
+    works from any folder with a wheel installed). Otherwise ``Path(path)`` unchanged (the caller
+    reports the missing file)."""
+    p = Path(path)
+    if p.is_file():
+        return p
+    parts = p.parts
+    if len(parts) == 1 or parts[:-1] == ("configs", kind):
+        for name in (parts[-1], parts[-1] + ".yaml", parts[-1] + ".yml"):
+            cand = config_dir(kind) / name
+            if cand.is_file():
+                return cand
+    return p
+
+
 def models_dir() -> Path:
     """The directory of the shipped PPO models (``agents/models/``: ``<name>.zip``, ``.json``,
     ``.vecnormalize.pkl``)."""
     return _as_path(importlib.resources.files("agents") / "models")
 
 
-__all__ = ["CONFIG_KINDS", "config_dir", "config_file", "models_dir"]
+__all__ = ["CONFIG_KINDS", "config_dir", "config_file", "models_dir", "resolve_config"]

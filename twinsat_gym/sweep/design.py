@@ -142,10 +142,13 @@ def _reject_numeric_strings(obj, where: str, source: str) -> None:
 
 
 def load_config(path) -> SweepConfig:
-    """Read and validate a sweep YAML file."""
+    """Read and validate a sweep YAML file. A path that does not exist may name a shipped config
+    (``tiny``, ``configs/sweeps/tiny.yaml``; :func:`twinsat_gym.resources.resolve_config`)."""
     import yaml
 
-    path = str(path)
+    from ..resources import resolve_config
+
+    path = str(resolve_config(path, "sweeps"))
     try:
         with open(path) as fh:
             d = yaml.safe_load(fh)
