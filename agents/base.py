@@ -84,8 +84,8 @@ class ControlSpec:
         u = unwrap(env)
         params = getattr(u, "nominal_params", None) or u.params
         cfg = getattr(u, "config", None)
-        slew_orbits = getattr(cfg, "slew_orbits", None) or getattr(u, "slew_orbits", None)
-        rate = math.inf if not slew_orbits else 2.0 / (float(slew_orbits) * 2.0 * math.pi)
+        # the env's own slew-limit formula, in normalized action units (ideal actuator without one)
+        rate = cfg.slew_limit(1.0) if hasattr(cfg, "slew_limit") else math.inf
         if hasattr(u, "nominal_action_scale"):
             # the nominal scale (a randomized episode's lengths differ; the design uses the nominal model)
             scale = np.asarray(u.nominal_action_scale, dtype=float)

@@ -157,8 +157,9 @@ def equivalent_command(command: str, args) -> str:
 
 def limit_threads(numba_threads: int = 1, torch_threads: int | None = None) -> None:
     """Set the numba (and torch) thread counts. The batched env's ``prange`` kernels pay a thread
-    synchronisation per step; on a busy 2-core machine 2 threads made a 100-env step ~10x slower
-    (7.8 ms vs 0.67 ms measured), so the agents' commands default to 1."""
+    synchronisation per step; on a busy 2-core machine 2 threads made a 100-env step an order of
+    magnitude slower (``docs/performance.md``, "Design measurements"), so the agents' commands
+    default to 1."""
     if isinstance(numba_threads, bool) or not isinstance(numba_threads, int) or numba_threads < 1:
         raise ValueError(f"numba_threads={numba_threads!r} is outside the allowed range [1, inf)")
     import numba

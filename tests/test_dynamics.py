@@ -8,6 +8,7 @@ from scipy.integrate import solve_ivp
 
 from twinsat_gym import SystemParams, presets, simulate
 from twinsat_gym.dynamics import equilibrium, equilibrium_state, fastest_mode, integrators, kernel
+from twinsat_gym.dynamics.inputs import Ramp
 
 
 def _scipy_reference(params, y0, theta, rtol=1e-11, atol=1e-13):
@@ -198,10 +199,10 @@ def test_rk4_control_step_batch_equals_scalar_with_actuator_ramp():
     Gc[1] = g0  # row 1 passive
     R = np.tile(rate, (3, 1))
     st = np.empty(3, dtype=np.int64)
-    integrators.rk4_control_step_batch(Y, P, G0, Gc, R, 0.0628, np.array([16, 16, 16]), st)
+    integrators.rk4_control_step_batch(Y, P, Ramp(G0, Gc, R), 0.0628, np.array([16, 16, 16]), st)
     for m in range(3):
         y = y0.copy()
-        integrators.rk4_control_step(y, P[m], G0[m], Gc[m], R[m], 0.0628, 16)
+        integrators.rk4_control_step(y, P[m], Ramp(G0[m], Gc[m], R[m]), 0.0628, 16)
         np.testing.assert_array_equal(Y[m], y)
     assert np.all(st == 0)
     assert not np.allclose(Y[0], Y[1])  # the ramp acts
@@ -247,7 +248,7 @@ def test_tile_rk4_equals_textbook_rk4():
     dt = 2 * np.pi / 100
     Yb = Y.copy()
     st = np.empty(len(Y), dtype=np.int64)
-    integrators.rk4_control_step_batch(Yb, P, G0, Gc, Rate, dt, nsub, st)
+    integrators.rk4_control_step_batch(Yb, P, Ramp(G0, Gc, Rate), dt, nsub, st)
     assert np.all(st == 0)
 
     def f(y, p, tau, g0, gc, rate):
@@ -277,23 +278,23 @@ def test_tile_rk4_rows_bitwise_equal_alone_in_any_order_and_any_thread_count():
     n = len(Y)
     st = np.empty(n, dtype=np.int64)
     Yp = Y.copy()
-    integrators.rk4_control_step_batch(Yp, P, G0, Gc, Rate, dt, nsub, st)
+    integrators.rk4_control_step_batch(Yp, P, Ramp(G0, Gc, Rate), dt, nsub, st)
     Ys = Y.copy()
-    integrators.rk4_control_step_rows(Ys, P, G0, Gc, Rate, dt, nsub, st)
+    integrators.rk4_control_step_rows(Ys, P, Ramp(G0, Gc, Rate), dt, nsub, st)
     np.testing.assert_array_equal(Ys, Yp)  # serial tiles = parallel tiles
     perm = np.random.default_rng(0).permutation(n)
     Yq = Y[perm].copy()
-    integrators.rk4_control_step_rows(Yq, P[perm], G0[perm], Gc[perm], Rate[perm], dt, nsub[perm], st)
+    integrators.rk4_control_step_rows(Yq, P[perm], Ramp(G0[perm], Gc[perm], Rate[perm]), dt, nsub[perm], st)
     np.testing.assert_array_equal(Yq, Yp[perm])  # row order (and so tile membership) does not matter
     for m in range(n):  # a lone system (one-lane tile) is bit-identical to the same row in the batch
         y = Y[m].copy()
-        assert integrators.rk4_control_step(y, P[m], G0[m], Gc[m], Rate[m], dt, int(nsub[m])) == 0
+        assert integrators.rk4_control_step(y, P[m], Ramp(G0[m], Gc[m], Rate[m]), dt, int(nsub[m])) == 0
         np.testing.assert_array_equal(y, Yp[m])
 
 
 def test_tiles_group_rows_by_substeps():
     nsub = np.array([5, 7, 5, 5, 7] + [9] * (integrators.TILE + 3), dtype=np.int64)
-    rows, bounds = integrators._tiles(nsub)
+    rows, bounds = integrators.tiles(nsub)
     assert sorted(rows.tolist()) == list(range(len(nsub)))
     for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
         assert 0 < hi - lo <= integrators.TILE and len(set(nsub[rows[lo:hi]])) == 1
@@ -307,4 +308,4 @@ def test_rk4_control_step_flags_nonfinite():
     y[7] = 1e-3
     g = p[5:13].copy()
     # far beyond RK4's stability limit on purpose: the status says so, the values are not trusted
-    assert integrators.rk4_control_step(y, p, g, g, np.zeros(8), 2 * np.pi, 60) == integrators.NONFINITE
+    assert integrators.rk4_control_step(y, p, Ramp(g, g, np.zeros(8)), 2 * np.pi, 60) == integrators.NONFINITE

@@ -273,7 +273,7 @@ def test_termination_nonfinite_is_caught_and_undone():
     # only reachable by breaking the substep rule on purpose: RK4 far beyond its stability limit
     env = TwinSatEnv(params=SystemParams(C=1e8), steps_per_orbit=4, angle_limit_deg=180, max_strain=10)
     env.reset(seed=0, options={"rates0": [0, 0, 0, 1e-3]})
-    env.unwrapped._nsub = 60
+    env.unwrapped._sys["nsub"] = 60
     state, act = env.unwrapped.state, env.unwrapped.actuator
     for _ in range(10):
         obs, r, te, _, info = env.step(np.ones(4))
@@ -301,7 +301,8 @@ def test_step_record_matches_the_scalar_model():
     env = TwinSatEnv(scenario="short-tether", action_mode="length+offset", slew_orbits=0.05, length_range=0.1)
     u = env.unwrapped
     rng = np.random.default_rng(1)
-    x0, dt = u._cfg[7], u._cfg[3]
+    spec = u._spec[0]
+    x0, dt = spec["angle_scale"], spec["dt"]
     reasons = set()
     for seed in range(4):
         env.reset(seed=seed)
@@ -321,9 +322,9 @@ def test_step_record_matches_the_scalar_model():
             ac = np.clip(a, -1, 1)
             j = u._idx
             terms = [np.mean([1.0 - math.exp(-(v / x0) ** 2) for v in y[:3]]), np.mean(ac * ac),
-                     min(np.mean(((g[j] - g_prev[j]) / (u._Rate[0, j] * dt)) ** 2), 1.0)]
+                     min(np.mean(((g[j] - g_prev[j]) / (u._sys["rate"][0, j] * dt)) ** 2), 1.0)]
             np.testing.assert_allclose(info["cost_terms"], terms, rtol=1e-13, atol=1e-16)
-            frac = np.clip((g[j] - u._Gnom[0, j]) / u._Scale[0], -1, 1)
+            frac = np.clip((g[j] - u._sys["gnom"][0, j]) / u._scale, -1, 1)
             np.testing.assert_allclose(obs[8:], frac.astype(np.float32), rtol=0, atol=0)
             g_prev = g.copy()
             if te or tr:

@@ -119,6 +119,28 @@ def test_every_cached_kernel_module_is_watched():
     from twinsat_gym import _kernel_cache as kc
 
     pkg = Path(kc.__file__).parent
-    cached = {str(p.relative_to(pkg)) for p in pkg.rglob("*.py")
-              if "@njit(" in p.read_text() and "cache=True" in p.read_text() and p.name != "_kernel_cache.py"}
-    assert cached and cached <= set(kc.KERNEL_SOURCES)
+    compiled = {str(p.relative_to(pkg)) for p in pkg.rglob("*.py")
+                if ("@jit" in p.read_text() or "@njit" in p.read_text()) and p.name != "_kernel_cache.py"}
+    assert "envs/step_kernels.py" in compiled and "dynamics/kernel.py" in compiled
+    assert compiled <= set(kc.KERNEL_SOURCES)
+    # every kernel goes through the one place for jit settings (numba's njit is called only there)
+    assert {str(p.relative_to(pkg)) for p in pkg.rglob("*.py") if "njit(" in p.read_text()} == {"jit.py"}
+
+
+def test_refresh_removes_the_cache_entries_of_changed_sources(tmp_path):
+    """numba unpickles a cache index before it checks the source's stamp, so an index naming a type
+    that an edited source no longer defines would raise: a refresh deletes the entries."""
+    from twinsat_gym import _kernel_cache as kc
+
+    src = tmp_path / "mod.py"
+    src.write_text("x = 1\n")
+    cache = tmp_path / "__pycache__"
+    cache.mkdir()
+    entries = [cache / "mod.f-3.py311.nbi", cache / "mod.f-3.py311.1.nbc"]
+    other = cache / "other.g-1.py311.nbi"
+    for e in [*entries, other]:
+        e.write_bytes(b"stale")
+    stamp = tmp_path / "stamp"
+    assert kc.refresh_stale_caches([src], stamp) is True
+    assert not any(e.exists() for e in entries) and other.exists()
+    assert kc.refresh_stale_caches([src], stamp) is False  # unchanged sources: nothing happens

@@ -24,9 +24,9 @@ import os
 from pathlib import Path
 
 _PKG = Path(__file__).resolve().parent
-#: every module that holds ``@njit(cache=True)`` kernels or functions they inline
-KERNEL_SOURCES = ("dynamics/vecmath.py", "dynamics/kernel.py", "dynamics/integrators.py", "dynamics/stiff.py",
-                  "envs/_kernels.py")
+#: every module that holds compiled kernels (``@jit``, :mod:`twinsat_gym.jit`) or functions they inline
+KERNEL_SOURCES = ("jit.py", "dynamics/vecmath.py", "dynamics/kernel.py", "dynamics/inputs.py",
+                  "dynamics/integrators.py", "dynamics/stiff.py", "envs/step_kernels.py")
 
 
 def sources_digest(files) -> str:
@@ -47,7 +47,12 @@ def refresh_stale_caches(files=None, stamp=None) -> bool:
         if stamp.is_file() and stamp.read_text().strip() == digest:
             return False
         for f in files:
-            os.utime(f)  # a new mtime: numba treats every cache of this file as stale
+            # numba unpickles a cache index before it compares the file stamp, so an index that
+            # names a type the new source no longer defines raises instead of recompiling: remove
+            # the kernel files' cache entries, and give the sources a new mtime as well
+            for entry in (f.parent / "__pycache__").glob(f"{f.stem}.*.nb[ic]"):
+                entry.unlink(missing_ok=True)
+            os.utime(f)
         stamp.parent.mkdir(parents=True, exist_ok=True)
         stamp.write_text(digest + "\n")
         return True

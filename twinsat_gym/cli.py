@@ -90,8 +90,8 @@ def configure_process() -> None:
 
     - ``OMP_WAIT_POLICY=PASSIVE`` unless already set: numba's OpenMP threads spin while idle by
       default; on a shared or oversubscribed machine (PPO with torch threads, other jobs) a parallel
-      step then costs milliseconds instead of microseconds (measured: 0.3x vs 1.8x of Pendulum-v1 at
-      N = 1024 under load), while sleeping idle threads cost ~30 % on an idle machine. It only takes
+      step then costs milliseconds instead of microseconds, while sleeping idle threads cost a little
+      on an idle machine (docs/performance.md, "Design measurements"). It only takes
       effect before the OpenMP runtime is loaded (the first parallel kernel call); worker processes
       started from here inherit it.
     - :func:`twinsat_gym._kernel_cache.refresh_stale_caches`: numba keys each cached kernel on its

@@ -269,8 +269,8 @@ def simulate(
     E = np.empty((n_done, 4))
     LAM = np.empty((n_done, 4))
     J = np.empty(n_done)
-    # one trajectory: serial post-processing. Waking a thread pool costs ~10 ms per call on a
-    # loaded machine with numba's OpenMP layer (measured, issue 5), against ~10 us of work here.
+    # one trajectory: serial post-processing; waking a thread pool costs far more than the work
+    # here on a loaded machine (docs/performance.md, "Design measurements")
     kernel.geometry_batch(Y, P1, L, E, LAM)
     kernel.jacobi_batch(Y, P1, J)
     settings = dict(rates0=list(map(float, y0[4:])), angles0=list(map(float, np.asarray(angles0, float))),

@@ -1,19 +1,14 @@
 """Compiled integrators over the kernel: adaptive DOP853 (for ``simulate``) and fixed-step RK4
 with actuator ramps (for the environment), each in a scalar and a batched (``prange``) form.
 
-Why our own DOP853 rather than CyRK's ``nbsolve_ivp``: both are numba-compiled Dormand-Prince
-8(5,3) schemes with the same step-size control, so per-step cost is alike. Measured here
-(CyRK 0.20.0, 10 orbits of the Fig. 2 case, output every 1/200 orbit, error against an
-rtol = 1e-13 run, relative to the amplitude): at rtol = 1e-8 / 1e-9 / 1e-10 CyRK took 9.8 /
-22.8 / 25.7 ms with errors 1.2e-2 / 7.4e-4 / 4.5e-4, ours 11.3 / 16.0 / 21.5 ms with errors
-9.3e-10 / 1.9e-10 / 9.8e-11. CyRK's ``t_eval`` output is interpolated at low order between its
-steps, and the fast tether-stretch mode makes that interpolation error dominate; we clamp steps
-onto the output grid instead (< 10 % extra steps at the paper's sampling), so every sample is
-an integration step. We also need, in the compiled loop, stopping events with a stated reason
-(tumbling, tether breaking, collision, non-finite) and a ``prange`` batch over parameter sets
-whose geometry is an argument. The coefficient tables are SciPy's own (the ones
-``solve_ivp(method="DOP853")`` uses), and the accuracy is tested against SciPy at tight
-tolerances. One compiled dependency fewer, too.
+Why our own DOP853 rather than CyRK's ``nbsolve_ivp``: CyRK's ``t_eval`` output is interpolated at
+low order between its steps, and the fast tether-stretch mode makes that interpolation error
+dominate; we clamp steps onto the output grid instead, so every sample is an integration step.
+We also need, in the compiled loop, stopping events with a stated reason (tumbling, tether
+breaking, collision, non-finite) and a ``prange`` batch over parameter sets whose geometry is an
+argument. The coefficient tables are SciPy's own (the ones ``solve_ivp(method="DOP853")`` uses),
+and the accuracy is tested against SciPy at tight tolerances. The comparison's measurements are
+in ``docs/performance.md`` ("Design measurements").
 
 Status codes returned by every integrator (see :data:`STATUS_MESSAGES`).
 """
@@ -21,12 +16,15 @@ Status codes returned by every integrator (see :data:`STATUS_MESSAGES`).
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 from scipy.integrate._ivp import dop853_coefficients as _dc
 
-from .kernel import rhs, rhs_accel, rhs_pull, rhs_trig, tether_geometry
+from ..jit import jit
+from .inputs import Ramp, ramp_lanes
+from .kernel import RHS_WORK_ROWS, rhs, rhs_lanes, tether_geometry
 
 OK, TUMBLING, TETHER_BREAK, COLLISION, NONFINITE, MAX_STEPS, STEP_UNDERFLOW = 0, 1, 2, 3, 4, 5, 6
 STATUS_MESSAGES = {
@@ -47,14 +45,29 @@ _E3 = np.ascontiguousarray(_dc.E3)
 _E5 = np.ascontiguousarray(_dc.E5)
 
 
-@njit(cache=True, error_model="numpy")
+@jit(inline=True)
+def stop_code(x, r, e, limits):
+    """The stopping test, branch-free (it vectorizes in the environment's post-step): the status
+    code for the configuration ``x = (alpha1, alpha2, beta, l)``, the tethers' stretched lengths
+    ``r`` and strains ``e`` (4-tuples, order 11, 12, 21, 22) and
+    ``limits = (angle_limit (rad), max_strain, min_separation)``. Tests in this order: tumbling,
+    tether break, collision (l <= min_separation, l <= 0 or a tether of zero length)."""
+    lim, emax, smin = limits
+    tumble = (abs(x[0]) > lim) | (abs(x[1]) > lim) | (abs(x[2]) > lim)
+    brk = (e[0] > emax) | (e[1] > emax) | (e[2] > emax) | (e[3] > emax)
+    col = ((x[3] <= smin) | (x[3] <= 0.0) | (r[0] <= 1e-12) | (r[1] <= 1e-12) | (r[2] <= 1e-12)
+           | (r[3] <= 1e-12))
+    return TUMBLING if tumble else (TETHER_BREAK if brk else (COLLISION if col else OK))
+
+
+@jit
 def check_state(y, p, stop):
     """Stopping test on a state. ``stop`` = [angle_limit (rad), max_strain, min_separation];
     use inf / inf / 0 to disable. Returns a status code (0 = fine)."""
     return check_state_into(y, p, stop, np.empty(4), np.empty(4), np.empty(4))
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@jit(nrt=False)
 def check_state_into(y, p, stop, lij, eps, lam):
     """:func:`check_state` that leaves the tether geometry of ``y`` in ``lij``, ``eps``, ``lam``
     (4,) (:func:`~twinsat_gym.dynamics.kernel.tether_geometry`; not filled for a non-finite state)."""
@@ -62,21 +75,11 @@ def check_state_into(y, p, stop, lij, eps, lam):
         if not math.isfinite(y[i]):
             return NONFINITE
     tether_geometry(y, p, lij, eps, lam)
-    lim = stop[0]
-    if abs(y[0]) > lim or abs(y[1]) > lim or abs(y[2]) > lim:
-        return TUMBLING
-    for i in range(4):
-        if eps[i] > stop[1]:
-            return TETHER_BREAK
-    if y[3] <= stop[2] or y[3] <= 0.0:
-        return COLLISION
-    for i in range(4):
-        if lij[i] <= 1e-12:
-            return COLLISION
-    return OK
+    return stop_code((y[0], y[1], y[2], y[3]), (lij[0], lij[1], lij[2], lij[3]), (eps[0], eps[1], eps[2], eps[3]),
+                     (stop[0], stop[1], stop[2]))
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def _rms_norm(x, scale):
     s = 0.0
     for i in range(x.shape[0]):
@@ -85,7 +88,7 @@ def _rms_norm(x, scale):
     return math.sqrt(s / x.shape[0])
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def _dop853_step(t, y, f0, h, p, K, ynew, fnew, tmp):
     """One DOP853 step of size h from (t, y) with f0 = f(t, y). Fills K (13, 8), ynew, fnew."""
     n = y.shape[0]
@@ -108,7 +111,7 @@ def _dop853_step(t, y, f0, h, p, K, ynew, fnew, tmp):
         K[_NS, i] = fnew[i]
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def _dop853_error(K, h, y, ynew, rtol, atol):
     n = y.shape[0]
     e5 = 0.0
@@ -128,7 +131,7 @@ def _dop853_error(K, h, y, ynew, rtol, atol):
     return abs(h) * e5 / math.sqrt(denom * n)
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def dop853_grid(y0, p, t_eval, rtol, atol, max_steps, stop, Y):
     """Integrate from ``t_eval[0]`` with state ``y0`` and write the state at every ``t_eval``
     into ``Y`` (len(t_eval), 8). Steps are clamped onto the grid, so samples are exact steps.
@@ -231,7 +234,7 @@ def dop853_grid(y0, p, t_eval, rtol, atol, max_steps, stop, Y):
     return n_out, OK, nfev, nacc, nrej
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@jit(parallel=True)
 def dop853_grid_batch(Y0, P, t_eval, rtol, atol, max_steps, stop, Yout, info):
     """Batched :func:`dop853_grid`: ``Y0`` (n, 8), ``P`` (n, 13), ``Yout`` (n, len(t_eval), 8),
     ``info`` (n, 5) int64 receives (n_done, status, nfev, n_accepted, n_rejected)."""
@@ -242,145 +245,141 @@ def dop853_grid_batch(Y0, P, t_eval, rtol, atol, max_steps, stop, Yout, info):
 
 
 # --------------------------------------------------------------------------- fixed-step RK4
-@njit(inline="always", cache=True, error_model="numpy")
-def ramp(g0, gcmd, rate, tau):
-    """One actuator's ramp: from ``g0`` toward ``gcmd`` at most at ``rate`` (per rad of theta),
-    reached and then held; its value ``tau`` rad into the step."""
-    d = gcmd - g0
-    m = rate * tau
-    d = m if d > m else (-m if d < -m else d)
-    return g0 + d
+# RK4 for many systems runs over tiles of TILE systems held as lanes (structure of arrays: one row
+# of TILE lanes per quantity), so that every stage is a few loops over lanes that LLVM vectorizes
+# (kernel.rhs_point is branch-free). A lone system is a tile of one lane: the same IEEE
+# operations, hence bit-identical results whether a system is stepped alone or inside any batch.
+TILE = 16  #: systems per tile (the lanes' arrays, ~9 KB, stay in L1; AVX2 runs 4 lanes at a time)
+
+#: The record of one tile's lanes (numpy structured dtype; each field (rows, TILE)): ``y`` the
+#: states (8), ``ys`` the stage state, ``k`` the stage derivative, ``acc`` the derivatives'
+#: weighted sum (8 each), ``par`` the entries C, k, g, Ir1, Ir2 of the parameter vector (5),
+#: ``geom`` the input function's output (8), ``work`` the model's intermediates
+#: (:data:`~.kernel.RHS_WORK_ROWS`), and the input function's parameters ``g0``, ``gcmd``,
+#: ``rate`` (8 each; :func:`~.inputs.ramp_lanes`). One record, not separate arrays: its fields sit
+#: at constant offsets from one pointer, so LLVM proves the lane loops independent and vectorizes
+#: them (:func:`~.kernel.rhs_lanes`).
+LANES = np.dtype([(name, np.float64, (rows, TILE)) for name, rows in
+                  (("y", 8), ("ys", 8), ("k", 8), ("acc", 8), ("par", 5), ("geom", 8), ("work", RHS_WORK_ROWS),
+                   ("g0", 8), ("gcmd", 8), ("rate", 8))], align=True)
+
+#: Rows of systems for the batched RK4: ``y`` (n, 8) states (advanced in place), ``p`` (n, 13)
+#: parameter vectors, ``ramp`` a :class:`~.inputs.Ramp` of (n, 8) arrays, ``nsub`` (n,) substeps,
+#: ``status`` (n,) out (OK or NONFINITE).
+RK4Rows = namedtuple("RK4Rows", ["y", "p", "ramp", "nsub", "status"])
 
 
-# Tile kernels. RK4 for many systems runs over tiles of TILE systems held in a flat
-# structure-of-arrays buffer (one row of TILE lanes per quantity, at constant offsets), so that
-# every stage is a few loops over lanes that LLVM vectorizes (kernel.rhs_point is branch-free).
-# A lone system is a tile of one lane: the same IEEE operations, hence bit-identical results
-# whether a system is stepped alone or inside any batch.
-TILE = 16  #: systems per tile (70 rows x 16 lanes x 8 B = 9 KB, inside L1; AVX2 runs 4 lanes at a time)
-_Y, _YS, _K, _ACC, _G0, _GC, _RATE, _PAR = 0, 8, 16, 24, 32, 40, 48, 56  # buffer rows
-_TRIG, _PULL = 61, 67  # right-hand side intermediates: 6 sin/cos, then M1, M2, N
-_NROWS = 70
-TILE_BUFFER = _NROWS * TILE  #: length of a tile's work buffer
+@jit
+def new_lanes():
+    """Storage for one tile's :data:`LANES` record: a one-element array (take element 0)."""
+    return np.empty(1, dtype=LANES)
 
 
-@njit(inline="always", cache=True, error_model="numpy")
-def _ramp(buf, i, e, tau):
-    """Geometry entry i of lane e at time tau into the step (:func:`ramp`)."""
-    T = TILE
-    return ramp(buf[(_G0 + i) * T + e], buf[(_GC + i) * T + e], buf[(_RATE + i) * T + e], tau)
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _tile_eval(buf, nl, tau, src, dst):
-    """Rows dst..dst+7 = f(rows src..src+7) for lanes 0..nl-1 with the actuator geometry at ``tau``:
-    :func:`kernel.rhs_point` as three vectorized loops over the lanes (its three parts, intermediates
-    in buffer rows). The split is for speed: one loop over the whole right-hand side is a
-    ~300-instruction dependency chain per 4 lanes that the out-of-order core cannot overlap with the
-    next 4; three short loops measured 13 % faster, with bit-identical results. (The row-by-row
-    stores of each part's tuple are what keeps the loops vectorizable.)"""
-    T = TILE
-    for e in range(nl):
-        t = rhs_trig(buf[(src + 0) * T + e], buf[(src + 1) * T + e], buf[(src + 2) * T + e])
-        buf[(_TRIG + 0) * T + e] = t[0]
-        buf[(_TRIG + 1) * T + e] = t[1]
-        buf[(_TRIG + 2) * T + e] = t[2]
-        buf[(_TRIG + 3) * T + e] = t[3]
-        buf[(_TRIG + 4) * T + e] = t[4]
-        buf[(_TRIG + 5) * T + e] = t[5]
-    for e in range(nl):
-        m = rhs_pull(buf[(_TRIG + 0) * T + e], buf[(_TRIG + 1) * T + e], buf[(_TRIG + 2) * T + e],
-                     buf[(_TRIG + 3) * T + e], buf[(_TRIG + 4) * T + e], buf[(_TRIG + 5) * T + e],
-                     buf[(src + 3) * T + e], buf[(_PAR + 0) * T + e],
-                     _ramp(buf, 0, e, tau), _ramp(buf, 1, e, tau), _ramp(buf, 2, e, tau), _ramp(buf, 3, e, tau),
-                     _ramp(buf, 4, e, tau), _ramp(buf, 5, e, tau), _ramp(buf, 6, e, tau), _ramp(buf, 7, e, tau))
-        buf[(_PULL + 0) * T + e] = m[0]
-        buf[(_PULL + 1) * T + e] = m[1]
-        buf[(_PULL + 2) * T + e] = m[2]
-    for e in range(nl):
-        r = rhs_accel(buf[(_TRIG + 0) * T + e], buf[(_TRIG + 1) * T + e], buf[(_TRIG + 2) * T + e],
-                      buf[(_TRIG + 3) * T + e], buf[(_TRIG + 4) * T + e], buf[(_TRIG + 5) * T + e],
-                      buf[(src + 3) * T + e], buf[(src + 4) * T + e], buf[(src + 5) * T + e],
-                      buf[(src + 6) * T + e], buf[(src + 7) * T + e],
-                      buf[(_PAR + 1) * T + e], buf[(_PAR + 2) * T + e], buf[(_PAR + 3) * T + e],
-                      buf[(_PAR + 4) * T + e],
-                      buf[(_PULL + 0) * T + e], buf[(_PULL + 1) * T + e], buf[(_PULL + 2) * T + e])
-        buf[(dst + 0) * T + e] = r[0]
-        buf[(dst + 1) * T + e] = r[1]
-        buf[(dst + 2) * T + e] = r[2]
-        buf[(dst + 3) * T + e] = r[3]
-        buf[(dst + 4) * T + e] = r[4]
-        buf[(dst + 5) * T + e] = r[5]
-        buf[(dst + 6) * T + e] = r[6]
-        buf[(dst + 7) * T + e] = r[7]
-
-
-@njit(inline="always", cache=True, error_model="numpy")
-def _tile_axpy(buf, nl, dst, a, src, x):
-    """buf[dst] = buf[a] + x * buf[src], 8 rows x nl lanes."""
-    T = TILE
+@jit(inline=True)
+def _axpy(dst, a, x, c, nl):
+    """dst = a + c * x over 8 rows x nl lanes."""
     for i in range(8):
         for e in range(nl):
-            buf[(dst + i) * T + e] = buf[(a + i) * T + e] + x * buf[(src + i) * T + e]
+            dst[i, e] = a[i, e] + c * x[i, e]
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _tile_rk4(buf, nl, dt, nsub):
-    """``nsub`` classical RK4 substeps over ``dt`` for lanes 0..nl-1 of a loaded tile buffer:
-    y += h/6 (k1 + 2 k2 + 2 k3 + k4), the sum accumulated left to right."""
-    T = TILE
-    h = dt / nsub
-    hh = 0.5 * h
-    h6 = h / 6.0
-    tau = 0.0
-    for _ in range(nsub):
-        # the four stages as one loop around a single _tile_eval call: a quarter of the machine code
-        # of four inlined copies, which keeps the kernel inside the instruction cache; stage 1
-        # reads Y and writes k1 straight into the accumulator (no copies)
-        for stage in range(4):
-            if stage == 0:
-                _tile_eval(buf, nl, tau, _Y, _ACC)
-                _tile_axpy(buf, nl, _YS, _Y, _ACC, hh)
-            else:
-                _tile_eval(buf, nl, tau + (h if stage == 3 else hh), _YS, _K)
-                if stage < 3:
-                    _tile_axpy(buf, nl, _ACC, _ACC, _K, 2.0)
-                    _tile_axpy(buf, nl, _YS, _Y, _K, h if stage == 2 else hh)
+@jit(inline=True)
+def _copy(dst, src, nl):
+    """dst = src over 8 rows x nl lanes."""
+    for i in range(8):
+        for e in range(nl):
+            dst[i, e] = src[i, e]
+
+
+def rk4_lanes_for(f, u):
+    """The fixed-step integrator, generic over the model and the input: returns the compiled
+    ``rk4(lanes, nl, dt, nsub)`` that takes ``nsub`` classical RK4 substeps over ``dt`` (rad of
+    theta) for lanes 0..nl-1 of the tile record ``lanes`` (:data:`LANES`), with
+
+    * ``f(lanes, nl)`` -- the model's right-hand side on lanes (:func:`~.kernel.rhs_lanes`):
+      ``k = f(ys, geom, par)``;
+    * ``u(lanes, tau, nl)`` -- the input function (:func:`~.inputs.ramp_lanes`): ``geom`` at ``tau``
+      rad into the step, evaluated at every stage, so the kink where an actuator reaches its
+      command is resolved to one substep.
+
+    y += h/6 (k1 + 2 k2 + 2 k3 + k4), the sum accumulated left to right. ``f`` and ``u`` are bound
+    when the integrator is made, so the composition is what numba compiles (and caches, keyed on
+    the bound functions), with direct calls, as fast as a hand-written composition."""
+
+    @jit(nrt=False)
+    def rk4(lanes, nl, dt, nsub):
+        y = lanes.y
+        ys = lanes.ys
+        k = lanes.k
+        acc = lanes.acc
+        h = dt / nsub
+        hh = 0.5 * h
+        h6 = h / 6.0
+        tau = 0.0
+        for _ in range(nsub):
+            # the four stages as one loop around a single call of f: a quarter of the machine code of
+            # four inlined copies, which keeps the kernel inside the instruction cache
+            for stage in range(4):
+                if stage == 0:
+                    _copy(ys, y, nl)
+                    u(lanes, tau, nl)
+                    f(lanes, nl)
+                    _copy(acc, k, nl)
+                    _axpy(ys, y, acc, hh, nl)
+                else:
+                    u(lanes, tau + (h if stage == 3 else hh), nl)
+                    f(lanes, nl)
+                    if stage < 3:
+                        _axpy(acc, acc, k, 2.0, nl)
+                        _axpy(ys, y, k, h if stage == 2 else hh, nl)
+            for i in range(8):
+                for e in range(nl):
+                    y[i, e] = y[i, e] + h6 * (acc[i, e] + k[i, e])
+            tau += h
+
+    return rk4
+
+
+#: RK4 of the model (:func:`~.kernel.rhs_lanes`) under the actuator ramp (:func:`~.inputs.ramp_lanes`):
+#: ``rk4_ramp(lanes, nl, dt, nsub)``, the integrator of the batched forms below and of the environment
+rk4_ramp = rk4_lanes_for(rhs_lanes, ramp_lanes)
+
+
+@jit(nrt=False)
+def load_lanes(rows, sel, lanes):
+    """Rows ``sel`` (at most TILE) of the :class:`RK4Rows` ``rows`` into lanes 0..len(sel)-1."""
+    for e in range(sel.shape[0]):
+        r = sel[e]
         for i in range(8):
-            for e in range(nl):
-                buf[(_Y + i) * T + e] = buf[(_Y + i) * T + e] + h6 * (buf[(_ACC + i) * T + e] + buf[(_K + i) * T + e])
-        tau += h
-
-
-@njit(cache=True, error_model="numpy", _nrt=False)
-def _rk4_rows(Y, P, G0, Gcmd, Rate, dt, nsub, status, rows, lo, hi, buf):
-    """Load rows ``rows[lo:hi]`` (at most TILE, all with the same substep count) into ``buf``,
-    integrate them, store them back and set their status (OK or NONFINITE)."""
-    T = TILE
-    nl = hi - lo
-    for e in range(nl):
-        r = rows[lo + e]
-        for i in range(8):
-            buf[(_Y + i) * T + e] = Y[r, i]
-            buf[(_G0 + i) * T + e] = G0[r, i]
-            buf[(_GC + i) * T + e] = Gcmd[r, i]
-            buf[(_RATE + i) * T + e] = Rate[r, i]
+            lanes.y[i, e] = rows.y[r, i]
+            lanes.g0[i, e] = rows.ramp.g0[r, i]
+            lanes.gcmd[i, e] = rows.ramp.gcmd[r, i]
+            lanes.rate[i, e] = rows.ramp.rate[r, i]
         for i in range(5):
-            buf[(_PAR + i) * T + e] = P[r, i]
-    _tile_rk4(buf, nl, dt, nsub[rows[lo]])
-    for e in range(nl):
-        r = rows[lo + e]
+            lanes.par[i, e] = rows.p[r, i]
+
+
+@jit(nrt=False)
+def _rk4_tile(rows, dt, sel, storage):
+    """Integrate rows ``sel`` (one tile, equal substep counts) with the actuator ramp, store them
+    back and set their status (OK or NONFINITE). ``storage``: a :func:`new_lanes` array (its record
+    is used while the caller holds the array)."""
+    lanes = storage[0]
+    load_lanes(rows, sel, lanes)
+    rk4_ramp(lanes, sel.shape[0], dt, rows.nsub[sel[0]])
+    for e in range(sel.shape[0]):
+        r = sel[e]
         st = OK
         for i in range(8):
-            v = buf[(_Y + i) * T + e]
-            Y[r, i] = v
+            v = lanes.y[i, e]
+            rows.y[r, i] = v
             if not math.isfinite(v):
                 st = NONFINITE
-        status[r] = st
+        rows.status[r] = st
 
 
-@njit(cache=True, error_model="numpy")
-def _tiles(nsub):
+@jit
+def tiles(nsub):
     """Row order and tile bounds: rows sorted (stably) by substep count, cut into runs of at most
     TILE rows with equal counts. Returns (rows, bounds) with tile t = rows[bounds[t]:bounds[t+1]]."""
     n = nsub.shape[0]
@@ -404,65 +403,56 @@ def _tiles(nsub):
     return rows, bounds[:nt + 1]
 
 
-@njit(cache=True, error_model="numpy")
-def rk4_control_step(y, p, g0, gcmd, rate, dt, nsub):
+@jit
+def rk4_control_step(y, p, ramp, dt, nsub):
     """Advance ``y`` (8,) in place by ``dt`` (rad of theta) with ``nsub`` classical RK4 substeps.
 
     ``p`` (13,) gives C, k, g, Ir1, Ir2; the geometry (entries 5-12) follows the actuator ramp
-    from ``g0`` toward ``gcmd`` at ``rate`` (see :func:`ramp`), evaluated at every stage,
-    so the kink where an actuator reaches its command is resolved to one substep. With
-    ``gcmd == g0`` this is the passive system. Returns a status: 0 or NONFINITE. Runs as a
-    one-lane tile, bit-identical to the same system inside :func:`rk4_control_step_batch`.
+    ``ramp`` (a :class:`~.inputs.Ramp` of (8,) arrays: from ``g0`` toward ``gcmd`` at ``rate``, see
+    :func:`~.inputs.ramp`), evaluated at every stage. With ``gcmd == g0`` this is the passive
+    system. Returns a status: 0 or NONFINITE. Runs as a one-lane tile, bit-identical to the same
+    system inside :func:`rk4_control_step_batch`.
     """
-    Y = np.empty((1, 8))
-    P = np.empty((1, 13))
-    G0 = np.empty((1, 8))
-    Gc = np.empty((1, 8))
-    R = np.empty((1, 8))
+    rows = RK4Rows(y.reshape((1, 8)).copy(), p.reshape((1, 13)).copy(),
+                   Ramp(ramp.g0.reshape((1, 8)).copy(), ramp.gcmd.reshape((1, 8)).copy(),
+                        ramp.rate.reshape((1, 8)).copy()),
+                   np.full(1, nsub, dtype=np.int64), np.empty(1, dtype=np.int64))
+    _rk4_tile(rows, dt, np.zeros(1, dtype=np.int64), new_lanes())
     for i in range(8):
-        Y[0, i] = y[i]
-        G0[0, i] = g0[i]
-        Gc[0, i] = gcmd[i]
-        R[0, i] = rate[i]
-    for i in range(13):
-        P[0, i] = p[i]
-    ns = np.full(1, nsub, dtype=np.int64)
-    st = np.empty(1, dtype=np.int64)
-    rows = np.zeros(1, dtype=np.int64)
-    _rk4_rows(Y, P, G0, Gc, R, dt, ns, st, rows, 0, 1, np.empty(TILE_BUFFER))
-    for i in range(8):
-        y[i] = Y[0, i]
-    return st[0]
+        y[i] = rows.y[0, i]
+    return rows.status[0]
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
-def rk4_control_step_batch(Y, P, G0, Gcmd, Rate, dt, nsub, status):
-    """Batched :func:`rk4_control_step` over rows: ``Y`` (n, 8) in place, ``P`` (n, 13),
-    ``G0``/``Gcmd``/``Rate`` (n, 8), ``nsub`` (n,) int64 substeps, ``status`` (n,) int64 out.
-    Vectorized tiles of :data:`TILE` rows, distributed over threads with ``prange``."""
-    rows, bounds = _tiles(nsub)
+@jit(parallel=True)
+def rk4_control_step_batch(Y, P, ramp, dt, nsub, status):
+    """Batched :func:`rk4_control_step` over rows: ``Y`` (n, 8) in place, ``P`` (n, 13), ``ramp`` a
+    :class:`~.inputs.Ramp` of (n, 8) arrays, ``nsub`` (n,) int64 substeps, ``status`` (n,) int64
+    out. Vectorized tiles of :data:`TILE` rows, distributed over threads with ``prange``."""
+    g0, gcmd, rate = ramp.g0, ramp.gcmd, ramp.rate  # a parallel loop's body captures arrays, not tuples
+    order, bounds = tiles(nsub)
     for t in prange(bounds.shape[0] - 1):
-        _rk4_rows(Y, P, G0, Gcmd, Rate, dt, nsub, status, rows, bounds[t], bounds[t + 1],
-                  np.empty(TILE_BUFFER))
+        _rk4_tile(RK4Rows(Y, P, Ramp(g0, gcmd, rate), nsub, status), dt, order[bounds[t]:bounds[t + 1]],
+                  new_lanes())
 
 
-@njit(cache=True, error_model="numpy")
-def rk4_control_step_rows(Y, P, G0, Gcmd, Rate, dt, nsub, status):
+@jit
+def rk4_control_step_rows(Y, P, ramp, dt, nsub, status):
     """Serial twin of :func:`rk4_control_step_batch` (same tiles and arithmetic, one thread):
     cheaper for small batches, where a parallel launch costs more than the work."""
-    rows, bounds = _tiles(nsub)
-    buf = np.empty(TILE_BUFFER)
+    rows = RK4Rows(Y, P, ramp, nsub, status)
+    order, bounds = tiles(nsub)
+    storage = new_lanes()
     for t in range(bounds.shape[0] - 1):
-        _rk4_rows(Y, P, G0, Gcmd, Rate, dt, nsub, status, rows, bounds[t], bounds[t + 1], buf)
+        _rk4_tile(rows, dt, order[bounds[t]:bounds[t + 1]], storage)
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def rk4_grid(y0, p, t_eval, nsub, stop, Y):
     """Fixed-step RK4 over a theta grid with ``nsub`` substeps per interval and constant
     geometry; same return convention as :func:`dop853_grid` (nfev = 4 per substep)."""
     y = y0.copy()
     g = p[5:13].copy()
-    rate = np.zeros(8)
+    hold = Ramp(g, g, np.zeros(8))
     for i in range(8):
         Y[0, i] = y[i]
     st = check_state(y, p, stop)
@@ -470,7 +460,7 @@ def rk4_grid(y0, p, t_eval, nsub, stop, Y):
         return 1, st, 0, 0, 0
     nfev = 0
     for k in range(1, t_eval.shape[0]):
-        rk4_control_step(y, p, g, g, rate, t_eval[k] - t_eval[k - 1], nsub)
+        rk4_control_step(y, p, hold, t_eval[k] - t_eval[k - 1], nsub)
         nfev += 4 * nsub
         for i in range(8):
             Y[k, i] = y[i]

@@ -1,12 +1,7 @@
 """Compiled right-hand side, tether geometry, Jacobi integral, Jacobians and equilibrium.
 
-All functions are numba ``njit(cache=True, error_model="numpy")`` over plain float64 arrays. The
-numpy error model makes a float division by zero give inf/NaN instead of raising; under the
-default ("python") every division carries a zero test that costs up to 8x in small kernels. No
-NaN escapes unnoticed this way: every integrator and environment step checks the state for
-finiteness and stops with a stated reason. Kernels that allocate nothing and are called per row
-or per stage are compiled with ``_nrt=False``: without numba's runtime their array arguments are
-not reference-counted, which saves an atomic increment/decrement pair per array and call.
+The model layer: every function is compiled with the package's jit settings
+(:mod:`twinsat_gym.jit`) over plain float64 arrays or scalars.
 
 State ``y`` (8,): ``[alpha1, alpha2, beta, l, alpha1', alpha2', beta', l']`` -- angles in rad,
 ``l = L/L_ref`` dimensionless, ``' = d/dtheta`` with theta = Omega t (rad of orbit).
@@ -33,25 +28,35 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
+from ..jit import jit
 from .vecmath import sincos, sqrt
 
 NSTATE = 8
 
 
-@njit(inline="always", cache=True, error_model="numpy")
-def tether_stretch(a, l0, l, s, sg):
-    """One tether's stretched length l_ij and strain eps_ij = l_ij / l_ij0 - 1 (Eq. 14) for offset
-    ``a``, rest length ``l0``, separation ``l``, ``s`` = sin(alpha_i - beta) and sign ``sg``
-    (sigma_j = -1, +1); l_ij = 0 where the law of cosines gives no positive square. Branch-free
-    (vectorizable sqrt, bit-identical to ``math.sqrt``), so the step kernels' tile loops use it too."""
+@jit(inline=True)
+def tether_length(a, l, s, sg):
+    """The stretched length l_ij = sqrt(a_ij^2 + l^2 + 2 sigma_j a_ij l s_i) of one tether (Eq. 14),
+    for offset ``a`` (L_ref), separation ``l`` (L_ref), ``s`` = sin(alpha_i - beta) and sign ``sg``
+    (sigma_j = -1, +1); 0 where rounding leaves no positive square. The one implementation of the
+    law of cosines of the model: the right-hand side, the strains, the Jacobi integral, the
+    Jacobians and the environment's post-step all call it. Branch-free (vectorizable ``sqrt``,
+    bit-identical to ``math.sqrt``)."""
     q = a * a + l * l + 2.0 * sg * a * l * s
-    r = sqrt(q) if q > 0.0 else 0.0
+    return sqrt(q) if q > 0.0 else 0.0
+
+
+@jit(inline=True)
+def tether_stretch(a, l0, l, s, sg):
+    """One tether's stretched length l_ij (:func:`tether_length`) and strain eps_ij = l_ij / l_ij0 - 1
+    for rest length ``l0``."""
+    r = tether_length(a, l, s, sg)
     return r, r / l0 - 1.0
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@jit(nrt=False)
 def tether_geometry(y, p, lij, eps, lam):
     """Stretched lengths l_ij, strains eps_ij and tensions lambda_ij (Eq. 14, Eq. 8).
 
@@ -72,34 +77,35 @@ def tether_geometry(y, p, lij, eps, lam):
             lam[2 * i + j] = C * e if e > 0.0 else 0.0
 
 
-@njit(inline="always", cache=True, error_model="numpy")
-def _tether_pull(a, l0, ll, l, s, sg, C):
+@jit(inline=True)
+def _tether_pull(a, l0, l, s, sg, C):
     """One tether's contributions (sigma_j a_ij lambda_ij / l_ij, lambda_ij (l + sigma_j a_ij s_i) / l_ij)
     to M_i and N, with lambda_ij / l_ij = C (l_ij - l_ij0) / (l_ij0 l_ij) when taut and 0 when slack
     (one division, and l_ij - l_ij0 is exact near the slack point where 1/l_ij0 - 1/l_ij cancels)."""
-    r = sqrt(max(a * a + ll + 2.0 * sg * a * l * s, 0.0))
+    r = tether_length(a, l, s, sg)
     T = C * (r - l0) / (l0 * r)
     T = T if r > l0 else 0.0  # taut: eps = r/l0 - 1 > 0
     return sg * a * T, T * (l + sg * a * s)
 
 
-@njit(inline="always", cache=True, error_model="numpy")
-def rhs_point(a1, a2, b, l, da1, da2, db, dl, C, k, g, Ir1, Ir2, a11, a12, a21, a22, l110, l120, l210, l220):
-    """The equations of motion on scalars: returns the 8 derivatives d/dtheta of
-    ``(alpha1, alpha2, beta, l, alpha1', alpha2', beta', l')``.
+@jit(inline=True)
+def rhs_point(x, q):
+    """The equations of motion on scalars: the 8 derivatives d/dtheta of the state tuple
+    ``x = (alpha1, alpha2, beta, l, alpha1', alpha2', beta', l')`` for the parameter tuple ``q``
+    (the 13 entries of the parameter vector ``p``, module docstring).
 
     This is the single implementation of the model's right-hand side: :func:`rhs` calls it on
-    arrays, and the tile kernels of :mod:`.integrators` call its three parts (:func:`rhs_trig`,
-    :func:`rhs_pull`, :func:`rhs_accel`) in three loops over many systems, which LLVM vectorizes
-    (branch-free arithmetic, :mod:`.vecmath` sin/cos/sqrt), with the same operations. It uses three
-    sin/cos pairs (of alpha1, alpha2, beta; the differences alpha_i - beta by the addition theorems)
-    and writes the tension per length as lambda/l_ij = C (l_ij - l_ij0) / (l_ij0 l_ij)."""
-    sa1, ca1, sa2, ca2, sb, cb = rhs_trig(a1, a2, b)
-    M1, M2, N = rhs_pull(sa1, ca1, sa2, ca2, sb, cb, l, C, a11, a12, a21, a22, l110, l120, l210, l220)
-    return rhs_accel(sa1, ca1, sa2, ca2, sb, cb, l, da1, da2, db, dl, k, g, Ir1, Ir2, M1, M2, N)
+    arrays, and :func:`rhs_lanes` calls its three parts (:func:`rhs_trig`, :func:`rhs_pull`,
+    :func:`rhs_accel`) in three loops over many systems, which LLVM vectorizes (branch-free
+    arithmetic, :mod:`.vecmath` sin/cos/sqrt), with the same operations. It uses three sin/cos
+    pairs (of alpha1, alpha2, beta; the differences alpha_i - beta by the addition theorems) and
+    writes the tension per length as lambda/l_ij = C (l_ij - l_ij0) / (l_ij0 l_ij)."""
+    trig = rhs_trig(x[0], x[1], x[2])
+    pull = rhs_pull(trig, x[3], q[0], (q[5], q[6], q[7], q[8], q[9], q[10], q[11], q[12]))
+    return rhs_accel(trig, x, (q[1], q[2], q[3], q[4]), pull)
 
 
-@njit(inline="always", cache=True, error_model="numpy")
+@jit(inline=True)
 def rhs_trig(a1, a2, b):
     """Part 1 of :func:`rhs_point`: (sin, cos) of alpha1, alpha2 and beta."""
     sa1, ca1 = sincos(a1)
@@ -108,44 +114,105 @@ def rhs_trig(a1, a2, b):
     return sa1, ca1, sa2, ca2, sb, cb
 
 
-@njit(inline="always", cache=True, error_model="numpy")
-def rhs_pull(sa1, ca1, sa2, ca2, sb, cb, l, C, a11, a12, a21, a22, l110, l120, l210, l220):
-    """Part 2 of :func:`rhs_point`: the tether sums M1, M2 (moments) and N (pull along l)."""
+@jit(inline=True)
+def rhs_pull(trig, l, C, geom):
+    """Part 2 of :func:`rhs_point`: the tether sums M1, M2 (moments) and N (pull along l) from the
+    trigonometry ``trig`` (:func:`rhs_trig`), the separation ``l``, the stiffness ``C`` and the
+    geometry tuple ``geom = (a11, a12, a21, a22, l110, l120, l210, l220)``."""
+    sa1, ca1, sa2, ca2, sb, cb = trig
     s1 = sa1 * cb - ca1 * sb  # sin(alpha1 - beta)
     s2 = sa2 * cb - ca2 * sb
-    ll = l * l
-    m11, n11 = _tether_pull(a11, l110, ll, l, s1, -1.0, C)
-    m12, n12 = _tether_pull(a12, l120, ll, l, s1, 1.0, C)
-    m21, n21 = _tether_pull(a21, l210, ll, l, s2, -1.0, C)
-    m22, n22 = _tether_pull(a22, l220, ll, l, s2, 1.0, C)
+    m11, n11 = _tether_pull(geom[0], geom[4], l, s1, -1.0, C)
+    m12, n12 = _tether_pull(geom[1], geom[5], l, s1, 1.0, C)
+    m21, n21 = _tether_pull(geom[2], geom[6], l, s2, -1.0, C)
+    m22, n22 = _tether_pull(geom[3], geom[7], l, s2, 1.0, C)
     return m11 + m12, m21 + m22, ((n11 + n12) + n21) + n22
 
 
-@njit(inline="always", cache=True, error_model="numpy")
-def rhs_accel(sa1, ca1, sa2, ca2, sb, cb, l, da1, da2, db, dl, k, g, Ir1, Ir2, M1, M2, N):
-    """Part 3 of :func:`rhs_point`: the 8 derivatives from the trigonometry and the tether sums."""
+@jit(inline=True)
+def rhs_accel(trig, x, par, pull):
+    """Part 3 of :func:`rhs_point`: the 8 derivatives from the trigonometry ``trig``, the state
+    tuple ``x``, ``par = (k, g, Ir1, Ir2)`` and the tether sums ``pull = (M1, M2, N)``."""
+    sa1, ca1, sa2, ca2, sb, cb = trig
+    l = x[3]
+    dl = x[7]
+    k, g, Ir1, Ir2 = par
+    M1, M2, N = pull
     c1 = ca1 * cb + sa1 * sb  # cos(alpha1 - beta)
     c2 = ca2 * cb + sa2 * sb
     inv_l = 1.0 / l
-    w = 1.0 + db
-    return (da1, da2, db, dl,
+    w = 1.0 + x[6]
+    return (x[4], x[5], x[6], dl,
             3.0 * Ir1 * sa1 * ca1 - M1 * l * c1,
             3.0 * Ir2 * sa2 * ca2 - g * M2 * l * c2,
             -3.0 * sb * cb - 2.0 * w * dl * inv_l + k * (M1 * c1 + M2 * c2) * inv_l,
             (w * w - (1.0 - 3.0 * cb * cb)) * l - k * N)
 
 
-@njit(cache=True, error_model="numpy")
+#: rows of the ``work`` field of the lanes that :func:`rhs_lanes` uses: 6 sin/cos, then M1, M2, N
+RHS_WORK_ROWS = 9
+
+
+@jit(nrt=False)
+def rhs_lanes(lanes, nl):
+    """The right-hand side dy = f(y, u, p) of many systems at once, laid out as lanes (one row of
+    TILE lanes per quantity) in the integrator's tile record
+    (:data:`twinsat_gym.dynamics.integrators.LANES`): reads the states ``ys`` (8, TILE), the input
+    ``geom`` (8, TILE), i.e. the geometry (a11, a12, a21, a22, l110, l120, l210, l220), and ``par``
+    (5, TILE), the entries C, k, g, Ir1, Ir2 of ``p``; writes the derivatives of lanes 0..nl-1 into
+    ``k`` (8, TILE), with intermediates in ``work`` (:data:`RHS_WORK_ROWS`, TILE).
+
+    :func:`rhs_point`, as three loops over the lanes (its three parts), which LLVM vectorizes. The
+    split is for speed: one loop over the whole right-hand side is a ~300-instruction dependency
+    chain per 4 lanes that the out-of-order core cannot overlap with the next 4 (``docs/performance.md``);
+    results are bit-identical to :func:`rhs_point` lane by lane. The row-by-row stores of each part's
+    tuple keep the loops vectorizable, and so does the layout: the fields of one record sit at
+    constant offsets from one pointer, which is what lets LLVM prove the loops' stores and loads
+    independent and vectorize them (separate arrays are several times slower; ``docs/performance.md``)."""
+    y = lanes.ys
+    geom = lanes.geom
+    par = lanes.par
+    work = lanes.work
+    dy = lanes.k
+    for e in range(nl):
+        t = rhs_trig(y[0, e], y[1, e], y[2, e])
+        work[0, e] = t[0]  # row by row, not a loop over a tuple: a tuple indexed by a variable
+        work[1, e] = t[1]  # is spilled to memory, and the lane loop no longer vectorizes
+        work[2, e] = t[2]
+        work[3, e] = t[3]
+        work[4, e] = t[4]
+        work[5, e] = t[5]
+    for e in range(nl):
+        m = rhs_pull((work[0, e], work[1, e], work[2, e], work[3, e], work[4, e], work[5, e]), y[3, e], par[0, e],
+                     (geom[0, e], geom[1, e], geom[2, e], geom[3, e], geom[4, e], geom[5, e], geom[6, e], geom[7, e]))
+        work[6, e] = m[0]
+        work[7, e] = m[1]
+        work[8, e] = m[2]
+    for e in range(nl):
+        r = rhs_accel((work[0, e], work[1, e], work[2, e], work[3, e], work[4, e], work[5, e]),
+                      (y[0, e], y[1, e], y[2, e], y[3, e], y[4, e], y[5, e], y[6, e], y[7, e]),
+                      (par[1, e], par[2, e], par[3, e], par[4, e]), (work[6, e], work[7, e], work[8, e]))
+        dy[0, e] = r[0]
+        dy[1, e] = r[1]
+        dy[2, e] = r[2]
+        dy[3, e] = r[3]
+        dy[4, e] = r[4]
+        dy[5, e] = r[5]
+        dy[6, e] = r[6]
+        dy[7, e] = r[7]
+
+
+@jit
 def rhs(theta, y, p, dy):
     """dy/dtheta of the full nonlinear model into ``dy`` (8,) (:func:`rhs_point` on arrays).
     ``theta`` (rad) is unused (autonomous model) but kept for the integrator interface."""
-    r = rhs_point(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], p[0], p[1], p[2], p[3], p[4],
-                  p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12])
+    r = rhs_point((y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7]),
+                  (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12]))
     for i in range(8):
         dy[i] = r[i]
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@jit(nrt=False)
 def jacobi(y, p):
     """Jacobi integral h = T2 - T0 + V in units of Ix1 Omega^2 (EQUATIONS.md), constant for the
     passive system with constant parameters."""
@@ -166,15 +233,13 @@ def jacobi(y, p):
             sg = -1.0 if j == 0 else 1.0
             a = p[5 + 2 * i + j]
             l0 = p[9 + 2 * i + j]
-            q = a * a + l * l + 2.0 * sg * a * l * s
-            r = math.sqrt(q) if q > 0.0 else 0.0
-            e = r / l0 - 1.0
+            e = tether_length(a, l, s, sg) / l0 - 1.0
             if e > 0.0:
                 h += 0.5 * C * l0 * e * e
     return h
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def _tether_partials(y, p, out):
     """Per-satellite sums and their partial derivatives, for the analytic Jacobians.
 
@@ -195,7 +260,7 @@ def _tether_partials(y, p, out):
             sg = -1.0 if j == 0 else 1.0
             a = p[5 + 2 * i + j]
             l0 = p[9 + 2 * i + j]
-            r = math.sqrt(a * a + l * l + 2.0 * sg * a * l * s)
+            r = tether_length(a, l, s, sg)
             e = r / l0 - 1.0
             if e <= 0.0:
                 continue
@@ -217,7 +282,7 @@ def _tether_partials(y, p, out):
             out[i, 10 + j] = sg * a * dT_dl0
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def _dn_dl0(y, p, out):
     """dN/dl_ij0 into out (4,)."""
     l = y[3]
@@ -228,12 +293,11 @@ def _dn_dl0(y, p, out):
             sg = -1.0 if j == 0 else 1.0
             a = p[5 + 2 * i + j]
             l0 = p[9 + 2 * i + j]
-            r = math.sqrt(a * a + l * l + 2.0 * sg * a * l * s)
-            e = r / l0 - 1.0
+            e = tether_length(a, l, s, sg) / l0 - 1.0
             out[2 * i + j] = (-C / (l0 * l0)) * (l + sg * a * s) if e > 0.0 else 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def jacobian(y, p, J):
     """Analytic state Jacobian d(dy/dtheta)/dy into ``J`` (8, 8). Exact where all tethers are
     strictly taut or strictly slack (the tension has a kink at eps = 0)."""
@@ -287,7 +351,7 @@ def jacobian(y, p, J):
     J[7, 6] = 2.0 * (1.0 + db) * l
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def input_jacobian(y, p, B):
     """Analytic d(dy/dtheta)/d(geometry) into ``B`` (8, 8): columns 0-3 the offsets a_11, a_12,
     a_21, a_22, columns 4-7 the unstretched lengths l_110, l_120, l_210, l_220."""
@@ -321,7 +385,7 @@ def input_jacobian(y, p, B):
             B[7, col_l] = -k * dNl0[2 * i + j]
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def _static_residual(q, p, res, work_y, work_dy):
     for i in range(4):
         work_y[i] = q[i]
@@ -331,7 +395,7 @@ def _static_residual(q, p, res, work_y, work_dy):
         res[i] = work_dy[4 + i]
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def equilibrium(p, l_guess):
     """Exact equilibrium (alpha1, alpha2, beta, l) with all rates zero, by Newton's method with the
     analytic Jacobian, starting from alpha = beta = 0, l = ``l_guess``.
@@ -379,14 +443,14 @@ def equilibrium(p, l_guess):
     return q, ok
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@jit(parallel=True)
 def rhs_batch(Y, P, dY):
     """Batched right-hand side: ``Y`` (n, 8), ``P`` (n, 13) -> ``dY`` (n, 8)."""
     for m in prange(Y.shape[0]):
         rhs(0.0, Y[m], P[m], dY[m])
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def jacobi_batch(Y, P, out):
     """Jacobi integral for each row: ``Y`` (n, 8), ``P`` (n, 13) or (1, 13) -> ``out`` (n,).
     Serial: for one trajectory this is cheaper than waking a thread pool."""
@@ -395,7 +459,7 @@ def jacobi_batch(Y, P, out):
         out[m] = jacobi(Y[m], P[0] if single else P[m])
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def geometry_batch(Y, P, L, E, LAM):
     """Tether geometry for each row: ``Y`` (n, 8), ``P`` (n, 13) or (1, 13) -> (n, 4) arrays (serial)."""
     single = P.shape[0] == 1

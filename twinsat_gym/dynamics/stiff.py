@@ -63,7 +63,7 @@ Limits (stated, not hidden)
   uniform output grid, and :func:`etd4_advance` holds the geometry constant. Actuator ramps
   (time-varying a_ij, l_ij0) change the stiff block itself and are not handled here.
 
-All compiled functions are numba ``njit(cache=True)`` over float64 arrays. Units: theta (rad of
+All compiled functions use the package's jit settings (:mod:`twinsat_gym.jit`) over float64 arrays. Units: theta (rad of
 orbit), state ``[alpha1, alpha2, beta, l, alpha1', alpha2', beta', l']`` (rad, -, per rad).
 """
 
@@ -72,8 +72,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
+from ..jit import jit
 from .integrators import NONFINITE, OK, STATUS_MESSAGES, check_state
 from .kernel import equilibrium, jacobian, rhs, tether_geometry
 
@@ -102,7 +103,7 @@ N_OPS = 7  # A, E_half, Q_half, E, F1, F2, F3
 
 
 # ----------------------------------------------------------------------------- matrix functions
-@njit(cache=True, error_model="numpy")
+@jit
 def _norm1(M):
     n = M.shape[0]
     best = 0.0
@@ -115,7 +116,7 @@ def _norm1(M):
     return best
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def expm(M):
     """Matrix exponential of a square float64 matrix by scaling and squaring with a degree-18
     Taylor polynomial on ``M / 2^s``, ``||M / 2^s||_1 <= 1`` (truncation error 1/19! < 1e-17
@@ -136,7 +137,7 @@ def expm(M):
     return T
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def phi_functions(Z, kmax):
     """``[e^Z, phi_1(Z), ..., phi_kmax(Z)]`` as an array (kmax+1, n, n), from the exponential of
     the block matrix [[Z, I, 0..], [0, 0, I, ..], ..., [0 ... 0]] whose first block row holds them
@@ -160,7 +161,7 @@ def phi_functions(Z, kmax):
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def etd4_operators(p, yref, h, ops):
     """Build the ETDRK4 operators for parameters ``p`` (13,), linearization point ``yref`` (8,)
     (normally the equilibrium state) and step ``h`` (rad of theta) into ``ops`` (7, 8, 8):
@@ -209,7 +210,7 @@ def etd4_operators(p, yref, h, ops):
             ops[6, i, j] = h * (-p2 + 4.0 * p3)
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def reference_state(p):
     """Equilibrium state (8,) for ``p`` by Newton's method (angles, l_e, rates zero), started at
     the linear estimate of the stretched distance. Returns ``(yref, ok)``; ok is False when no taut equilibrium was
@@ -227,7 +228,7 @@ def reference_state(p):
 
 
 # ----------------------------------------------------------------------------- slack monitor
-@njit(cache=True, error_model="numpy")
+@jit
 def strain_gradient(y, p, G, eps):
     """Linearized tether strains at ``y``: ``G`` (4, 8) = d eps_ij / d y and ``eps`` (4,) the strains
     (order 11, 12, 21, 22; only the angle and l columns are non-zero)."""
@@ -250,7 +251,7 @@ def strain_gradient(y, p, G, eps):
             G[2 * i + j, 3] = (l + sg * a * s) / (r * l0)
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def slack_monitor(p, yref, A, h, mon):
     """Fill the slack monitor ``mon`` (17, 8) complex for the operator ``A`` and step ``h``.
 
@@ -287,7 +288,7 @@ def slack_monitor(p, yref, A, h, mon):
     mon[4, 4] = nf
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def min_strain_bound(x, mon):
     """Lower bound (linearized) of the smallest tether strain over the unresolved fast
     oscillations, for the deviation ``x`` (8,): eps_ref + G x - (fast part now) - (fast amplitude)."""
@@ -312,7 +313,7 @@ def min_strain_bound(x, mon):
 
 
 # ----------------------------------------------------------------------------- the scheme
-@njit(cache=True, error_model="numpy")
+@jit
 def _matvec(M, x, out):
     for i in range(8):
         acc = 0.0
@@ -321,7 +322,7 @@ def _matvec(M, x, out):
         out[i] = acc
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def _remainder(x, yref, p, A, yw, fw, out):
     """N(x) = f(yref + x) - A x."""
     for i in range(8):
@@ -334,7 +335,7 @@ def _remainder(x, yref, p, A, yw, fw, out):
         out[i] = fw[i] - acc
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def etd4_step(x, yref, p, ops, w):
     """One ETDRK4 step in place on the deviation ``x = y - yref`` (8,). ``ops`` from
     :func:`etd4_operators`; ``w`` (12, 8) is scratch space. Four right-hand-side evaluations."""
@@ -386,7 +387,7 @@ def etd4_step(x, yref, p, ops, w):
         x[i] = t1[i]
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def _check(y, p, stop):
     st = check_state(y, p, stop)
     if st != OK:
@@ -401,7 +402,7 @@ def _check(y, p, stop):
     return OK
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def etd4_grid(y0, p, yref, ops, mon, t_eval, nsub, stop, Y):
     """Integrate with ETDRK4 from ``y0`` over the uniform grid ``t_eval`` with ``nsub`` steps per
     interval (``ops`` and ``mon`` built for h = (t_eval[1] - t_eval[0]) / nsub) and write the
@@ -446,7 +447,7 @@ def etd4_grid(y0, p, yref, ops, mon, t_eval, nsub, stop, Y):
     return n_out, OK, nfev, (n_out - 1) * nsub, 0
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def etd4_setup(p, h, yref, ops, mon):
     """Equilibrium ``yref`` (8,), operators ``ops`` (7, 8, 8) and slack monitor ``mon`` (17, 8)
     complex for parameters ``p`` (13,) and step ``h`` (rad). Returns True when a taut equilibrium
@@ -464,7 +465,7 @@ def etd4_setup(p, h, yref, ops, mon):
     return True
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@jit(parallel=True)
 def etd4_setup_batch(P, h, YREF, OPS, MON, ok):
     """Batched :func:`etd4_setup` over the rows of ``P`` (n, 13): ``YREF`` (n, 8), ``OPS``
     (n, 7, 8, 8), ``MON`` (n, 17, 8) complex, ``ok`` (n,) bool."""
@@ -472,7 +473,7 @@ def etd4_setup_batch(P, h, YREF, OPS, MON, ok):
         ok[m] = etd4_setup(P[m], h, YREF[m], OPS[m], MON[m])
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@jit(parallel=True)
 def etd4_grid_batch(Y0, P, YREF, OPS, MON, t_eval, nsub, stop, Yout, info):
     """Batched :func:`etd4_grid`: ``Y0`` (n, 8), ``P`` (n, 13), ``YREF`` (n, 8), ``OPS``
     (n, 7, 8, 8), ``MON`` (n, 17, 8), ``Yout`` (n, len(t_eval), 8), ``info`` (n, 5) int64."""
@@ -482,7 +483,7 @@ def etd4_grid_batch(Y0, P, YREF, OPS, MON, t_eval, nsub, stop, Yout, info):
             info[m, c] = r[c]
 
 
-@njit(cache=True, error_model="numpy")
+@jit
 def etd4_advance(y, p, yref, ops, mon, nsub):
     """Advance ``y`` (8,) in place by ``nsub`` ETDRK4 steps of the size ``ops`` was built for
     (constant geometry, e.g. one environment step). Returns a status: OK, SLACK (the slack bound
@@ -504,7 +505,7 @@ def etd4_advance(y, p, yref, ops, mon, nsub):
     return st
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@jit(parallel=True)
 def etd4_advance_batch(Y, P, YREF, OPS, MON, nsub, status):
     """Batched :func:`etd4_advance`: ``Y`` (n, 8) in place, ``P`` (n, 13), ``YREF`` (n, 8),
     ``OPS`` (n, 7, 8, 8), ``MON`` (n, 17, 8), ``nsub`` (n,) int64, ``status`` (n,) int64 out."""

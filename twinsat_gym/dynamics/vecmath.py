@@ -26,8 +26,10 @@ from __future__ import annotations
 
 import numpy as np
 from llvmlite import ir
-from numba import njit, types
+from numba import types
 from numba.extending import intrinsic
+
+from ..jit import jit
 
 __all__ = ["exp", "sincos", "sqrt"]
 
@@ -63,13 +65,13 @@ def _llvm_sqrt(typingctx, x):
     return sig, codegen
 
 
-@njit(inline="always", cache=True, error_model="numpy")
+@jit(inline=True)
 def sqrt(x):
     """Correctly rounded square root of a float64 (NaN for x < 0), vectorizable."""
     return _llvm_sqrt(x)
 
 
-@njit(inline="always", cache=True, error_model="numpy")
+@jit(inline=True)
 def sincos(x):
     """(sin x, cos x) of a float64 angle in rad, abs. error <= 1.2e-16 for |x| <= 1.6e6; vectorizable."""
     q = np.floor(x * _TWO_OVER_PI + 0.5)  # np.floor stays float (math.floor would convert to int64)
@@ -106,7 +108,7 @@ def _bits_to_float(typingctx, bits):
     return sig, codegen
 
 
-@njit(inline="always", cache=True, error_model="numpy")
+@jit(inline=True)
 def exp(x):
     """e**x of a float64, within 1 ulp of libm (subnormal results included); vectorizable."""
     xc = min(max(x, -746.0), 710.0)  # beyond: 0 and inf (below)

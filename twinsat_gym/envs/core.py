@@ -1,7 +1,7 @@
 """Configuration, validation, observation layout and per-episode setup shared by the single
 environment (:mod:`.twinsat_env`) and the batched one (:mod:`.vector_env`).
 
-Nothing here integrates; the compiled step lives in :mod:`._kernels`.
+Nothing here integrates; the compiled step lives in :mod:`.step_kernels`.
 """
 
 from __future__ import annotations
@@ -10,13 +10,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from gymnasium import spaces
 
 from ..dynamics import equilibrium, fastest_mode, rk4_substeps
 from ..dynamics.integrators import COLLISION, NONFINITE, OK, TETHER_BREAK, TUMBLING, check_state
 from ..params import SystemParams
 from ..validation import check_real
-from ._kernels import CFG_MAX_STEPS, CFG_RECORD, CFG_SIZE, CFG_W_SURV, CFG_W_TERM
 from .scenarios import Scenario, get_scenario
+from .step_kernels import SETUP, SPEC
 
 ACTION_MODES = ("length", "offset", "length+offset")
 #: columns of the kernel geometry ``[a11, a12, a21, a22, l110, l120, l210, l220]`` each action entry drives
@@ -186,22 +187,32 @@ class EnvConfig:
     def stop_array(self) -> np.ndarray:
         return np.array([math.radians(self.angle_limit_deg), self.max_strain, self.min_separation])
 
-    def cfg_array(self) -> np.ndarray:
+    def step_spec(self, full_record: bool = True) -> np.ndarray:
+        """The compiled step's constant configuration, a one-element :data:`~.step_kernels.SPEC`
+        array: ``full_record=False`` for a training loop's record that nobody reads."""
         w = self.reward_weights
         tot = w["angle"] + w["effort"] + w["slew"]
-        cfg = np.zeros(CFG_SIZE)
-        cfg[0:3] = self.stop_array()
-        cfg[3] = self.dt
-        cfg[4] = w["angle"] / tot
-        cfg[5] = w["effort"] / tot
-        cfg[6] = w["slew"] / tot
-        cfg[7] = math.radians(w["angle_scale_deg"])
-        cfg[8:16] = [r[1] for r in observation_layout(self.action_mode)[:8]]
-        cfg[CFG_MAX_STEPS] = self.max_steps
-        cfg[CFG_W_TERM] = w["termination_penalty"]
-        cfg[CFG_W_SURV] = w["survival"]
-        cfg[CFG_RECORD] = 1.0
-        return cfg
+        spec = np.zeros(1, dtype=SPEC)
+        idx = self.action_index
+        spec["m"] = len(idx)
+        spec["idx"][0, :len(idx)] = idx
+        spec["dt"] = self.dt
+        spec["max_steps"] = self.max_steps
+        spec["limits"] = self.stop_array()
+        spec["weights"] = (w["angle"] / tot, w["effort"] / tot, w["slew"] / tot)
+        spec["angle_scale"] = math.radians(w["angle_scale_deg"])
+        spec["survival"] = w["survival"]
+        spec["termination_penalty"] = w["termination_penalty"]
+        spec["obs_scale"] = [r[1] for r in observation_layout(self.action_mode)[:8]]
+        spec["full_record"] = bool(full_record)
+        spec["rate_lo"], spec["rate_span"] = rate_bounds(self)
+        return spec
+
+    def slew_limit(self, scale: float) -> float:
+        """The slew limit (per rad of theta) of an actuator whose range per unit action is ``scale``:
+        it crosses its full range (2 x scale) in ``slew_orbits`` orbits. ``slew_limit(1.0)`` is the
+        limit in normalized action units."""
+        return 2.0 * scale / (self.slew_orbits * 2.0 * math.pi)
 
     def obs_scale(self) -> np.ndarray:
         return np.array([r[1] for r in observation_layout(self.action_mode)])
@@ -278,6 +289,18 @@ class EpisodeSetup:
     scale: np.ndarray  #: (m,) physical deviation per unit action
     rate: np.ndarray  #: (8,) slew limit per rad of theta (0 for entries not actuated)
 
+    @property
+    def kernel(self) -> np.ndarray:
+        """The setup as the compiled step takes it: a one-element :data:`~.step_kernels.SETUP` array."""
+        k = self.__dict__.get("_kernel")
+        if k is None:
+            k = np.zeros(1, dtype=SETUP)
+            k["p"], k["gnom"], k["rate"], k["q_eq"] = self.p, self.gnom, self.rate, self.q_eq
+            k["scale"][0, :len(self.scale)] = self.scale
+            k["nsub"], k["l_e"] = self.nsub, self.l_e
+            object.__setattr__(self, "_kernel", k)
+        return k
+
 
 def episode_setup(params: SystemParams, cfg: EnvConfig, name="params") -> EpisodeSetup:
     """Equilibrium, substeps and actuator scales for one parameter set (``ValueError`` when the
@@ -311,7 +334,7 @@ def episode_setup(params: SystemParams, cfg: EnvConfig, name="params") -> Episod
                              f"allowed range (0, {1.0 - (abs(gnom[j - 4]) + cfg.offset_range) / gnom[j]:.4g})")
     rate = np.zeros(8)
     for k, j in enumerate(idx):
-        rate[j] = 2.0 * scale[k] / (cfg.slew_orbits * 2.0 * math.pi)
+        rate[j] = cfg.slew_limit(scale[k])
     return EpisodeSetup(params=params, p=p, q_eq=q, l_e=l_e, omega_max=w, nsub=nsub, gnom=gnom, scale=scale,
                         rate=rate)
 
@@ -426,4 +449,28 @@ def start_episodes(rngs, cfg: EnvConfig, setup_for, rates0, angles0, params_opt,
 __all__ = ["ACTION_INDEX", "ACTION_MODES", "DEFAULT_LENGTH_RANGE", "DEFAULT_MIN_SEPARATION", "DEFAULT_OFFSET_RANGE",
            "DEFAULT_REWARD_WEIGHTS", "ENV_DEFAULTS", "EnvConfig", "REWARD_WEIGHT_RANGES",
            "EpisodeSetup", "GEOMETRY_NAMES", "SUPPORTED_PARAM_RANGES", "TERMINATION_REASONS", "episode_setup",
-           "make_config", "observation_layout"]
+           "make_config", "obs_to_state", "observation_layout", "observation_space"]
+
+
+def observation_space(action_mode: str) -> spaces.Box:
+    """The observation space of ``action_mode``: (8 + m,) float32, state entries unbounded, actuator
+    fractions in [-1, 1]."""
+    m = len(ACTION_INDEX[action_mode])
+    big = np.finfo(np.float32).max  # the state entries are unbounded: any finite float32
+    low = np.concatenate([np.full(8, -big), -np.ones(m)]).astype(np.float32)
+    return spaces.Box(low=low, high=-low, dtype=np.float32)
+
+
+def obs_to_state(obs, obs_scale, l_e, m):
+    """Invert the observation scaling on (..., 8 + m); ``l_e`` is a scalar or broadcasts to obs[..., 0]."""
+    try:
+        o = np.asarray(obs, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"obs must be an array of observations, got {obs!r}") from None
+    if o.ndim < 1 or o.shape[-1] != 8 + m:
+        raise ValueError(f"obs must have last dimension {8 + m}, got shape {o.shape}")
+    state = o[..., :8] * obs_scale[:8]
+    le = np.asarray(l_e, dtype=np.float64)
+    state[..., 3] = le * (1.0 + state[..., 3])
+    state[..., 7] = le * state[..., 7]
+    return state, o[..., 8:].copy()

@@ -9,9 +9,8 @@ import numpy as np
 from gymnasium import spaces
 
 from ..params import SystemParams
-from . import _kernels as kern
+from . import step_kernels as kern
 from .core import (
-    ACTION_INDEX,
     DEFAULT_LENGTH_RANGE,
     DEFAULT_MIN_SEPARATION,
     DEFAULT_OFFSET_RANGE,
@@ -22,35 +21,15 @@ from .core import (
     episode_setup,
     initial_state,
     make_config,
+    obs_to_state,
     observation_layout,
+    observation_space,
     parse_reset_options,
     start_episode,
 )
 from .rendering import FRAME_SIZE, HumanWindow, render_frame
 
 __all__ = ["TwinSatEnv", "observation_layout"]
-
-
-def _obs_space(action_mode: str) -> spaces.Box:
-    m = len(ACTION_INDEX[action_mode])
-    big = np.finfo(np.float32).max  # the state entries are unbounded: any finite float32
-    low = np.concatenate([np.full(8, -big), -np.ones(m)]).astype(np.float32)
-    return spaces.Box(low=low, high=-low, dtype=np.float32)
-
-
-def _obs_to_state(obs, obs_scale, l_e, m):
-    """Invert the observation scaling on (..., 8 + m); ``l_e`` is a scalar or broadcasts to obs[..., 0]."""
-    try:
-        o = np.asarray(obs, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"obs must be an array of observations, got {obs!r}") from None
-    if o.ndim < 1 or o.shape[-1] != 8 + m:
-        raise ValueError(f"obs must have last dimension {8 + m}, got shape {o.shape}")
-    state = o[..., :8] * obs_scale[:8]
-    le = np.asarray(l_e, dtype=np.float64)
-    state[..., 3] = le * (1.0 + state[..., 3])
-    state[..., 7] = le * state[..., 7]
-    return state, o[..., 8:].copy()
 
 
 class TwinSatEnv(gym.Env):
@@ -64,7 +43,7 @@ class TwinSatEnv(gym.Env):
     gradient and the tensions of four tethers, each running from an offset point on one satellite's
     roll axis to the other's mass centre. The full nonlinear model (``EQUATIONS.md``) is integrated
     by compiled classical RK4 (the vectorized tile kernels of
-    :mod:`twinsat_gym.dynamics.integrators`, through :func:`twinsat_gym.envs._kernels.step_rows`)
+    :mod:`twinsat_gym.dynamics.integrators`, through :func:`twinsat_gym.envs.step_kernels.step_rows`)
     with ``nsub`` substeps per control step, chosen from the fastest linear mode (the tether-stretch
     mode) so that omega_max h <= ``omega_h``. Time is the orbit angle theta (rad).
 
@@ -220,11 +199,11 @@ class TwinSatEnv(gym.Env):
         self.dt = c.dt
         self.max_steps = c.max_steps
         self.action_space = spaces.Box(-1.0, 1.0, (self.action_dim,), np.float32)
-        self.observation_space = _obs_space(self.action_mode)
+        self.observation_space = observation_space(self.action_mode)
         self.obs_scale = c.obs_scale()
         self._idx = c.action_index
         self._stop = c.stop_array()
-        self._cfg = c.cfg_array()
+        self._spec = c.step_spec()
         self._nominal_setup = episode_setup(c.params, c, "params")
         self._setup: EpisodeSetup = self._nominal_setup
         self._alloc_rows()
@@ -300,61 +279,42 @@ class TwinSatEnv(gym.Env):
     def obs_to_state(self, obs):
         """Invert the observation scaling: ``(state (..., 8) float64 absolute, actuator_fraction (..., m))``.
         Uses the current episode's l_e."""
-        return _obs_to_state(obs, self.obs_scale, self._setup.l_e, self.action_dim)
+        return obs_to_state(obs, self.obs_scale, self._setup.l_e, self.action_dim)
 
     # ------------------------------------------------------------------ internals
     def _alloc_rows(self):
-        """The system as one row of the batched kernels' arrays (:mod:`._kernels`), with 1-D views."""
-        m = self.action_dim
-        self._Y, self._P = np.zeros((1, 8)), np.zeros((1, 13))
-        self._G, self._Gnom, self._Rate = np.zeros((1, 8)), np.zeros((1, 8)), np.zeros((1, 8))
-        self._Scale = np.ones((1, m))
-        self._Nsub, self._K = np.ones(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
-        self._L_e = np.ones(1)
-        # kernel work space: G0, Gcmd, Aclip, Yprev, Status, reward, terminated, truncated, row index, tile, post
-        self._work = (np.empty((1, 8)), np.empty((1, 8)), np.empty((1, m)), np.empty((1, 8)),
-                      np.zeros(1, dtype=np.int64), np.empty(1), np.empty(1, dtype=bool), np.empty(1, dtype=bool),
-                      np.zeros(1, dtype=np.int64), np.empty(kern.STEP_BUFFER), np.empty(kern.SCRATCH_SIZE))
+        """The system as one row of the batched kernels' :data:`~.step_kernels.SYSTEM` array."""
+        self._sys = np.zeros(1, dtype=kern.SYSTEM)
 
     def _install(self, setup: EpisodeSetup, y0: np.ndarray):
         self._setup = setup
-        kern.install_rows(np.zeros(1, dtype=np.int64), y0[None, :], setup.p, setup.gnom, setup.scale, setup.rate,
-                          setup.nsub, setup.l_e, self._Y, self._P, self._Gnom, self._G, self._Scale, self._Rate,
-                          self._Nsub, self._L_e, self._K)
+        kern.install_rows(np.zeros(1, dtype=np.int64), y0[None, :], setup.kernel, self._sys)
 
     # 1-D views of the row (properties, not attributes: a copied or unpickled env must not hold
     # views of arrays it no longer owns)
     @property
     def _y(self) -> np.ndarray:
-        return self._Y[0]
+        return self._sys["y"][0]
 
     @property
     def _p(self) -> np.ndarray:
-        return self._P[0]
+        return self._sys["p"][0]
 
     @property
     def _g(self) -> np.ndarray:
-        return self._G[0]
+        return self._sys["g"][0]
 
     @property
     def _scale(self) -> np.ndarray:
-        return self._Scale[0]
+        return self._sys["scale"][0, :self.action_dim]
 
     @property
     def _nsub(self) -> int:
-        return int(self._Nsub[0])
-
-    @_nsub.setter
-    def _nsub(self, value: int):
-        self._Nsub[0] = value
+        return int(self._sys["nsub"][0])
 
     @property
     def _k(self) -> int:
-        return int(self._K[0])
-
-    @property
-    def _l_e(self) -> float:
-        return float(self._L_e[0])
+        return int(self._sys["k"][0])
 
     def _setup_for(self, params: SystemParams, name: str) -> EpisodeSetup:
         if params == self._config.params:
@@ -365,8 +325,7 @@ class TwinSatEnv(gym.Env):
 
     def _observe(self) -> np.ndarray:
         obs = np.empty((1, 8 + self.action_dim), dtype=np.float32)
-        kern.observe_rows(np.zeros(1, dtype=np.int64), self._Y, self._G, self._Gnom, self._idx, self._Scale, self._cfg,
-                          self._L_e, obs)
+        kern.observe_rows(np.zeros(1, dtype=np.int64), self._sys, self._spec, obs)
         return obs[0]
 
     # ------------------------------------------------------------------ Gymnasium API
@@ -395,23 +354,22 @@ class TwinSatEnv(gym.Env):
             raise ValueError(f"action must be {self.action_dim} real numbers, got {action!r}") from None
         if a.shape != (self.action_dim,):
             raise ValueError(f"action must have shape ({self.action_dim},), got shape {a.shape}")
-        out = np.empty((1, kern.OUT_SIZE))
+        rec = kern.new_record(1)
         obs = np.empty((1, 8 + self.action_dim), dtype=np.float32)
-        g0, gcmd, aclip, yprev, status, rew, term, trunc, row0, buf, scratch = self._work
-        if kern.step_one(np.ascontiguousarray(a[None, :]), self._Y, self._P, self._G, self._Gnom, self._idx,
-                         self._Scale, self._Rate, self._Nsub, self._stop, self._cfg, self._L_e, g0, gcmd, aclip, yprev,
-                         status, out, obs, self._K, rew, term, trunc, row0, buf, scratch) < 0:
+        if kern.step_rows(np.ascontiguousarray(a[None, :]), self._sys, self._spec, rec, obs) < 0:
             raise ValueError(f"action={action!r} holds NaN or inf; allowed are finite values (clipped to [-1, 1])")
-        out, obs = out[0], obs[0]
-        st = int(status[0])
-        reward = float(rew[0])
-        terminated = bool(term[0])
-        truncated = bool(trunc[0])
-        strain = out[10:14].reshape(2, 2)
-        info = {"theta": 2.0 * math.pi * self._k / self._config.steps_per_orbit, "state": out[2:10],
-                "strain": strain, "tension": out[14:18].reshape(2, 2), "slack": strain <= 0.0,
-                "actuator": {"offsets": out[18:22].reshape(2, 2), "lengths": out[22:26].reshape(2, 2)},
-                "jacobi": float(out[26]), "cost_terms": out[27:30]}
+        r = rec[0]
+        st = int(r["status"])
+        reward = float(r["reward"])
+        terminated = bool(r["terminated"])
+        truncated = bool(r["truncated"])
+        strain = r["strain"].reshape(2, 2)
+        act = r["actuator"]
+        info = {"theta": 2.0 * math.pi * self._k / self._config.steps_per_orbit, "state": r["state"],
+                "strain": strain, "tension": r["tension"].reshape(2, 2), "slack": strain <= 0.0,
+                "actuator": {"offsets": act[:4].reshape(2, 2), "lengths": act[4:].reshape(2, 2)},
+                "jacobi": float(r["jacobi"]), "cost_terms": r["cost_terms"]}
+        obs = obs[0]
         if terminated:
             info["termination_reason"] = TERMINATION_REASONS[st]
         self._done = terminated or truncated

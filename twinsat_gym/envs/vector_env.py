@@ -3,7 +3,7 @@
 ``gym.make_vec("TwinSat-v0", num_envs=N, vectorization_mode="vector_entry_point", **kwargs)`` or
 ``TwinSatVectorEnv(N, **kwargs)`` with the keyword arguments of
 :class:`~twinsat_gym.envs.twinsat_env.TwinSatEnv`. One ``step`` is one compiled call over all rows
-(no Python loop over environments or substeps): :func:`~twinsat_gym.envs._kernels.step_rows`
+(no Python loop over environments or substeps): :func:`~twinsat_gym.envs.step_kernels.step_rows`
 cuts the rows into tiles of systems with equal substep counts and runs, per tile, the commands,
 the vectorized (SIMD) RK4 of :mod:`twinsat_gym.dynamics.integrators` and the post-processing
 (actuators, stops, strains, reward, observation); from :data:`PARALLEL_MIN_ENVS` rows on the tiles
@@ -41,7 +41,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..dynamics.integrators import OK
-from . import _kernels as kern
+from . import step_kernels as kern
 from .core import (
     DEFAULT_LENGTH_RANGE,
     DEFAULT_MIN_SEPARATION,
@@ -51,17 +51,16 @@ from .core import (
     episode_setup,
     initial_state,
     make_config,
+    obs_to_state,
+    observation_space,
     parse_reset_options,
     randomized,
-    rate_bounds,
     start_episodes,
 )
 from .rendering import FRAME_SIZE, render_frame
-from .twinsat_env import _obs_space, _obs_to_state
 
 #: below this many sub-environments the step runs on one thread: a parallel launch costs more than
-#: the work (70-90 us per launch here with the package's default OMP_WAIT_POLICY=PASSIVE, ~25 us of
-#: work per 16 rows; on a busy machine far more), with bit-identical results either way
+#: the work (``docs/performance.md``, "Design measurements"), with bit-identical results either way
 PARALLEL_MIN_ENVS = 128
 
 __all__ = ["TwinSatVectorEnv"]
@@ -120,38 +119,24 @@ class TwinSatVectorEnv(VectorEnv):
         self.dt = c.dt
         self.max_steps = c.max_steps
         self.single_action_space = spaces.Box(-1.0, 1.0, (m,), np.float32)
-        self.single_observation_space = _obs_space(c.action_mode)
+        self.single_observation_space = observation_space(c.action_mode)
         self.action_space = batch_space(self.single_action_space, n)
         self.observation_space = batch_space(self.single_observation_space, n)
         self.obs_scale = c.obs_scale()
         self._idx = c.action_index
         self._stop = c.stop_array()
-        self._cfg = c.cfg_array()
+        self._spec = c.step_spec()
+        self._spec_lean = c.step_spec(full_record=False)  # ... the kernels fill only obs, reward and status
         self._nominal_setup = episode_setup(c.params, c, "params")
         self._setups: list[EpisodeSetup] = [self._nominal_setup] * n
         s = self._nominal_setup
-        self._Y = np.tile(initial_state(s, np.zeros(3), None, None), (n, 1))
         self._randomized = randomized(c)
-        self._nom = np.concatenate([s.p, s.gnom, s.rate, s.q_eq, [s.l_e, s.nsub], s.scale])  # _kernels: nom
-        self._draw = np.array(rate_bounds(c))
-        self._custom: set[int] = set()  # rows whose episode runs a setup other than the nominal one
         self._rng_ptr = np.zeros((n, 2), dtype=np.int64)
-        self._scratch_out = np.empty((n, kern.OUT_SIZE))  # per-step records nobody reads (step_same_step)
-        self._cfg_lean = self._cfg.copy()  # ... so the kernels fill only its reward and status entries
-        self._cfg_lean[kern.CFG_RECORD] = 0.0
-        self._P = np.tile(s.p, (n, 1))
-        self._Gnom = np.tile(s.gnom, (n, 1))
-        self._G = self._Gnom.copy()
-        self._Scale = np.tile(s.scale, (n, 1))
-        self._Rate = np.tile(s.rate, (n, 1))
-        self._Nsub = np.full(n, s.nsub, dtype=np.int64)
-        self._L_e = np.full(n, s.l_e)
-        self._K = np.zeros(n, dtype=np.int64)
-        self._G0 = np.empty((n, 8))
-        self._Gcmd = np.empty((n, 8))
-        self._Aclip = np.empty((n, m))
-        self._Yprev = np.empty((n, 8))
-        self._status = np.zeros(n, dtype=np.int64)
+        self._custom: set[int] = set()  # rows whose episode runs a setup other than the nominal one
+        self._scratch_record = kern.new_record(n)  # per-step records nobody reads (step_same_step)
+        self._sys = np.zeros(n, dtype=kern.SYSTEM)
+        kern.install_rows(np.arange(n), np.tile(initial_state(s, np.zeros(3), None, None), (n, 1)), s.kernel,
+                          self._sys)
         self._autoreset = np.zeros(n, dtype=bool)
         self._ended = np.zeros(n, dtype=bool)
         self._rngs = [None] * n
@@ -173,25 +158,26 @@ class TwinSatVectorEnv(VectorEnv):
 
     @property
     def l_e(self) -> np.ndarray:
-        return self._L_e.copy()
+        return self._sys["l_e"].copy()
 
     @property
     def state(self) -> np.ndarray:
         """(n, 8) copy of the states."""
-        return self._Y.copy()
+        return self._sys["y"].copy()
 
     @property
     def theta(self) -> np.ndarray:
-        return 2.0 * math.pi * self._K / self._config.steps_per_orbit
+        return 2.0 * math.pi * self._sys["k"] / self._config.steps_per_orbit
 
     @property
     def actuator(self) -> dict:
-        return {"offsets": self._G[:, :4].reshape(-1, 2, 2).copy(), "lengths": self._G[:, 4:].reshape(-1, 2, 2).copy()}
+        g = self._sys["g"]
+        return {"offsets": g[:, :4].reshape(-1, 2, 2).copy(), "lengths": g[:, 4:].reshape(-1, 2, 2).copy()}
 
     @property
     def action_scale(self) -> np.ndarray:
         """(n, m) physical deviation per unit action."""
-        return self._Scale.copy()
+        return self._sys["scale"][:, :self.action_dim].copy()
 
     @property
     def nominal_action_scale(self) -> np.ndarray:
@@ -201,7 +187,7 @@ class TwinSatVectorEnv(VectorEnv):
 
     @property
     def nsub(self) -> np.ndarray:
-        return self._Nsub.copy()
+        return self._sys["nsub"].copy()
 
     @property
     def np_random_generators(self) -> list:
@@ -210,7 +196,7 @@ class TwinSatVectorEnv(VectorEnv):
 
     def obs_to_state(self, obs):
         """Invert the observation scaling of a batch (n, obs_dim) with each sub-env's l_e."""
-        return _obs_to_state(obs, self.obs_scale, self._L_e, self.action_dim)
+        return obs_to_state(obs, self.obs_scale, self._sys["l_e"], self.action_dim)
 
     # ------------------------------------------------------------------ internals
     def _setup_for(self, params, name):
@@ -225,10 +211,10 @@ class TwinSatVectorEnv(VectorEnv):
         self._rng_ptr[i, 0] = ctypes.cast(c.next_double, ctypes.c_void_p).value
         self._rng_ptr[i, 1] = c.state_address
 
-    def _reset_rows(self, rows, rates0, angles0, params_opt, obs, out):
+    def _reset_rows(self, rows, rates0, angles0, params_opt, record, obs):
         """Start a new episode in each of ``rows`` (int64 array), every row drawing from its own
         generator, and write the new episodes' observations into ``obs`` and their
-        :func:`~._kernels.refresh_row` records into ``out`` (one compiled call per parameter set)."""
+        :func:`~.step_kernels.refresh_row` records into ``record`` (one compiled call per parameter set)."""
         rngs = []
         for i in rows:
             if self._rngs[i] is None:
@@ -244,9 +230,7 @@ class TwinSatVectorEnv(VectorEnv):
                 members.setdefault(id(s), (s, []))[1].append(k)
             groups = [(s, rows[ks], Y0[ks]) for s, ks in members.values()]
         for s, r, y0 in groups:
-            kern.restart_rows(r, y0, s.p, s.gnom, s.scale, s.rate, s.nsub, s.l_e, self._Y, self._P, self._Gnom,
-                              self._G, self._Scale, self._Rate, self._Nsub, self._L_e, self._K, self._idx, self._cfg,
-                              obs, out)
+            kern.restart_rows(r, y0, s.kernel, self._sys, self._spec, record, obs)
         nominal = self._nominal_setup
         for i, s in zip(rows, setups, strict=True):
             self._setups[i] = s
@@ -255,16 +239,15 @@ class TwinSatVectorEnv(VectorEnv):
             else:
                 self._custom.add(int(i))
 
-    def _restart(self, mask, obs, out):
+    def _restart(self, mask, record, obs):
         """Autoreset of the rows in ``mask`` (bool (n,)): :meth:`_reset_rows` without options. For a
         scenario that is not randomized every new episode has the nominal setup and draws only its
-        rates, so the whole reset is one compiled call (:func:`~._kernels.autoreset_rows`, which
+        rates, so the whole reset is one compiled call (:func:`~.step_kernels.autoreset_rows`, which
         draws from each row's own generator what :func:`~.core.draw_rates` draws)."""
         if self._randomized:
-            self._reset_rows(np.flatnonzero(mask), None, None, None, obs, out)
+            self._reset_rows(np.flatnonzero(mask), None, None, None, record, obs)
             return
-        kern.autoreset_rows(mask, self._rng_ptr, self._draw, self._nom, self._Y, self._P, self._Gnom, self._G,
-                            self._Scale, self._Rate, self._Nsub, self._L_e, self._K, self._idx, self._cfg, obs, out)
+        kern.autoreset_rows(mask, self._rng_ptr, self._nominal_setup.kernel, self._sys, self._spec, record, obs)
         if self._custom:  # rows that ran an options['params'] episode are back on the nominal setup
             for i in np.flatnonzero(mask):
                 self._setups[i] = self._nominal_setup
@@ -283,7 +266,7 @@ class TwinSatVectorEnv(VectorEnv):
                 self._set_rng(i, rng)
 
     def _observe_rows(self, rows, obs):
-        kern.observe_rows(rows, self._Y, self._G, self._Gnom, self._idx, self._Scale, self._cfg, self._L_e, obs)
+        kern.observe_rows(rows, self._sys, self._spec, obs)
 
     # ------------------------------------------------------------------ Gymnasium VectorEnv API
     def reset(self, *, seed=None, options=None):
@@ -315,91 +298,94 @@ class TwinSatVectorEnv(VectorEnv):
             if seeds[i] is not None:
                 self._set_rng(i, seeding.np_random(int(seeds[i]))[0])
         obs = np.empty((n, 8 + self.action_dim), dtype=np.float32)
-        self._reset_rows(rows, rates0, angles0, params_opt, obs, np.empty((n, kern.OUT_SIZE)))
+        self._reset_rows(rows, rates0, angles0, params_opt, kern.new_record(n), obs)
         self._autoreset[rows] = False
         self._ended[rows] = False
         self._started = True
         self._observe_rows(np.arange(n), obs)
-        info = {"theta": self.theta, "_theta": mask.copy(), "state": self._Y.copy(), "_state": mask.copy()}
+        info = {"theta": self.theta, "_theta": mask.copy(), "state": self._sys["y"].copy(), "_state": mask.copy()}
         return obs, info
 
     def step(self, actions):
         """Step every sub-env by one control step. ``actions`` (n, m), finite; clipped to [-1, 1]."""
-        obs, rewards, terminated, truncated, out, status, final = self.step_arrays(actions)
-        info = self._info(out, status, terminated)
+        rec, obs, final = self.step_arrays(actions)
+        info = self._info(rec)
         if final is not None:
-            done, last_obs, last_out, last_k = final
+            done, last, last_obs, last_k = final
             fo = np.empty(self.num_envs, dtype=object)
             for i in np.flatnonzero(done):
                 fo[i] = last_obs[i]
             info["final_obs"] = fo
             info["_final_obs"] = done.copy()
-            info["final_info"] = self._info(last_out, status, terminated, last_k)
+            info["final_info"] = self._info(last, last_k)
             info["_final_info"] = done.copy()
-        return obs, rewards, terminated, truncated, info
+        # contiguous copies: the record's fields are strided views
+        return obs, rec["reward"].copy(), rec["terminated"].copy(), rec["truncated"].copy(), info
 
     def step_arrays(self, actions):
         """:meth:`step` without the info dicts, for adapters that build their own.
 
-        Returns ``(obs, rewards, terminated, truncated, out, status, final)``: ``out`` (n,
-        ``_kernels.OUT_SIZE``) is the kernels' per-step record (state, strains, tensions,
-        actuators, Jacobi integral, cost terms), ``status`` (n,) the stop codes, and ``final`` is
-        None unless sub-envs ended under SAME_STEP autoreset, then ``(done, last_obs, last_out,
-        last_step_count)``: the bool mask of the ended rows and arrays shaped like ``obs``, ``out``
-        and (n,) whose ended rows hold the last observation, step record and episode length (the
-        returned ``obs``/``out`` hold the new episodes' first ones there).
+        Returns ``(record, obs, final)``: ``record`` (n,) is the step's
+        :data:`~twinsat_gym.envs.step_kernels.STEP` record (fields reward, terminated, truncated,
+        status, state, strain, tension, actuator, jacobi, cost_terms), ``obs`` (n, obs_dim) the
+        observations, and ``final`` is None unless sub-envs ended under SAME_STEP autoreset, then
+        ``(done, last_record, last_obs, last_step_count)``: the bool mask of the ended rows, a
+        record and observations whose ended rows hold the last step's entries, and (n,) episode
+        lengths (``record`` and ``obs`` hold the new episodes' first state and observation there).
         """
         mode = self.autoreset_mode
         if mode is AutoresetMode.DISABLED and self._ended.any():
             raise RuntimeError("step() with ended sub-environments and autoreset disabled; reset them with "
                                "reset(options={'reset_mask': mask})")
-        out = np.empty((self.num_envs, kern.OUT_SIZE))
-        obs, rewards, terminated, truncated, ended = self._advance(actions, out, self._cfg)
-        status = self._status.copy()
+        rec = kern.new_record(self.num_envs)
+        obs = np.empty((self.num_envs, 8 + self.action_dim), dtype=np.float32)
+        ended = self._advance(actions, rec, obs, self._spec)
         final = None
         if mode is AutoresetMode.SAME_STEP:
             if ended:  # these rows start a new episode now; the last observation and record go to final
-                done = terminated | truncated
-                final = (done, obs, out, self._K.copy())
-                obs, out = obs.copy(), out.copy()
-                self._restart(done, obs, out)
+                done = rec["terminated"] | rec["truncated"]
+                final = (done, rec, obs, self._sys["k"].copy())
+                rec, obs = rec.copy(), obs.copy()
+                self._restart(done, rec, obs)
         elif mode is AutoresetMode.NEXT_STEP:
             reset_rows = np.flatnonzero(self._autoreset)
             if len(reset_rows):  # these rows start a new episode; the step just taken there is discarded
-                self._restart(self._autoreset, obs, out)
-                rewards[reset_rows] = 0.0
-                terminated[reset_rows] = False
-                truncated[reset_rows] = False
-                status[reset_rows] = OK
-            self._autoreset = terminated | truncated
+                self._restart(self._autoreset, rec, obs)
+                rec["reward"][reset_rows] = 0.0
+                rec["terminated"][reset_rows] = False
+                rec["truncated"][reset_rows] = False
+                rec["status"][reset_rows] = OK
+            self._autoreset = rec["terminated"] | rec["truncated"]
             self._ended = self._autoreset.copy()
         else:
-            self._ended = terminated | truncated
-        return obs, rewards, terminated, truncated, out, status, final
+            self._ended = rec["terminated"] | rec["truncated"]
+        return rec, obs, final
 
     def step_same_step(self, actions):
         """The SAME_STEP step with the least overhead, for training loops (the SB3 adapter): no
         info dicts and no per-step record. Returns ``(obs, rewards, terminated, truncated, final)``
         with ``final`` None unless sub-envs ended, then ``(done, last_obs, last_step_count,
         status)``: the bool mask of the ended rows, arrays shaped like ``obs`` and (n,) whose ended
-        rows hold the last observation and episode length, and the stop codes (the env's own array:
-        read it before the next step)."""
+        rows hold the last observation and episode length, and the stop codes (read them before the
+        next step)."""
         if self.autoreset_mode is not AutoresetMode.SAME_STEP:
             raise RuntimeError(f"step_same_step() needs autoreset_mode=SAME_STEP, not {self.autoreset_mode}")
-        out = self._scratch_out
-        obs, rewards, terminated, truncated, ended = self._advance(actions, out, self._cfg_lean)
+        rec = self._scratch_record
+        obs = np.empty((self.num_envs, 8 + self.action_dim), dtype=np.float32)
+        ended = self._advance(actions, rec, obs, self._spec_lean)
+        rewards, terminated, truncated = rec["reward"].copy(), rec["terminated"].copy(), rec["truncated"].copy()
         if not ended:
             return obs, rewards, terminated, truncated, None
         done = terminated | truncated
-        final = (done, obs, self._K.copy(), self._status)
+        final = (done, obs, self._sys["k"].copy(), rec["status"])
         obs = obs.copy()
-        self._restart(done, obs, out)
+        self._restart(done, rec, obs)
         return obs, rewards, terminated, truncated, final
 
-    def _advance(self, actions, out, cfg):
-        """Check ``actions`` and step every row by one compiled call (per-step record into ``out``,
-        kernel configuration ``cfg``).
-        Returns ``(obs, rewards, terminated, truncated, number of rows that ended)``."""
+    def _advance(self, actions, rec, obs, spec):
+        """Check ``actions`` and step every row by one compiled call into the record ``rec`` and the
+        observations ``obs`` under the step configuration ``spec``. Returns the number of rows that
+        ended."""
         if not self._started:
             raise RuntimeError("step() called before reset()")
         n, m = self.num_envs, self.action_dim
@@ -418,36 +404,32 @@ class TwinSatVectorEnv(VectorEnv):
                 raise ValueError(f"actions must have shape ({n}, {m}), got shape {A.shape}")
         if not A.flags.c_contiguous:
             A = np.ascontiguousarray(A)
-        obs = np.empty((n, 8 + m), dtype=np.float32)
-        rewards = np.empty(n)
-        terminated = np.empty(n, dtype=bool)
-        truncated = np.empty(n, dtype=bool)
         step = kern.step_rows_parallel if n >= PARALLEL_MIN_ENVS else kern.step_rows
-        ended = step(A, self._Y, self._P, self._G, self._Gnom, self._idx, self._Scale, self._Rate, self._Nsub,
-                     self._stop, cfg, self._L_e, self._G0, self._Gcmd, self._Aclip, self._Yprev, self._status,
-                     out, obs, self._K, rewards, terminated, truncated)
+        ended = step(A, self._sys, spec, rec, obs)
         if ended < 0:  # checked before anything moved: nothing has changed
             bad = -1 - ended
             raise ValueError(f"actions[{bad}]={A[bad]!r} holds NaN or inf; allowed are finite values "
                              "(clipped to [-1, 1])")
-        return obs, rewards, terminated, truncated, ended
+        return ended
 
-    def _info(self, out, status, terminated, k=None):
+    def _info(self, rec, k=None):
         n = self.num_envs
-        k = self._K if k is None else k
-        strain = out[:, kern.O_STRAIN:kern.O_STRAIN + 4].reshape(n, 2, 2)
+        k = self._sys["k"] if k is None else k
+        strain = rec["strain"].reshape(n, 2, 2)
+        act = rec["actuator"]
         true = np.ones(n, dtype=bool)
         info = {"theta": 2.0 * math.pi * k / self._config.steps_per_orbit, "_theta": true,
-                "state": out[:, kern.O_STATE:kern.O_STATE + 8], "_state": true,
+                "state": rec["state"], "_state": true,
                 "strain": strain, "_strain": true,
-                "tension": out[:, kern.O_TENSION:kern.O_TENSION + 4].reshape(n, 2, 2), "_tension": true,
+                "tension": rec["tension"].reshape(n, 2, 2), "_tension": true,
                 "slack": strain <= 0.0, "_slack": true,
-                "actuator": {"offsets": out[:, kern.O_ACT:kern.O_ACT + 4].reshape(n, 2, 2),
-                             "lengths": out[:, kern.O_ACT + 4:kern.O_ACT + 8].reshape(n, 2, 2)}, "_actuator": true,
-                "jacobi": out[:, kern.O_JACOBI], "_jacobi": true,
-                "cost_terms": out[:, kern.O_TERMS:kern.O_TERMS + 3], "_cost_terms": true}
+                "actuator": {"offsets": act[:, :4].reshape(n, 2, 2), "lengths": act[:, 4:].reshape(n, 2, 2)},
+                "_actuator": true,
+                "jacobi": rec["jacobi"], "_jacobi": true,
+                "cost_terms": rec["cost_terms"], "_cost_terms": true}
+        terminated = rec["terminated"]
         if terminated.any():
-            codes = np.where(terminated, status, 0)
+            codes = np.where(terminated, rec["status"], 0)
             info["termination_reason"] = reason_names(codes)
             info["_termination_reason"] = terminated.copy()
         return info
@@ -464,14 +446,15 @@ class TwinSatVectorEnv(VectorEnv):
         frames = []
         lij, eps, lam = np.empty(4), np.empty(4), np.empty(4)
         for i in range(self.num_envs):
-            pw = self._P[i].copy()
-            pw[5:13] = self._G[i]
-            tether_geometry(self._Y[i], pw, lij, eps, lam)
+            y, p, g = self._sys["y"][i], self._sys["p"][i], self._sys["g"][i]
+            pw = p.copy()
+            pw[5:13] = g
+            tether_geometry(y, pw, lij, eps, lam)
             yq = np.zeros(8)
             yq[:4] = self._setups[i].q_eq
             lam_eq = np.empty(4)
-            tether_geometry(yq, self._P[i], np.empty(4), np.empty(4), lam_eq)
-            frames.append(render_frame(self._Y[i], self._G[i], lam, eps, float(self.theta[i]),
+            tether_geometry(yq, p, np.empty(4), np.empty(4), lam_eq)
+            frames.append(render_frame(y, g, lam, eps, float(self.theta[i]),
                                        2.0 * float(np.mean(lam_eq)), size=FRAME_SIZE))
         return tuple(frames)
 

@@ -1,0 +1,48 @@
+"""Input functions for the generic integrator: the actuator geometry as a function of time.
+
+The fixed-step integrator :func:`~twinsat_gym.dynamics.integrators.rk4_lanes_for` is generic over
+the model and over an input function ``u(lanes, tau, nl)`` that writes the geometry (a11, a12,
+a21, a22, l110, l120, l210, l220) of lanes 0..nl-1 at time ``tau`` (rad of theta into the step)
+into the field ``geom`` (8, TILE) of the tile record
+(:data:`~twinsat_gym.dynamics.integrators.LANES`), from its parameters in the fields ``g0``,
+``gcmd``, ``rate``. The one input function here is the slew-limited actuator ramp; a constant
+geometry is the ramp with ``gcmd == g0``.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+from ..jit import jit
+
+#: The ramp's parameters, geometry entry by entry: ``g0`` the geometry at the step's start, ``gcmd``
+#: the commanded geometry, ``rate`` the slew limit (per rad of theta). Arrays (8,) for one system,
+#: (n, 8) for rows of systems.
+Ramp = namedtuple("Ramp", ["g0", "gcmd", "rate"])
+
+
+@jit(inline=True)
+def ramp(g0, gcmd, rate, tau):
+    """One actuator's ramp: from ``g0`` toward ``gcmd`` at most at ``rate`` (per rad of theta),
+    reached and then held; its value ``tau`` rad into the step."""
+    d = gcmd - g0
+    m = rate * tau
+    d = m if d > m else (-m if d < -m else d)
+    return g0 + d
+
+
+@jit(nrt=False)
+def ramp_lanes(lanes, tau, nl):
+    """The input function of the actuator ramp: :func:`ramp` of every geometry entry of lanes
+    0..nl-1 at ``tau``, from the fields ``g0``, ``gcmd``, ``rate`` (8, TILE) of the tile record
+    ``lanes`` into its field ``geom`` (8, TILE)."""
+    g0 = lanes.g0
+    gcmd = lanes.gcmd
+    rate = lanes.rate
+    geom = lanes.geom
+    for i in range(8):
+        for e in range(nl):
+            geom[i, e] = ramp(g0[i, e], gcmd[i, e], rate[i, e], tau)
+
+
+__all__ = ["Ramp", "ramp", "ramp_lanes"]
