@@ -502,3 +502,21 @@ def test_random_policy_table_counts_every_episode_end():
     for r in rows:  # an episode either ends by a stop or survives all of its steps
         assert sum(r["reasons"].values()) == round((1 - r["survival"]) * 4)
     assert "| short-tether | length |" in random_policy_markdown(rows)
+
+
+def test_the_step_record_is_named_and_info_owns_its_arrays():
+    """The step kernels' output is a named record type (no offsets): its fields are the ones the
+    env unpacks, in order; each step's info arrays are the env's to give away (the next step does
+    not overwrite them)."""
+    from twinsat_gym.envs import step_kernels as kern
+
+    assert kern.STEP.names == ("reward", "terminated", "truncated", "status", "state", "strain", "tension",
+                               "actuator", "jacobi", "cost_terms")
+    env = TwinSatEnv(scenario="short-tether")
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.full(4, 0.5))
+    kept = {k: np.array(info[k], copy=True) for k in ("state", "strain", "tension", "cost_terms")}
+    env.step(np.full(4, -0.5))
+    for k, v in kept.items():
+        np.testing.assert_array_equal(info[k], v)
+    assert info["state"].dtype == np.float64 and info["state"].shape == (8,)

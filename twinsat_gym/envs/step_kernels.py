@@ -469,10 +469,8 @@ def autoreset_rows(mask, rng, setup, systems, spec, record, obs):
 
 
 def new_record(n: int) -> np.ndarray:
-    """An uninitialized :data:`STEP` record of ``n`` rows (status 0)."""
-    rec = np.empty(n, dtype=STEP)
-    rec["status"] = 0
-    return rec
+    """An uninitialized :data:`STEP` record of ``n`` rows (the step kernels fill every row)."""
+    return np.empty(n, dtype=STEP)
 
 
 __all__ = ["MAX_ACTIONS", "POST", "SETUP", "SPEC", "STEP", "SYSTEM", "autoreset_rows", "command_lanes",

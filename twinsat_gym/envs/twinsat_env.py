@@ -314,7 +314,7 @@ class TwinSatEnv(gym.Env):
 
     @property
     def _k(self) -> int:
-        return int(self._sys["k"][0])
+        return self._sys["k"].item(0)
 
     def _setup_for(self, params: SystemParams, name: str) -> EpisodeSetup:
         if params == self._config.params:
@@ -354,21 +354,17 @@ class TwinSatEnv(gym.Env):
             raise ValueError(f"action must be {self.action_dim} real numbers, got {action!r}") from None
         if a.shape != (self.action_dim,):
             raise ValueError(f"action must have shape ({self.action_dim},), got shape {a.shape}")
-        rec = kern.new_record(1)
+        rec = np.empty(1, dtype=kern.STEP)
         obs = np.empty((1, 8 + self.action_dim), dtype=np.float32)
         if kern.step_rows(np.ascontiguousarray(a[None, :]), self._sys, self._spec, rec, obs) < 0:
             raise ValueError(f"action={action!r} holds NaN or inf; allowed are finite values (clipped to [-1, 1])")
-        r = rec[0]
-        st = int(r["status"])
-        reward = float(r["reward"])
-        terminated = bool(r["terminated"])
-        truncated = bool(r["truncated"])
-        strain = r["strain"].reshape(2, 2)
-        act = r["actuator"]
-        info = {"theta": 2.0 * math.pi * self._k / self._config.steps_per_orbit, "state": r["state"],
-                "strain": strain, "tension": r["tension"].reshape(2, 2), "slack": strain <= 0.0,
+        # the record's fields by name (STEP's order), as Python scalars and arrays of their own
+        reward, terminated, truncated, st, state, strain, tension, act, jacobi, cost_terms = rec.item(0)
+        strain = strain.reshape(2, 2)
+        info = {"theta": 2.0 * math.pi * self._k / self._config.steps_per_orbit, "state": state,
+                "strain": strain, "tension": tension.reshape(2, 2), "slack": strain <= 0.0,
                 "actuator": {"offsets": act[:4].reshape(2, 2), "lengths": act[4:].reshape(2, 2)},
-                "jacobi": float(r["jacobi"]), "cost_terms": r["cost_terms"]}
+                "jacobi": jacobi, "cost_terms": cost_terms}
         obs = obs[0]
         if terminated:
             info["termination_reason"] = TERMINATION_REASONS[st]
