@@ -1,4 +1,5 @@
-"""Argument checks shared by every layer: a bad value raises ``ValueError`` naming the parameter,
+"""Argument checks shared by every layer (the one set of helpers: parameters, the env, config files):
+a bad value raises ``ValueError`` naming the parameter,
 its value and the allowed range (numpy only)."""
 
 from __future__ import annotations
@@ -32,3 +33,45 @@ def check_real(name: str, value, lo=None, hi=None, lo_open: bool = True, hi_open
         shown = value.item() if isinstance(value, np.generic) else value
         raise ValueError(f"{name}={shown!r} is outside the allowed range {rng}")
     return x
+
+
+def _bound(x) -> str:
+    return f"{x:g}" if isinstance(x, float) else str(x)
+
+
+def check_int(name: str, value, lo=None, hi=None) -> int:
+    """``value`` as an int in ``[lo, hi]`` (None: unbounded), or ``ValueError`` naming it. Booleans
+    and floats are refused (``100.0`` steps is a typo for ``100``)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or \
+            (lo is not None and value < lo) or (hi is not None and value > hi):
+        rng = ("(-inf" if lo is None else f"[{_bound(lo)}") + ", " + ("inf)" if hi is None else f"{_bound(hi)}]")
+        shown = value.item() if isinstance(value, np.generic) else value
+        raise ValueError(f"{name}={shown!r} must be an integer in {rng}")
+    return int(value)
+
+
+def check_choice(name: str, value, choices):
+    """``value`` when it is one of ``choices`` (same type and equal: ``True`` is not ``1``), else
+    ``ValueError`` listing them."""
+    if not any(type(value) is type(c) and value == c for c in choices):
+        raise ValueError(f"{name}={value!r} is not one of {tuple(choices)}")
+    return value
+
+
+def check_vector(name: str, value, n: int, bound=None) -> np.ndarray:
+    """``value`` as a float64 (n,) array of finite numbers (|x| <= bound if given), else ``ValueError``
+    naming the entry, its value and the allowed range."""
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be {n} real numbers, got {value!r}") from None
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must have shape ({n},), got shape {arr.shape}")
+    for i in range(n):
+        if not math.isfinite(arr[i]) or (bound is not None and abs(arr[i]) > bound):
+            rng = "finite" if bound is None else f"[-{bound:g}, {bound:g}]"
+            raise ValueError(f"{name}[{i}]={value[i]!r} is outside the allowed range {rng}")
+    return arr
+
+
+__all__ = ["check_choice", "check_int", "check_real", "check_vector"]
