@@ -30,6 +30,9 @@ from __future__ import annotations
 
 import copy
 
+from twinsat_gym import configfile
+from twinsat_gym.configfile import Key, Schema
+
 ENV_ID = "TwinSat-v0"
 #: keys handled by twinsat train itself
 TRAIN_KEYS = {"env_kwargs": dict, "n_envs": int, "n_timesteps": int, "policy": str, "normalize": bool,
@@ -45,66 +48,44 @@ PPO_KEYS = {"learning_rate": float, "n_steps": int, "batch_size": int, "n_epochs
 POLICY_KWARGS = {"net_arch": (list, dict), "log_std_init": float, "activation_fn": str, "ortho_init": bool,
                  "squash_output": bool}
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
+EXPERTS = ("lqr", "pd")
 DEFAULTS = {"n_envs": 16, "n_timesteps": 200_000, "policy": "MlpPolicy", "normalize": False, "eval_freq": 20_000,
             "eval_episodes": 32, "torch_threads": 1, "env_kwargs": {}}
+#: keys that count things: integers >= 1
+_COUNTS = ("n_envs", "n_timesteps", "eval_freq", "eval_episodes", "torch_threads", "episodes", "epochs")
+#: keys that must be > 0
+_POSITIVE = ("noise", "explore_std")
 
 
-def _check_type(where: str, key: str, value, typ):
-    if typ is float and isinstance(value, int) and not isinstance(value, bool):
-        return float(value)
-    if typ is int and isinstance(value, bool):
-        raise ValueError(f"{where}: {key}={value!r} must be an integer")
-    if not isinstance(value, typ):
-        names = typ.__name__ if isinstance(typ, type) else " or ".join(t.__name__ for t in typ)
-        raise ValueError(f"{where}: {key}={value!r} must be of type {names}")
-    return value
+def _key(name, typ, default=configfile.MISSING) -> Key:
+    lo = 1 if name in _COUNTS else (0.0 if name in _POSITIVE else None)
+    return Key(typ, default=default, lo=lo, lo_open=name in _POSITIVE)
+
+
+#: the schema of the hyperparameters under ``TwinSat-v0`` (the env kwargs are checked by the env)
+HYPERPARAMS_SCHEMA = Schema("ppo", {
+    **{k: _key(k, t, DEFAULTS.get(k, configfile.MISSING)) for k, t in TRAIN_KEYS.items() if k != "pretrain"},
+    **{k: _key(k, t) for k, t in PPO_KEYS.items() if k != "policy_kwargs"},
+    "policy_kwargs": Key(Schema("policy_kwargs", {
+        **{k: Key(t) for k, t in POLICY_KWARGS.items() if k != "activation_fn"},
+        "activation_fn": Key(str, choices=ACTIVATIONS)})),
+    "pretrain": Key(Schema("pretrain", {
+        **{k: _key(k, t) for k, t in PRETRAIN_KEYS.items() if k not in ("expert", "learning_rate")},
+        "expert": Key(str, choices=EXPERTS), "learning_rate": Key(float, lo=0.0, lo_open=True)})),
+})
+#: the schema of a ``configs/ppo`` file: one top-level key, the env id
+SCHEMA = Schema("ppo", {ENV_ID: Key(HYPERPARAMS_SCHEMA, required=True)})
 
 
 def validate_config(raw: dict, where: str = "config") -> dict:
-    """The hyperparameters under ``TwinSat-v0`` with defaults filled in, validated."""
+    """The hyperparameters under ``TwinSat-v0`` with defaults filled in, validated (:data:`SCHEMA`;
+    ``where``, the file, goes into the messages)."""
     if not isinstance(raw, dict) or ENV_ID not in raw:
         raise ValueError(f"{where}: must be a mapping with the top-level key {ENV_ID!r} (rl-baselines3-zoo layout)")
-    extra = sorted(set(raw) - {ENV_ID})
-    if extra:
-        raise ValueError(f"{where}: unknown top-level key(s) {extra}; only {ENV_ID!r} is allowed")
-    hp = raw[ENV_ID]
-    if not isinstance(hp, dict):
-        raise ValueError(f"{where}: {ENV_ID} must be a mapping of hyperparameters")
-    out = copy.deepcopy(DEFAULTS)
-    for k, v in hp.items():
-        if k in TRAIN_KEYS:
-            out[k] = _check_type(where, k, v, TRAIN_KEYS[k])
-        elif k in PPO_KEYS:
-            out[k] = _check_type(where, k, v, PPO_KEYS[k])
-        else:
-            raise ValueError(f"{where}: unknown key {k!r}; allowed are {sorted(TRAIN_KEYS) + sorted(PPO_KEYS)}")
-    for k in ("n_envs", "n_timesteps", "eval_freq", "eval_episodes", "torch_threads"):
-        if out[k] < 1:
-            raise ValueError(f"{where}: {k}={out[k]!r} is outside the allowed range [1, inf)")
-    pk = out.get("policy_kwargs", {})
-    for k, v in pk.items():
-        if k not in POLICY_KWARGS:
-            raise ValueError(f"{where}: policy_kwargs key {k!r} is not one of {sorted(POLICY_KWARGS)}")
-        _check_type(where, f"policy_kwargs.{k}", v, POLICY_KWARGS[k])
-    if "activation_fn" in pk and pk["activation_fn"] not in ACTIVATIONS:
-        raise ValueError(f"{where}: policy_kwargs.activation_fn={pk['activation_fn']!r} is not one of {ACTIVATIONS}")
+    out = configfile.check(copy.deepcopy(raw), SCHEMA, where)[ENV_ID]
     if "batch_size" in out and "n_steps" in out and (out["n_steps"] * out["n_envs"]) % out["batch_size"]:
         raise ValueError(f"{where}: batch_size={out['batch_size']} must divide n_steps * n_envs = "
                          f"{out['n_steps'] * out['n_envs']}")
-    pre = out.get("pretrain")
-    if pre is not None:
-        for k, v in pre.items():
-            if k not in PRETRAIN_KEYS:
-                raise ValueError(f"{where}: pretrain key {k!r} is not one of {sorted(PRETRAIN_KEYS)}")
-            pre[k] = _check_type(where, f"pretrain.{k}", v, PRETRAIN_KEYS[k])
-        if pre.get("expert", "lqr") not in ("lqr", "pd"):
-            raise ValueError(f"{where}: pretrain.expert={pre.get('expert')!r} is not one of ('lqr', 'pd')")
-        for k in ("episodes", "epochs"):
-            if k in pre and pre[k] < 1:
-                raise ValueError(f"{where}: pretrain.{k}={pre[k]!r} is outside the allowed range [1, inf)")
-        for k in ("noise", "explore_std", "learning_rate"):
-            if k in pre and not pre[k] > 0:
-                raise ValueError(f"{where}: pretrain.{k}={pre[k]!r} is outside the allowed range (0, inf)")
     ek = out["env_kwargs"]
     if "autoreset_mode" in ek or "render_mode" in ek:
         raise ValueError(f"{where}: env_kwargs may not set autoreset_mode or render_mode")
@@ -115,18 +96,10 @@ def load_config(path) -> dict:
     """Read and validate a ``configs/ppo`` YAML file (``yaml.safe_load``). A path that does not
     exist may name a shipped config (``nominal``, ``configs/ppo/nominal.yaml``;
     :func:`twinsat_gym.resources.resolve_config`)."""
-    import yaml
-
     from twinsat_gym.resources import resolve_config
 
     path = resolve_config(path, "ppo")
-
-    try:
-        with open(path) as fh:
-            raw = yaml.safe_load(fh)
-    except OSError as e:
-        raise ValueError(f"config={str(path)!r} cannot be read: {e}") from None
-    return validate_config(raw, where=str(path))
+    return validate_config(configfile.read_yaml(path), where=str(path))
 
 
 def ppo_kwargs(cfg: dict) -> dict:

@@ -23,7 +23,8 @@ import inspect
 import os
 from pathlib import Path
 
-from twinsat_gym import resources
+from twinsat_gym import configfile, resources
+from twinsat_gym.configfile import Key, Schema
 
 ENV_ID = "TwinSat-v0"
 #: algorithms with a shipped hyperparameter file
@@ -51,43 +52,51 @@ def zoo_config_path(algo: str) -> Path:
     return CONFIG_DIR / f"{algo}.yml"
 
 
+def schema(algo: str) -> Schema:
+    """The schema of ``configs/rl-zoo/<algo>.yml``: the env id ``TwinSat-v0`` (other env ids may be
+    present, as in the zoo's own files, and are not read) mapping to the zoo's keys and the arguments
+    of the algorithm's constructor (SB3 checks their values)."""
+    cls = algo_class(algo)
+    args = set(inspect.signature(cls.__init__).parameters) - {"self", "env", "policy"}
+    hp = Schema(f"rl-zoo {algo}", {
+        **{k: Key(None) for k in sorted(args)},
+        "env_kwargs": Key(dict, default={}, doc="TwinSatEnv keyword arguments"),
+        "n_envs": Key((int, float), default=1, lo=1, doc="sub-environments (a whole number)"),
+        "n_timesteps": Key((int, float), required=True, lo=1, doc="total environment steps (a whole number)"),
+        "policy": Key(str, default="MlpPolicy", doc="SB3 policy name"),
+        "normalize": Key((bool, dict), default=False, doc="VecNormalize: true, false or its arguments"),
+    })
+    return Schema(f"rl-zoo {algo}", {ENV_ID: Key(hp, required=True)}, values=Key(None))
+
+
 def load_zoo_hyperparams(algo: str, path=None) -> dict:
     """The validated ``TwinSat-v0`` entry of an rl-zoo hyperparameter file (default
-    :func:`zoo_config_path`). ``n_timesteps`` becomes an int, ``normalize`` a dict of
+    :func:`zoo_config_path`; :func:`schema`). ``n_timesteps`` becomes an int, ``normalize`` a dict of
     VecNormalize arguments (``{}`` for none: ``false``; ``true`` means observations and rewards,
     as in the zoo)."""
-    import yaml
-
-    cls = algo_class(algo)
+    sch = schema(algo)
     path = Path(path) if path is not None else zoo_config_path(algo)
     if not path.is_file():
         raise ValueError(f"{algo} hyperparameters: no file {os.fspath(path)!r}")
-    with open(path) as fh:
-        raw = yaml.safe_load(fh)
-    if not isinstance(raw, dict) or ENV_ID not in raw or not isinstance(raw[ENV_ID], dict):
+    raw = configfile.read_yaml(path)
+    if not isinstance(raw, dict) or not isinstance(raw.get(ENV_ID), dict):
         raise ValueError(f"{path}: needs a top-level mapping {ENV_ID!r} (rl-zoo layout, keyed by env id)")
-    hp = dict(raw[ENV_ID])
-    allowed = set(ZOO_KEYS) | (set(inspect.signature(cls.__init__).parameters) - {"self", "env", "policy"})
-    for key in hp:
-        if key not in allowed:
-            raise ValueError(f"{path}: unknown key {key!r} under {ENV_ID!r}; allowed are the zoo keys {ZOO_KEYS} "
-                             f"and the arguments of {cls.__name__}")
     for key in ("policy_kwargs", "env_kwargs"):
-        if key in hp and not isinstance(hp[key], dict):
-            raise ValueError(f"{path}: {key}={hp[key]!r} must be a YAML mapping (Python strings are not evaluated)")
-    norm = hp.get("normalize", False)
+        v = raw[ENV_ID].get(key)
+        if v is not None and not isinstance(v, dict):
+            raise ValueError(f"{path}: {ENV_ID}.{key}={v!r} must be a YAML mapping (Python strings are not "
+                             "evaluated)")
+    hp = configfile.check(raw, sch, str(path))[ENV_ID]
+    norm = hp["normalize"]
     if isinstance(norm, bool):
         norm = {"norm_obs": True, "norm_reward": True} if norm else {}
-    if not isinstance(norm, dict) or any(k not in NORMALIZE_KEYS for k in norm):
+    if any(k not in NORMALIZE_KEYS for k in norm):
         raise ValueError(f"{path}: normalize={norm!r} must be true, false or a mapping with keys {NORMALIZE_KEYS}")
     hp["normalize"] = norm
     for key in ("n_envs", "n_timesteps"):
-        v = hp.get(key, 1 if key == "n_envs" else None)
-        if v is None or isinstance(v, bool) or not float(v).is_integer() or v < 1:
-            raise ValueError(f"{path}: {key}={v!r} must be a whole number >= 1")
-        hp[key] = int(v)
-    hp.setdefault("policy", "MlpPolicy")
-    hp.setdefault("env_kwargs", {})
+        if not float(hp[key]).is_integer():
+            raise ValueError(f"{path}: {ENV_ID}.{key}={hp[key]!r} must be a whole number >= 1")
+        hp[key] = int(hp[key])
     return hp
 
 
@@ -118,4 +127,4 @@ def make_model(algo: str, hp: dict, env_kwargs: dict, seed: int):
 
 
 __all__ = ["ALGOS", "CONFIG_DIR", "ENV_ID", "algo_class", "algo_kwargs", "load_zoo_hyperparams", "make_model",
-           "zoo_config_path"]
+           "schema", "zoo_config_path"]

@@ -414,17 +414,32 @@ def test_scenario_passive_stability_as_documented(name):
     assert s.name + "-dr" in SCENARIOS and SCENARIOS[s.name + "-dr"].randomized
 
 
-def test_scenario_values_and_yaml_files_agree():
-    assert SCENARIOS["short-tether"].params.lt0 == 1.8 and SCENARIOS["soft-tether"].params.C == 600.0
-    assert SCENARIOS["small-offset"].params.a_hat == 0.02
-    assert (SCENARIOS["class2"].params.f, SCENARIOS["class2"].params.g) == (2.0, 5.0)
-    files = sorted(p.stem for p in CONFIG_DIR.glob("*.yaml"))
-    assert files == sorted(SCENARIOS)
-    for name, s in SCENARIOS.items():
-        loaded = load_scenario(CONFIG_DIR / f"{name}.yaml")
-        assert scenario_to_dict(loaded) == scenario_to_dict(s)
+def test_scenario_values_guard_the_yaml_source():
+    # configs/env/*.yaml are the one source of the scenarios: these numbers catch a bad edit
+    assert sorted(SCENARIOS) == sorted(p.stem for p in CONFIG_DIR.glob("*.yaml"))
+    assert sorted(SCENARIOS) == sorted([*EXPECTED_STABLE, *(n + "-dr" for n in EXPECTED_STABLE)])
+    nominal = SystemParams(C=1e4, f=1.0, g=1.0, Ir1=1.0, Ir2=1.0, a_hat=0.1, lt0=5.0)
+    assert SCENARIOS["nominal"].params == nominal == SystemParams()
+    assert SCENARIOS["short-tether"].params == nominal.replace(lt0=1.8)
+    assert SCENARIOS["soft-tether"].params == nominal.replace(C=600.0)
+    assert SCENARIOS["small-offset"].params == nominal.replace(a_hat=0.02)
+    assert SCENARIOS["class2"].params == nominal.replace(f=2.0, g=5.0)
+    from twinsat_gym.presets import TABLE1
+
+    assert SCENARIOS["shuttle"].params == TABLE1["shuttle"].params(C=1e4, a_hat=0.1, lt0=5.0)
+    for name in EXPECTED_STABLE:
+        base, dr = SCENARIOS[name], SCENARIOS[name + "-dr"]
+        assert not base.randomized and dr.randomized and dr.params == base.params and dr.env_kwargs == base.env_kwargs
+        assert base.env_kwargs == {}
+        for k, (lo, hi, _) in dr.randomize.items():  # every range brackets the nominal value
+            assert lo <= getattr(base.params, k) <= hi, (name, k)
+    assert SCENARIOS["nominal-dr"].randomize["C"] == (5e3, 2e4, "log")
+    assert SCENARIOS["short-tether-dr"].randomize["lt0"] == (1.6, 1.95, "uniform")
+    assert SCENARIOS["soft-tether-dr"].randomize["C"] == (400.0, 800.0, "log")
     env = TwinSatEnv(scenario=str(CONFIG_DIR / "soft-tether.yaml"))
     assert env.unwrapped.params.C == 600.0
+    assert load_scenario(CONFIG_DIR / "class2-dr.yaml") == SCENARIOS["class2-dr"]
+    assert scenario_to_dict(SCENARIOS["class2-dr"])["params"]["g"] == 5.0
 
 
 def test_domain_randomization_within_ranges():

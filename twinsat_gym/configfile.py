@@ -30,7 +30,7 @@ from typing import Any
 
 from .validation import check_choice, check_int, check_real
 
-_MISSING = object()
+MISSING = object()
 
 
 @dataclass(frozen=True)
@@ -47,7 +47,7 @@ class Key:
 
     type: Any = None
     required: bool = False
-    default: Any = _MISSING
+    default: Any = MISSING
     lo: float | None = None
     hi: float | None = None
     lo_open: bool = False
@@ -57,7 +57,7 @@ class Key:
     doc: str = ""
 
     def has_default(self) -> bool:
-        return self.default is not _MISSING
+        return self.default is not MISSING
 
 
 @dataclass(frozen=True)
@@ -127,8 +127,8 @@ def check(data, schema: Schema, source="", where: str = "") -> dict:
         path = f"{where}.{k}" if where else str(k)
         key = schema.keys.get(k, schema.values)
         if key is None:
-            raise ValueError(f"{src}unknown key {path!r}{'' if where else ' in a ' + schema.kind + ' config'}; "
-                             f"allowed keys{under} are {schema.allowed()}")
+            raise ValueError(f"{src}unknown key {k!r}{under or ' in a ' + schema.kind + ' config'}; "
+                             f"allowed keys are {schema.allowed()}")
         out[k] = check_value(v, key, path, source)
     missing = [k for k, key in schema.keys.items() if key.required and k not in data]
     if missing:
@@ -166,4 +166,4 @@ def schema_table(schema: Schema) -> list:
             for k, key in schema.keys.items()]
 
 
-__all__ = ["Key", "Schema", "check", "check_value", "load", "read_yaml", "schema_table"]
+__all__ = ["MISSING", "Key", "Schema", "check", "check_value", "load", "read_yaml", "schema_table"]

@@ -6,8 +6,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import yaml
-
+from .. import configfile
+from ..configfile import Key, Schema
 from ..params import SystemParams
 from ..presets import TABLE1
 
@@ -26,16 +26,21 @@ def add_params_arguments(parser: argparse.ArgumentParser) -> None:
         g.add_argument(f"--{name}", type=float, default=None, help=f"{UNITS[name]} (default {default:g})")
 
 
+#: the schema of a physics subcommand's ``--config`` file (the ``simulate`` block holds keyword
+#: arguments of :func:`twinsat_gym.simulate`, which checks them)
+SCHEMA = Schema("physics", {
+    "name": Key(None, doc="free text"),
+    "description": Key(None, doc="free text"),
+    "params": Key(dict, nullable=True, doc="SystemParams fields"),
+    "simulate": Key(dict, nullable=True, doc="keyword arguments of twinsat_gym.simulate (twinsat simulate)"),
+})
+
+
 def load_yaml(path: Path) -> dict:
-    """``yaml.safe_load`` a mapping (ValueError otherwise)."""
-    try:
-        with open(path) as fh:
-            data = yaml.safe_load(fh) or {}
-    except OSError as exc:
-        raise ValueError(f"--config={str(path)!r}: cannot read ({exc.strerror})") from None
-    if not isinstance(data, dict):
-        raise ValueError(f"--config={str(path)!r} must hold a mapping, got {type(data).__name__}")
-    return data
+    """Read a ``--config`` file (``yaml.safe_load``, :data:`SCHEMA`); an empty file is an empty mapping.
+    ``ValueError`` naming the file (and the key) otherwise."""
+    data = configfile.read_yaml(path)
+    return configfile.check({} if data is None else data, SCHEMA, str(path))
 
 
 def params_from_args(args) -> tuple[SystemParams, dict]:

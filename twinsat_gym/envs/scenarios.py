@@ -1,16 +1,19 @@
 """Named scenarios for ``TwinSat-v0``: a parameter set, optional environment-argument defaults and,
 for the ``-dr`` variants, parameter ranges sampled at every reset (domain randomization).
 
-The definitions below are the source of truth; ``configs/env/<name>.yaml`` hold the same data
-(:func:`scenario_to_dict` writes them, :func:`load_scenario` reads and validates one, and the
-test suite checks that the files and this module agree). ``get_scenario`` also accepts a path to
-a YAML file of that layout::
+The scenarios are defined in one place, the YAML files ``configs/env/<name>.yaml`` (package data,
+found by :func:`twinsat_gym.resources.config_dir`); :data:`SCENARIOS` reads them on first use with
+the one config loader (:mod:`twinsat_gym.configfile`, schema :data:`SCHEMA`), so importing this
+module reads no file. ``get_scenario`` also accepts the path of a YAML file of that layout::
 
     name: short-tether
     description: ...
     params: {C: 10000.0, f: 1.0, g: 1.0, Ir1: 1.0, Ir2: 1.0, a_hat: 0.1, lt0: 1.8}
     env_kwargs: {}
     randomize: {lt0: {low: 1.6, high: 2.0, dist: uniform}}
+
+or, for a variant of a shipped scenario, ``base: short-tether`` instead of ``params`` (the variant
+starts from that scenario's parameters and env_kwargs; its own ``env_kwargs`` update them).
 
 Passive stability of each scenario (exact eigenvalues at the true equilibrium, from
 :func:`twinsat_gym.analysis.analyze_stability`; growth rate = max Re(eig), per rad of theta) is
@@ -23,14 +26,17 @@ from the environment's ``np_random``: ``uniform`` -> U(low, high), ``log`` -> ex
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import configfile, resources
+from ..configfile import Key, Schema
 from ..params import SystemParams
-from ..presets import TABLE1
 
 #: parameter fields a scenario may randomize
 RANDOMIZABLE = ("C", "f", "g", "Ir1", "Ir2", "a_hat", "lt0")
@@ -109,51 +115,106 @@ class Scenario:
         return self.params.replace(**vals)
 
 
-def _c1(**kw) -> SystemParams:
-    return SystemParams(C=1e4, f=1.0, g=1.0, Ir1=1.0, Ir2=1.0, a_hat=0.1, lt0=5.0).replace(**kw)
+#: the schema of a scenario file (``configs/env/*.yaml``)
+SCHEMA = Schema("scenario", {
+    "name": Key(str, required=True, doc="scenario name (the file name of a shipped one)"),
+    "description": Key(str, default="", doc="one line on what it is and why"),
+    "base": Key(str, doc="a shipped scenario whose params and env_kwargs this one starts from"),
+    "params": Key(Schema("params", {f.name: Key(None) for f in dataclasses.fields(SystemParams)}),
+                  doc="SystemParams fields (required unless base is given)"),
+    "env_kwargs": Key(Schema("env_kwargs", {k: Key(None) for k in SCENARIO_ENV_KWARGS}), default={},
+                      doc="defaults for TwinSatEnv arguments left at their signature default"),
+    "randomize": Key(Schema("randomize", {k: Key(Schema("range", {
+        "low": Key(float, required=True), "high": Key(float, required=True),
+        "dist": Key(str, default="uniform", choices=DISTRIBUTIONS)})) for k in RANDOMIZABLE}), default={},
+        doc="field -> {low, high, dist} sampled at every reset"),
+})
 
 
-_SHUTTLE = TABLE1["shuttle"].params(C=1e4, a_hat=0.1, lt0=5.0)
-_C_LOG = (5e3, 2e4, "log")
-
-_BASE = [
-    Scenario("nominal", _c1(), "the paper's nominal class-1 system (Fig. 2): C = 1e4, Ir = 1, lt0 = 5, a_hat = 0.1; "
-             "passively stable"),
-    Scenario("short-tether", _c1(lt0=1.8), "class 1 with lt0 = 1.8 below its critical 2.034: passively unstable"),
-    Scenario("soft-tether", _c1(C=600.0), "class 1 with C = 600 below its critical 894: passively unstable"),
-    Scenario("small-offset", _c1(a_hat=0.02), "class 1 with a_hat = 0.02 below its critical 0.0299: passively "
-             "unstable; with offset actuation (range 0.05) the commanded offset may cross zero"),
-    Scenario("class2", _c1(f=2.0, g=5.0), "the paper's class-2 system f = 2, g = 5 (Figs. 2, 4): passively stable"),
-    Scenario("shuttle", _SHUTTLE, "Table 1's shuttle-satellite pair (f = 2, g = 5, Ir1 = 0.288, Ir2 = 0.405) at "
-             "C = 1e4, a_hat = 0.1, lt0 = 5: passively stable"),
-]
-
-_DR = {
-    "nominal": dict(C=_C_LOG, a_hat=(0.07, 0.13, "uniform"), lt0=(4.0, 6.0, "uniform"), Ir1=(0.8, 1.0, "uniform"),
-                    Ir2=(0.8, 1.0, "uniform")),
-    "short-tether": dict(C=_C_LOG, a_hat=(0.08, 0.12, "uniform"), lt0=(1.6, 1.95, "uniform")),
-    "soft-tether": dict(C=(400.0, 800.0, "log"), a_hat=(0.08, 0.12, "uniform"), lt0=(4.5, 5.5, "uniform")),
-    "small-offset": dict(C=_C_LOG, a_hat=(0.01, 0.025, "uniform"), lt0=(4.0, 6.0, "uniform")),
-    "class2": dict(C=_C_LOG, f=(1.5, 2.5, "uniform"), g=(4.0, 6.0, "uniform"), a_hat=(0.07, 0.13, "uniform"),
-                   lt0=(4.0, 6.0, "uniform")),
-    "shuttle": dict(C=_C_LOG, a_hat=(0.07, 0.13, "uniform"), lt0=(4.0, 6.0, "uniform"),
-                    Ir1=(0.23, 0.35, "uniform"), Ir2=(0.32, 0.49, "uniform")),
-}
+def scenario_from_dict(d: dict, source="") -> Scenario:
+    """Validated :class:`Scenario` from the YAML layout (:data:`SCHEMA`; unknown keys raise
+    ``ValueError`` naming the key and ``source``, the file)."""
+    d = configfile.check(d, SCHEMA, source)
+    src = f"{source}: " if source else ""
+    if ("params" in d) == ("base" in d):
+        raise ValueError(f"{src}scenario {d['name']!r}: give exactly one of the keys 'params' and 'base'")
+    env_kwargs = dict(d["env_kwargs"] or {})
+    if "base" in d:
+        if d["base"] not in SCENARIOS:
+            raise ValueError(f"{src}base={d['base']!r} is not one of the shipped scenarios {sorted(SCENARIOS)}")
+        base = SCENARIOS[d["base"]]
+        params, env_kwargs = base.params, {**base.env_kwargs, **env_kwargs}
+    else:
+        try:
+            params = SystemParams.from_dict(d["params"] or {})
+        except ValueError as err:
+            raise ValueError(f"{src}params: {err}") from None
+    try:
+        return Scenario(name=d["name"], params=params, description=d["description"], env_kwargs=env_kwargs,
+                        randomize=dict(d["randomize"] or {}))
+    except ValueError as err:
+        raise ValueError(f"{src}{err}") from None
 
 
-def _build() -> dict:
-    out = {}
-    for s in _BASE:
-        out[s.name] = s
-        rng = _DR[s.name]
-        desc = "domain-randomized " + s.name + ": " + ", ".join(
-            f"{k} ~ {'logU' if d == 'log' else 'U'}({lo:g}, {hi:g})" for k, (lo, hi, d) in sorted(rng.items()))
-        out[s.name + "-dr"] = Scenario(s.name + "-dr", s.params, desc, dict(s.env_kwargs), rng)
-    return out
+def load_scenario(path) -> Scenario:
+    """Read a scenario YAML file (``yaml.safe_load``) and validate it against :data:`SCHEMA`."""
+    return scenario_from_dict(configfile.read_yaml(path), source=os.fspath(path))
 
 
-#: name -> :class:`Scenario`
-SCENARIOS: dict[str, Scenario] = _build()
+def shipped_scenario_files() -> list:
+    """The shipped scenario files ``configs/env/*.yaml``, sorted by name."""
+    return sorted(resources.config_dir("env").glob("*.yaml"))
+
+
+class _ShippedScenarios(Mapping):
+    """name -> :class:`Scenario` of the shipped files, read on first use (base scenarios before
+    their variants, each name checked against its file name)."""
+
+    def __init__(self):
+        self._data: dict | None = None
+
+    def _load(self) -> dict:
+        if self._data is None:
+            raw = {p.stem: (p, configfile.read_yaml(p)) for p in shipped_scenario_files()}
+            data: dict = {}
+            self._data = data  # variants look their base up here while loading
+            try:
+                pending = dict(raw)
+                while pending:
+                    ready = [n for n, (_, d) in pending.items()
+                             if not isinstance(d, dict) or d.get("base") is None or d.get("base") in data]
+                    if not ready:  # a base that is missing or circular: let scenario_from_dict say which
+                        ready = [next(iter(pending))]
+                    for name in ready:
+                        path, d = pending.pop(name)
+                        sc = scenario_from_dict(d, source=str(path))
+                        if sc.name != name:
+                            raise ValueError(f"{path}: name={sc.name!r} must be the file name {name!r}")
+                        data[name] = sc
+                self._data = dict(sorted(data.items()))
+            except Exception:
+                self._data = None
+                raise
+        return self._data
+
+    def __getitem__(self, name) -> Scenario:
+        return self._load()[name]
+
+    def __contains__(self, name) -> bool:
+        return name in self._load()
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._load())
+
+    def __len__(self) -> int:
+        return len(self._load())
+
+    def __repr__(self) -> str:
+        return f"SCENARIOS({sorted(self._load())})"
+
+
+#: name -> :class:`Scenario`: the shipped ``configs/env/*.yaml``, read on first use
+SCENARIOS: Mapping[str, Scenario] = _ShippedScenarios()
 
 
 def get_scenario(name) -> Scenario:
@@ -169,49 +230,11 @@ def get_scenario(name) -> Scenario:
 
 
 def scenario_to_dict(s: Scenario) -> dict:
-    """Plain dict of a scenario (the YAML layout)."""
+    """Plain dict of a scenario (the YAML layout, with its parameters written out)."""
     params = {k: v for k, v in s.params.to_dict().items() if v is not None}
     return dict(name=s.name, description=s.description, params=params, env_kwargs=dict(s.env_kwargs),
                 randomize={k: dict(low=lo, high=hi, dist=d) for k, (lo, hi, d) in s.randomize.items()})
 
 
-def scenario_from_dict(d: dict) -> Scenario:
-    """Validated :class:`Scenario` from the YAML layout (unknown keys raise ``ValueError``)."""
-    if not isinstance(d, dict):
-        raise ValueError(f"scenario must be a mapping, got {type(d).__name__}")
-    allowed = {"name", "description", "params", "env_kwargs", "randomize"}
-    unknown = sorted(set(d) - allowed)
-    if unknown:
-        raise ValueError(f"scenario: unknown key(s) {unknown}; allowed keys are {sorted(allowed)}")
-    if "name" not in d or "params" not in d:
-        raise ValueError("scenario: keys 'name' and 'params' are required")
-    return Scenario(name=str(d["name"]), params=SystemParams.from_dict(dict(d["params"])),
-                    description=str(d.get("description", "")), env_kwargs=dict(d.get("env_kwargs") or {}),
-                    randomize=dict(d.get("randomize") or {}))
-
-
-def load_scenario(path) -> Scenario:
-    """Read a scenario YAML file with ``yaml.safe_load`` and validate it."""
-    import yaml
-
-    with open(path) as fh:
-        return scenario_from_dict(yaml.safe_load(fh))
-
-
-def write_scenario_yamls(directory) -> list:
-    """Write every scenario as ``<directory>/<name>.yaml``; returns the paths."""
-    import yaml
-
-    os.makedirs(directory, exist_ok=True)
-    paths = []
-    for name, s in SCENARIOS.items():
-        path = os.path.join(directory, f"{name}.yaml")
-        with open(path, "w") as fh:
-            fh.write(f"# TwinSat-v0 scenario {name!r}; generated by twinsat_gym.envs.scenarios.write_scenario_yamls\n")
-            yaml.safe_dump(scenario_to_dict(s), fh, sort_keys=False, width=120)
-        paths.append(path)
-    return paths
-
-
-__all__ = ["SCENARIOS", "Scenario", "get_scenario", "load_scenario", "scenario_from_dict", "scenario_to_dict",
-           "write_scenario_yamls"]
+__all__ = ["SCENARIOS", "SCHEMA", "Scenario", "get_scenario", "load_scenario", "scenario_from_dict",
+           "scenario_to_dict", "shipped_scenario_files"]

@@ -20,16 +20,28 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from twinsat_gym import configfile, resources
 from twinsat_gym import provenance as _prov
-from twinsat_gym import resources
+from twinsat_gym.configfile import Key, Schema
 from twinsat_gym.params import SystemParams
 
 #: default directory of the per-figure configs (``configs/paper``, shipped as package data)
 CONFIG_DIR = resources.config_dir("paper")
 
 RUN_KEYS = {"orbits", "samples_per_orbit", "rtol", "atol", "angle_limit_deg"}
+#: keys every figure config may hold (the figure's own keys are given by its module)
+COMMON_KEYS = {"figure": Key(str, doc="the figure's name, equal to the file name"),
+               "title": Key(str, doc="figure title"), "caption": Key(str, doc="figure caption"),
+               "quick": Key(dict, nullable=True, doc="overrides of --quick runs (one level deep)"),
+               "notes": Key(None, doc="free text")}
+
+
+def paper_schema(required=(), optional=()) -> Schema:
+    """The schema of a figure config (``configs/paper/<name>.yaml``): :data:`COMMON_KEYS` plus the
+    figure's ``required`` and ``optional`` keys (their contents are checked by the figure module)."""
+    keys = {**{k: Key(None) for k in optional}, **{k: Key(None, required=True) for k in required}, **COMMON_KEYS}
+    return Schema("paper figure", keys)
 GREEK = {"alpha1": r"$\alpha_1$", "alpha2": r"$\alpha_2$", "beta": r"$\beta$"}
 
 
@@ -92,29 +104,17 @@ def file_sha256(path: Path) -> str:
 
 
 def load_config(name: str, quick: bool, context: Context, required=(), optional=()) -> dict:
-    """Read ``<config_dir>/<name>.yaml`` with ``yaml.safe_load``; check its keys; merge its
+    """Read ``<config_dir>/<name>.yaml`` with the one config loader (:func:`paper_schema`); merge its
     ``quick:`` section over it when ``quick`` (one level deep: ``quick: {run: {orbits: 3}}``
     replaces just ``run.orbits``). Returns the merged dict plus ``_path`` and ``_sha256``.
     """
     path = config_path(name, context)
     if not path.is_file():
         raise ValueError(f"config: {path} does not exist (expected one YAML file per figure in {context.config_dir})")
-    with open(path) as fh:
-        cfg = yaml.safe_load(fh)
-    if not isinstance(cfg, dict):
-        raise ValueError(f"config {path}: top level must be a mapping, got {type(cfg).__name__}")
-    allowed = set(required) | set(optional) | {"figure", "title", "caption", "quick", "notes"}
-    unknown = sorted(set(cfg) - allowed)
-    if unknown:
-        raise ValueError(f"config {path}: unknown key(s) {unknown}; allowed keys are {sorted(allowed)}")
-    missing = [k for k in required if k not in cfg]
-    if missing:
-        raise ValueError(f"config {path}: missing key(s) {missing}")
+    cfg = configfile.load(path, paper_schema(required, optional))
     if cfg.get("figure", name) != name:
         raise ValueError(f"config {path}: figure={cfg.get('figure')!r} does not match the file name {name!r}")
     quick_cfg = cfg.pop("quick", None) or {}
-    if not isinstance(quick_cfg, dict):
-        raise ValueError(f"config {path}: quick must be a mapping of overrides, got {quick_cfg!r}")
     if quick:
         for key, val in quick_cfg.items():
             if key not in cfg:

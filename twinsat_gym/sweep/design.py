@@ -55,12 +55,27 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import configfile
+from ..configfile import Key, Schema
 from .store import dumps
 
 PARAM_FIELDS = ("C", "f", "g", "Ir1", "Ir2", "a_hat", "lt0", "offsets", "lengths")
 RATE_AXES = {"dalpha1": 0, "dalpha2": 1, "dbeta": 2, "dl": 3}
 ANGLE_AXES = {"alpha1_0": 0, "alpha2_0": 1, "beta_0": 2}
-CONFIG_KEYS = ("name", "description", "task", "seed", "base", "design", "plot", "chunk_size", "reference")
+#: the schema of a sweep file (``configs/sweeps/*.yaml``); the design, plot and reference blocks are
+#: checked where they are used (:func:`expand`, :mod:`.plots`)
+SCHEMA = Schema("sweep", {
+    "name": Key(None, doc="used for file names (default: the file name)"),
+    "description": Key(None, default="", doc="free text"),
+    "task": Key(None, required=True, doc='registered task name or "module:function"'),
+    "seed": Key(int, default=0, lo=0, hi=2**63 - 1, doc="sweep seed; task i gets seed task_seed(seed, i)"),
+    "base": Key(dict, nullable=True, doc="keyword arguments common to every task"),
+    "design": Key(dict, required=True, doc="grid blocks or random axes"),
+    "plot": Key(dict, nullable=True, doc="see twinsat_gym.sweep.plots"),
+    "chunk_size": Key(int, lo=1, nullable=True, doc="tasks per chunk"),
+    "reference": Key(dict, nullable=True, doc="reference values checked by the plots"),
+})
+CONFIG_KEYS = tuple(SCHEMA.keys)
 GRID_KINDS = ("linspace", "geomspace", "arange", "values")
 RANDOM_KINDS = ("uniform", "loguniform", "integers", "choice")
 
@@ -94,25 +109,10 @@ class SweepConfig:
 
     @classmethod
     def from_dict(cls, d: dict, source: str = "") -> SweepConfig:
-        if not isinstance(d, dict):
-            raise ValueError(f"sweep config {source or ''} must be a mapping, got {type(d).__name__}")
-        unknown = sorted(set(d) - set(CONFIG_KEYS))
-        if unknown:
-            raise ValueError(f"sweep config {source}: unknown key(s) {unknown}; allowed keys are {list(CONFIG_KEYS)}")
-        for req in ("task", "design"):
-            if req not in d:
-                raise ValueError(f"sweep config {source}: missing required key {req!r}")
-        seed = d.get("seed", 0)
-        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
-            raise ValueError(f"seed={seed!r} must be an integer in [0, 2**63)")
-        cs = d.get("chunk_size")
-        if cs is not None and (isinstance(cs, bool) or not isinstance(cs, int) or cs < 1):
-            raise ValueError(f"chunk_size={cs!r} must be an integer in [1, inf)")
-        for key in ("base", "design", "plot", "reference"):
-            if d.get(key) is not None and not isinstance(d[key], dict):
-                raise ValueError(f"sweep config {source}: {key!r} must be a mapping, got {d[key]!r}")
+        d = configfile.check(d, SCHEMA, source)
         _reject_numeric_strings(d.get("base"), "base", source)
         _reject_numeric_strings(d.get("design"), "design", source)
+        seed, cs = d["seed"], d.get("chunk_size")
         name = str(d.get("name") or (source.rsplit("/", 1)[-1].rsplit(".", 1)[0] if source else "sweep"))
         return cls(name=name, task=d["task"], seed=int(seed), base=copy.deepcopy(d.get("base") or {}),
                    design=copy.deepcopy(d["design"]), plot=copy.deepcopy(d.get("plot") or {}),
@@ -142,19 +142,12 @@ def _reject_numeric_strings(obj, where: str, source: str) -> None:
 
 
 def load_config(path) -> SweepConfig:
-    """Read and validate a sweep YAML file. A path that does not exist may name a shipped config
-    (``tiny``, ``configs/sweeps/tiny.yaml``; :func:`twinsat_gym.resources.resolve_config`)."""
-    import yaml
-
+    """Read and validate a sweep YAML file (:data:`SCHEMA`). A path that does not exist may name a
+    shipped config (``tiny``, ``configs/sweeps/tiny.yaml``; :func:`twinsat_gym.resources.resolve_config`)."""
     from ..resources import resolve_config
 
     path = str(resolve_config(path, "sweeps"))
-    try:
-        with open(path) as fh:
-            d = yaml.safe_load(fh)
-    except FileNotFoundError:
-        raise ValueError(f"config={path!r}: no such file") from None
-    return SweepConfig.from_dict(d, source=path)
+    return SweepConfig.from_dict(configfile.read_yaml(path), source=path)
 
 
 # ---------------------------------------------------------------------------------- axes
