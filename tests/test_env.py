@@ -495,15 +495,41 @@ def test_reset_info_names_the_integration_path():
     assert TwinSatEnv().reset(seed=0)[1]["substeps"] > info["substeps"]  # stiffer tethers, more substeps
 
 
-def test_signature_defaults_agree_with_the_defaults_table():
+def test_signatures_agree_with_the_env_schema():
     import inspect
 
-    from twinsat_gym.envs.core import ENV_DEFAULTS, make_config
+    from twinsat_gym.envs.core import ENV_DEFAULTS, ENV_SCHEMA, make_config
     from twinsat_gym.envs.vector_env import TwinSatVectorEnv
 
-    for fn in (TwinSatEnv.__init__, TwinSatVectorEnv.__init__, make_config):
-        sig = inspect.signature(fn).parameters
-        assert {k: sig[k].default for k in ENV_DEFAULTS} == ENV_DEFAULTS, fn
+    schema = {a.name: a.default for a in ENV_SCHEMA}
+    assert ENV_DEFAULTS == {a.name: a.default for a in ENV_SCHEMA if a.kind is not None}
+    for fn, extra in ((TwinSatEnv.__init__, ()), (TwinSatVectorEnv.__init__, ("num_envs", "autoreset_mode"))):
+        sig = {k: v.default for k, v in inspect.signature(fn).parameters.items() if k not in ("self", *extra)}
+        assert sig == schema, fn  # same names, same order, same defaults
+        assert list(sig) == list(schema), fn
+    cfg = make_config()
+    for a in ENV_SCHEMA:
+        if a.kind is not None:
+            assert getattr(cfg, a.name) == a.default
+    with pytest.raises(ValueError, match="unknown environment argument.*'steps'"):
+        make_config(steps=10)
+    with pytest.raises(ValueError, match=r"steps_per_orbit=3 must be an integer in \[4, 100000\]"):
+        make_config(steps_per_orbit=3)
+    with pytest.raises(ValueError, match=r"omega_h=2.8 is outside the allowed range \(0, 2.8\)"):
+        make_config(omega_h=2.8)
+
+
+def test_docs_arguments_table_is_generated_from_the_schema():
+    from pathlib import Path
+
+    from twinsat_gym.envs.core import arguments_markdown
+    from twinsat_gym.envs.scenario_table import ARGUMENTS_MARKER
+
+    text = (Path(__file__).resolve().parent.parent / "docs" / "environment.md").read_text()
+    start = text.index(ARGUMENTS_MARKER + "\n") + len(ARGUMENTS_MARKER) + 1
+    table = arguments_markdown()
+    assert text[start:start + len(table)] == table, "regenerate: python -m twinsat_gym.envs.scenario_table --arguments"
+    assert text[start + len(table)] == "\n"  # nothing else of the table follows
 
 
 def test_random_policy_table_counts_every_episode_end():

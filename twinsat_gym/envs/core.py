@@ -15,7 +15,7 @@ from gymnasium import spaces
 from ..dynamics import equilibrium, fastest_mode, rk4_substeps
 from ..dynamics.integrators import COLLISION, NONFINITE, OK, TETHER_BREAK, TUMBLING, check_state
 from ..params import SystemParams
-from ..validation import check_real
+from ..validation import check_choice, check_int, check_real, check_vector
 from .scenarios import Scenario, get_scenario
 from .step_kernels import SETUP, SPEC
 
@@ -89,34 +89,9 @@ def observation_layout(action_mode: str = "length") -> list:
 
 # --------------------------------------------------------------------------- validation helpers
 def _check_choice(name, value, choices):
-    if not isinstance(value, str) or value not in choices:
-        raise ValueError(f"{name}={value!r} is not one of {choices}")
-    return value
-
-
-def _check_real(name, value, lo=None, hi=None, lo_open=True, hi_open=False):
-    return check_real(name, value, lo, hi, lo_open, hi_open)
-
-
-def _check_int(name, value, lo, hi):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not lo <= value <= hi:
-        raise ValueError(f"{name}={value!r} must be an integer in [{lo}, {hi}]")
-    return int(value)
-
-
-def check_vector(name, value, n, bound=None):
-    """``value`` as a float64 (n,) array of finite numbers (|x| <= bound if given), else ValueError."""
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be {n} real numbers, got {value!r}") from None
-    if arr.shape != (n,):
-        raise ValueError(f"{name} must have shape ({n},), got shape {arr.shape}")
-    for i in range(n):
-        if not math.isfinite(arr[i]) or (bound is not None and abs(arr[i]) > bound):
-            rng = "finite" if bound is None else f"[-{bound:g}, {bound:g}]"
-            raise ValueError(f"{name}[{i}]={value[i]!r} is outside the allowed range {rng}")
-    return arr
+    if not isinstance(value, str):
+        raise ValueError(f"{name}={value!r} is not one of {tuple(choices)}")
+    return check_choice(name, value, choices)
 
 
 def as_params(value, name="params") -> SystemParams:
@@ -139,7 +114,7 @@ def check_reward_weights(weights) -> dict:
         if k not in out:
             raise ValueError(f"reward_weights: unknown key {k!r}; allowed keys are {sorted(out)}")
         lo, hi, lo_open = REWARD_WEIGHT_RANGES[k]
-        out[k] = _check_real(f"reward_weights[{k!r}]", v, lo=lo, hi=hi, lo_open=lo_open)
+        out[k] = check_real(f"reward_weights[{k!r}]", v, lo=lo, hi=hi, lo_open=lo_open, hi_open=False)
     if out["angle"] + out["effort"] + out["slew"] <= 0.0:
         raise ValueError(f"reward_weights: angle + effort + slew must be > 0, got {weights!r}")
     return out
@@ -218,60 +193,133 @@ class EnvConfig:
         return np.array([r[1] for r in observation_layout(self.action_mode)])
 
 
-#: the environment arguments' defaults: the signatures of TwinSatEnv, TwinSatVectorEnv and make_config
-#: agree with this table (tested), and a scenario's env_kwargs apply to arguments left at it
-ENV_DEFAULTS = dict(action_mode="length", steps_per_orbit=100, max_orbits=5, rate_range=0.05,
-                    length_range=DEFAULT_LENGTH_RANGE, offset_range=DEFAULT_OFFSET_RANGE, slew_orbits=0.02,
-                    angle_limit_deg=45.0, max_strain=0.03, min_separation=DEFAULT_MIN_SEPARATION, omega_h=0.5)
+@dataclass(frozen=True)
+class EnvArg:
+    """One environment argument of :data:`ENV_SCHEMA`: its name, default, allowed values (``kind`` is
+    ``"int"``, ``"real"`` or ``"choice"``, checked by :meth:`check`; ``None``: checked by
+    :func:`make_config` itself), unit and a one-line meaning. ``allowed``/``shown_default`` override the
+    generated text of the docs table; ``note`` adds a condition the range cannot say."""
+
+    name: str
+    default: object
+    kind: str | None
+    unit: str
+    doc: str
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = True
+    hi_open: bool = False
+    choices: tuple = ()
+    allowed: str = ""
+    shown_default: str = ""
+    note: str = ""
+
+    def check(self, value):
+        """``value`` validated (``ValueError`` naming the argument, its value and the allowed range)."""
+        if self.kind == "int":
+            return check_int(self.name, value, self.lo, self.hi)
+        if self.kind == "real":
+            return check_real(self.name, value, self.lo, self.hi, self.lo_open, self.hi_open)
+        if self.kind == "choice":
+            return _check_choice(self.name, value, self.choices)
+        return value
+
+    def allowed_text(self) -> str:
+        if self.allowed:
+            text = self.allowed
+        elif self.kind == "choice":
+            text = ", ".join(f'`"{c}"`' for c in self.choices)
+        elif self.kind == "int":
+            text = f"integer in [{self.lo}, {self.hi}]"
+        else:
+            rng = ("(" if self.lo_open or self.lo is None else "[") + ("-inf" if self.lo is None else f"{self.lo:g}") \
+                + ", " + ("inf" if self.hi is None else f"{self.hi:g}") + (")" if self.hi_open or self.hi is None else "]")
+            text = rng
+        return text + (f", {self.note}" if self.note else "")
+
+    def default_text(self) -> str:
+        if self.shown_default:
+            return self.shown_default
+        d = self.default
+        return "`None`" if d is None else f'`"{d}"`' if isinstance(d, str) else f"{d:g}"
 
 
-def make_config(params=None, scenario=None, action_mode="length", steps_per_orbit=100, max_orbits=5,
-                rate_range=0.05, length_range=DEFAULT_LENGTH_RANGE, offset_range=DEFAULT_OFFSET_RANGE,
-                slew_orbits=0.02, reward_weights=None,
-                angle_limit_deg=45.0, max_strain=0.03, min_separation=DEFAULT_MIN_SEPARATION, omega_h=0.5,
-                render_mode=None, render_modes=("human", "rgb_array")) -> EnvConfig:
-    """Validate the environment arguments (``ValueError`` naming the argument, its value and the
-    allowed range). A scenario's ``env_kwargs`` apply to arguments left at their signature default."""
+#: the environment arguments, in the order of the signatures of TwinSatEnv and TwinSatVectorEnv:
+#: :func:`make_config` takes its defaults and checks from here, ``docs/environment.md``'s Arguments
+#: table is generated from it (:func:`arguments_markdown`) and the signatures are tested against it
+ENV_SCHEMA: tuple[EnvArg, ...] = (
+    EnvArg("params", None, None, "dimensionless", "system (exclusive with `scenario`)",
+           allowed="`SystemParams` or dict of its fields", shown_default="nominal class 1"),
+    EnvArg("scenario", None, None, "", "named preset", allowed="name below, `Scenario`, or YAML path"),
+    EnvArg("action_mode", "length", "choice", "", "what the action drives", choices=ACTION_MODES),
+    EnvArg("steps_per_orbit", 100, "int", "1/orbit", "control steps per orbit", lo=4, hi=100_000),
+    EnvArg("max_orbits", 5, "real", "orbits", "episode length (truncation exactly at theta = 2 pi max_orbits)",
+           lo=0.0, hi=1e4, note="whole number of steps"),
+    EnvArg("rate_range", 0.05, "real", "rad/rad", "initial alpha1', alpha2', beta' ~ U(-r, r) (paper Fig. 6)",
+           lo=0.0, hi=MAX_INITIAL_RATE, lo_open=False),
+    EnvArg("length_range", DEFAULT_LENGTH_RANGE, "real", "fraction of l_ij0",
+           "length deviation as a fraction of nominal l_ij0, sized to the control authority (below)",
+           lo=0.0, hi=0.5, hi_open=True),
+    EnvArg("offset_range", DEFAULT_OFFSET_RANGE, "real", "L_ref",
+           "offset deviation (units of L_ref, like a_hat), sized like the length range", lo=0.0, hi=1.0),
+    EnvArg("slew_orbits", 0.02, "real", "orbits", "orbits an actuator needs to cross its full range (2 x range)",
+           lo=0.0, hi=100.0),
+    EnvArg("reward_weights", None, None, "", "weights of the reward terms (see Rewards)",
+           allowed="dict: keys survival, angle, effort, slew in [0, 100], termination_penalty in [0, 1e4], "
+                   "angle_scale_deg in (0, 180]", shown_default="see Rewards"),
+    EnvArg("angle_limit_deg", 45.0, "real", "deg", "tumbling limit on abs(alpha1), abs(alpha2), abs(beta)",
+           lo=0.0, hi=180.0),
+    EnvArg("max_strain", 0.03, "real", "", "tether breaking strain", lo=0.0, hi=10.0,
+           note="above the equilibrium strain"),
+    EnvArg("min_separation", DEFAULT_MIN_SEPARATION, "real", "L_ref", "collision distance l",
+           lo=0.0, hi=1e6, lo_open=False, allowed="[0, l_e)"),
+    EnvArg("omega_h", 0.5, "real", "", "RK4 accuracy omega_max * h", lo=0.0, hi=2.8, hi_open=True),
+    EnvArg("render_mode", None, None, "", "rendering", allowed='`None`, `"rgb_array"`, `"human"`'),
+)
+_ARGS = {a.name: a for a in ENV_SCHEMA}
+#: the defaults of the arguments a scenario's ``env_kwargs`` may set (they apply to arguments left at them)
+ENV_DEFAULTS = {a.name: a.default for a in ENV_SCHEMA if a.kind is not None}
+
+
+def arguments_markdown() -> str:
+    """The Arguments table of ``docs/environment.md``, generated from :data:`ENV_SCHEMA`
+    (``python -m twinsat_gym.envs.scenario_table --arguments`` prints it)."""
+    lines = ["| argument | default | allowed | unit | meaning |", "|---|---|---|---|---|"]
+    for a in ENV_SCHEMA:
+        lines.append(f"| `{a.name}` | {a.default_text()} | {a.allowed_text()} | {a.unit or '-'} | {a.doc} |")
+    return "\n".join(lines) + "\n"
+
+
+def make_config(params=None, scenario=None, render_modes=("human", "rgb_array"), **kwargs) -> EnvConfig:
+    """Validate the environment arguments of :data:`ENV_SCHEMA` (``ValueError`` naming the argument,
+    its value and the allowed range). A scenario's ``env_kwargs`` apply to arguments left at their
+    default."""
+    unknown = sorted(set(kwargs) - set(_ARGS))
+    if unknown:
+        raise ValueError(f"unknown environment argument(s) {unknown}; allowed are {list(_ARGS)}")
     if params is not None and scenario is not None:
         raise ValueError("params and scenario are exclusive: give one (a scenario carries its own params)")
+    values = {a.name: kwargs.get(a.name, a.default) for a in ENV_SCHEMA if a.name not in ("params", "scenario")}
     sc = None
     if scenario is not None:
         sc = get_scenario(scenario)
-        given = dict(action_mode=action_mode, steps_per_orbit=steps_per_orbit, max_orbits=max_orbits,
-                     rate_range=rate_range, length_range=length_range, offset_range=offset_range,
-                     slew_orbits=slew_orbits, angle_limit_deg=angle_limit_deg, max_strain=max_strain,
-                     min_separation=min_separation, omega_h=omega_h)
         for k, v in sc.env_kwargs.items():
-            if given[k] == ENV_DEFAULTS[k]:
-                given[k] = v
-        (action_mode, steps_per_orbit, max_orbits, rate_range, length_range, offset_range, slew_orbits,
-         angle_limit_deg, max_strain, min_separation, omega_h) = given.values()
+            if values[k] == ENV_DEFAULTS[k]:
+                values[k] = v
         base = sc.params
     else:
         base = SystemParams() if params is None else as_params(params)
-    _check_choice("action_mode", action_mode, ACTION_MODES)
-    steps_per_orbit = _check_int("steps_per_orbit", steps_per_orbit, 4, 100_000)
-    max_orbits = _check_real("max_orbits", max_orbits, lo=0.0, hi=1e4)
-    n = max_orbits * steps_per_orbit
+    for name in ENV_DEFAULTS:
+        values[name] = _ARGS[name].check(values[name])
+    n = values["max_orbits"] * values["steps_per_orbit"]
     if abs(n - round(n)) > 1e-9 * max(1.0, n) or round(n) < 1:
-        raise ValueError(f"max_orbits={max_orbits!r} times steps_per_orbit={steps_per_orbit} must be a whole "
-                         "number of steps >= 1 (the episode ends exactly at theta = 2 pi max_orbits)")
-    rate_range = _check_real("rate_range", rate_range, lo=0.0, hi=MAX_INITIAL_RATE, lo_open=False)
-    length_range = _check_real("length_range", length_range, lo=0.0, hi=0.5, hi_open=True)
-    offset_range = _check_real("offset_range", offset_range, lo=0.0, hi=1.0)
-    slew_orbits = _check_real("slew_orbits", slew_orbits, lo=0.0, hi=100.0)
-    weights = check_reward_weights(reward_weights)
-    angle_limit_deg = _check_real("angle_limit_deg", angle_limit_deg, lo=0.0, hi=180.0)
-    max_strain = _check_real("max_strain", max_strain, lo=0.0, hi=10.0)
-    min_separation = _check_real("min_separation", min_separation, lo=0.0, lo_open=False, hi=1e6)
-    omega_h = _check_real("omega_h", omega_h, lo=0.0, hi=2.8, hi_open=True)
+        raise ValueError(f"max_orbits={values['max_orbits']!r} times steps_per_orbit={values['steps_per_orbit']} "
+                         "must be a whole number of steps >= 1 (the episode ends exactly at theta = 2 pi max_orbits)")
+    values["reward_weights"] = check_reward_weights(values["reward_weights"])
+    render_mode = values["render_mode"]
     if render_mode is not None and render_mode not in render_modes:
         raise ValueError(f"render_mode={render_mode!r} is not one of {tuple(render_modes)} or None")
-    return EnvConfig(params=base, scenario=sc, action_mode=action_mode, steps_per_orbit=steps_per_orbit,
-                     max_orbits=max_orbits, rate_range=rate_range, length_range=length_range,
-                     offset_range=offset_range, slew_orbits=slew_orbits, reward_weights=weights,
-                     angle_limit_deg=angle_limit_deg, max_strain=max_strain, min_separation=min_separation,
-                     omega_h=omega_h, render_mode=render_mode)
+    return EnvConfig(params=base, scenario=sc, **values)
 
 
 # --------------------------------------------------------------------------- episode setup
@@ -447,9 +495,10 @@ def start_episodes(rngs, cfg: EnvConfig, setup_for, rates0, angles0, params_opt,
 
 
 __all__ = ["ACTION_INDEX", "ACTION_MODES", "DEFAULT_LENGTH_RANGE", "DEFAULT_MIN_SEPARATION", "DEFAULT_OFFSET_RANGE",
-           "DEFAULT_REWARD_WEIGHTS", "ENV_DEFAULTS", "EnvConfig", "REWARD_WEIGHT_RANGES",
+           "DEFAULT_REWARD_WEIGHTS", "ENV_DEFAULTS", "ENV_SCHEMA", "EnvArg", "EnvConfig", "REWARD_WEIGHT_RANGES",
            "EpisodeSetup", "GEOMETRY_NAMES", "SUPPORTED_PARAM_RANGES", "TERMINATION_REASONS", "episode_setup",
-           "make_config", "obs_to_state", "observation_layout", "observation_space"]
+           "arguments_markdown", "check_vector", "make_config", "obs_to_state", "observation_layout",
+           "observation_space"]
 
 
 def observation_space(action_mode: str) -> spaces.Box:
@@ -474,3 +523,4 @@ def obs_to_state(obs, obs_scale, l_e, m):
     state[..., 3] = le * (1.0 + state[..., 3])
     state[..., 7] = le * state[..., 7]
     return state, o[..., 8:].copy()
+
