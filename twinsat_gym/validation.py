@@ -1,6 +1,7 @@
-"""Argument checks shared by every layer (the one set of helpers: parameters, the env, config files):
-a bad value raises ``ValueError`` naming the parameter,
-its value and the allowed range (numpy only)."""
+"""Argument checks shared by every layer, the one set of helpers (parameters, the env, config files):
+a bad value raises ``ValueError`` naming the parameter, its value and the allowed range (numpy only).
+Every bound is given explicitly by the caller (``lo_open``/``hi_open``), so there are no per-module
+wrappers with their own defaults."""
 
 from __future__ import annotations
 

@@ -232,9 +232,10 @@ class EnvArg:
         elif self.kind == "int":
             text = f"integer in [{self.lo}, {self.hi}]"
         else:
-            rng = ("(" if self.lo_open or self.lo is None else "[") + ("-inf" if self.lo is None else f"{self.lo:g}") \
-                + ", " + ("inf" if self.hi is None else f"{self.hi:g}") + (")" if self.hi_open or self.hi is None else "]")
-            text = rng
+            lo = "-inf" if self.lo is None else f"{self.lo:g}"
+            hi = "inf" if self.hi is None else f"{self.hi:g}"
+            text = ("(" if self.lo_open or self.lo is None else "[") + f"{lo}, {hi}" + \
+                (")" if self.hi_open or self.hi is None else "]")
         return text + (f", {self.note}" if self.note else "")
 
     def default_text(self) -> str:

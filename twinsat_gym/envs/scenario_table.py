@@ -3,8 +3,8 @@
 for the domain-randomized variants, the fraction of passively unstable draws.
 
 Run ``python -m twinsat_gym.envs.scenario_table [--draws 200] [--seed 0]`` to print it (Markdown).
-``--arguments`` prints the Arguments table (generated from
-:data:`twinsat_gym.envs.core.ENV_SCHEMA`). ``--random-policy`` prints the second table of the docs instead: what the uniform-random policy
+``--arguments`` prints the Arguments table (generated from :data:`twinsat_gym.envs.core.ENV_SCHEMA`).
+``--random-policy`` prints the second table of the docs instead: what the uniform-random policy
 does on every scenario in the length and the offset mode (:func:`random_policy_rows`).
 """
 
