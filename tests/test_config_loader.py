@@ -58,7 +58,7 @@ def test_read_yaml_errors_name_the_file(tmp_path):
     p.write_text("a: [1, 2\n")
     with pytest.raises(ValueError, match=r"bad\.yaml: not valid YAML"):
         configfile.load(p, SCHEMA)
-    with pytest.raises(ValueError, match=r"missing\.yaml.*no such file"):
+    with pytest.raises(ValueError, match=r"missing\.yaml.* cannot be read: no such file"):
         configfile.load(tmp_path / "missing.yaml", SCHEMA)
     p.write_text("n: !!float 1e5\n")  # rl-zoo's tag: safe_load reads a float, the int key refuses it
     with pytest.raises(ValueError, match="n=100000.0 must be an integer"):

@@ -148,9 +148,9 @@ def read_yaml(path):
         with open(path, encoding="utf-8") as fh:
             return yaml.safe_load(fh)
     except FileNotFoundError:
-        raise ValueError(f"config={os.fspath(path)!r}: no such file") from None
+        raise ValueError(f"config={os.fspath(path)!r} cannot be read: no such file") from None
     except OSError as exc:
-        raise ValueError(f"config={os.fspath(path)!r}: cannot read ({exc.strerror})") from None
+        raise ValueError(f"config={os.fspath(path)!r} cannot be read: {exc.strerror}") from None
     except yaml.YAMLError as exc:
         raise ValueError(f"{os.fspath(path)}: not valid YAML: {' '.join(str(exc).split())}") from None
 
