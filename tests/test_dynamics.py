@@ -145,10 +145,10 @@ def test_batched_dop853_equals_scalar():
     stop = np.array([np.inf, np.inf, 0.0])
     Yb = np.empty((3, theta.size, 8))
     info = np.empty((3, 5), dtype=np.int64)
-    integrators.dop853_grid_batch(Y0, P, theta, 1e-10, 1e-12, 10**7, stop, Yb, info)
+    integrators.dop853_grid_batch(Y0, P, theta, (1e-10, 1e-12, 10**7), stop, (Yb, info))
     for m, p in enumerate(ps):
         Ys = np.empty((theta.size, 8))
-        integrators.dop853_grid(Y0[m], p.as_array(), theta, 1e-10, 1e-12, 10**7, stop, Ys)
+        integrators.dop853_grid(Y0[m], p.as_array(), theta, (1e-10, 1e-12, 10**7), stop, Ys)
         np.testing.assert_array_equal(Yb[m], Ys)
         assert info[m, 1] == 0
 

@@ -33,7 +33,7 @@ def run_grid(params, rates, spo, nsub, orbits=1.0):
     theta = np.linspace(0.0, 2 * math.pi * orbits, int(round(spo * orbits)) + 1)
     yref, ops, mon = stiff.setup(p, (theta[1] - theta[0]) / nsub)
     Y = np.empty((len(theta), 8))
-    n, status, nfev, nsteps, _ = stiff.etd4_grid(y0, p, yref, ops, mon, theta, nsub, NOSTOP, Y)
+    n, status, nfev, nsteps, _ = stiff.etd4_grid(y0, p, (yref, ops, mon), theta, nsub, NOSTOP, Y)
     assert status == 0 and n == len(theta)
     assert nfev == 4 * nsub * (len(theta) - 1)
     return Y
@@ -101,7 +101,7 @@ def test_small_motion_follows_the_linear_flow_to_second_order():
     for r in (1e-3, 1e-4):
         y0, _ = initial_state(params, (r, r, r, 0.0))
         Y = np.empty((201, 8))
-        assert stiff.etd4_grid(y0, p, yref, ops, mon, theta, 1, NOSTOP, Y)[1] == 0
+        assert stiff.etd4_grid(y0, p, (yref, ops, mon), theta, 1, NOSTOP, Y)[1] == 0
         x = y0 - yref
         lin = [x]
         for _ in range(200):
@@ -240,7 +240,7 @@ def test_batched_equals_scalar():
     theta = np.linspace(0.0, 2 * math.pi * 0.5, 51)
     Yout = np.empty((n, len(theta), 8))
     info = np.empty((n, 5), np.int64)
-    stiff.etd4_grid_batch(Y0, Ps, YREF, OPS, MON, theta, 2, NOSTOP, Yout, info)
+    stiff.etd4_grid_batch(Y0, Ps, (YREF, OPS, MON), theta, 2, NOSTOP, (Yout, info))
     Yadv = Y0.copy()
     status = np.empty(n, np.int64)
     stiff.etd4_advance_batch(Yadv, Ps, YREF, OPS, MON, np.full(n, 100, np.int64), status)
@@ -248,7 +248,7 @@ def test_batched_equals_scalar():
         yr, ops, mon = stiff.setup(Ps[m], h)
         np.testing.assert_array_equal(yr, YREF[m])
         Y = np.empty((len(theta), 8))
-        r = stiff.etd4_grid(Y0[m], Ps[m], yr, ops, mon, theta, 2, NOSTOP, Y)
+        r = stiff.etd4_grid(Y0[m], Ps[m], (yr, ops, mon), theta, 2, NOSTOP, Y)
         assert r[1] == 0 and info[m, 1] == 0
         np.testing.assert_allclose(Yout[m], Y, rtol=0, atol=1e-15)
         assert status[m] == 0
@@ -271,6 +271,6 @@ def test_bad_input_raises_value_error():
     p = SystemParams().as_array()
     yref, ops, mon = stiff.setup(p, 0.01)
     with pytest.raises(ValueError, match="nsub"):
-        stiff.etd4_grid(yref, p, yref, ops, mon, np.array([0.0, 0.01]), 0, NOSTOP, np.empty((2, 8)))
+        stiff.etd4_grid(yref, p, (yref, ops, mon), np.array([0.0, 0.01]), 0, NOSTOP, np.empty((2, 8)))
     with pytest.raises(ValueError, match="uniformly spaced"):
-        stiff.etd4_grid(yref, p, yref, ops, mon, np.array([0.0, 0.01, 0.03]), 1, NOSTOP, np.empty((3, 8)))
+        stiff.etd4_grid(yref, p, (yref, ops, mon), np.array([0.0, 0.01, 0.03]), 1, NOSTOP, np.empty((3, 8)))

@@ -248,12 +248,13 @@ def simulate(
                      else f"C={params.C:g} < {stiff.AUTO_C_THRESHOLD:g}: dop853")
     if used == "etd4":
         nsub_e, yref, ops, mon = stiff.plan(p, theta[1] - theta[0], etd4_steps_per_orbit)
-        n_done, status, nfev, nacc, nrej = stiff.etd4_grid(y0, p, yref, ops, mon, theta, nsub_e, stop, Y)
+        n_done, status, nfev, nacc, nrej = stiff.etd4_grid(y0, p, (yref, ops, mon), theta, nsub_e, stop, Y)
         if status == stiff.SLACK and method == "auto":  # outside the splitting's validity: full model
             auto_note += f"; a tether went slack near theta={theta[max(n_done - 1, 0)]:.4g}, fell back to dop853"
             used = "dop853"
     if used == "dop853":
-        n_done, status, nfev, nacc, nrej = integrators.dop853_grid(y0, p, theta, rtol, atol, max_steps, stop, Y)
+        tol = (float(rtol), float(atol), int(max_steps))
+        n_done, status, nfev, nacc, nrej = integrators.dop853_grid(y0, p, theta, tol, stop, Y)
     elif used == "rk4":
         from .dynamics import fastest_mode, rk4_substeps
 

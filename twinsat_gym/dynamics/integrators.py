@@ -89,8 +89,10 @@ def _rms_norm(x, scale):
 
 
 @jit
-def _dop853_step(t, y, f0, h, p, K, ynew, fnew, tmp):
-    """One DOP853 step of size h from (t, y) with f0 = f(t, y). Fills K (13, 8), ynew, fnew."""
+def _dop853_step(t, y, f0, h, p, work):
+    """One DOP853 step of size h from (t, y) with f0 = f(t, y). Fills the work arrays
+    ``(K (13, 8), ynew, fnew, tmp)``: the stages, the new state and its derivative."""
+    K, ynew, fnew, tmp = work
     n = y.shape[0]
     for i in range(n):
         K[0, i] = f0[i]
@@ -132,13 +134,15 @@ def _dop853_error(K, h, y, ynew, rtol, atol):
 
 
 @jit
-def dop853_grid(y0, p, t_eval, rtol, atol, max_steps, stop, Y):
+def dop853_grid(y0, p, t_eval, tol, stop, Y):
     """Integrate from ``t_eval[0]`` with state ``y0`` and write the state at every ``t_eval``
     into ``Y`` (len(t_eval), 8). Steps are clamped onto the grid, so samples are exact steps.
+    ``tol = (rtol, atol, max_steps)``: the error tolerances and the step budget.
 
     Returns ``(n_done, status, nfev, n_accepted, n_rejected)``: ``Y[:n_done]`` is valid; status
     is a code of :data:`STATUS_MESSAGES`; on a stop the last row is the offending state.
     """
+    rtol, atol, max_steps = tol
     n = y0.shape[0]
     K = np.empty((_NS + 1, n))
     y = y0.copy()
@@ -196,7 +200,7 @@ def dop853_grid(y0, p, t_eval, rtol, atol, max_steps, stop, Y):
             clamped = m_steps == 1
         if hs <= 1e-14 * max(1.0, abs(t)):
             return k, STEP_UNDERFLOW, nfev, nacc, nrej
-        _dop853_step(t, y, f0, hs, p, K, ynew, fnew, tmp)
+        _dop853_step(t, y, f0, hs, p, (K, ynew, fnew, tmp))
         nfev += _NS
         err = _dop853_error(K, hs, y, ynew, rtol, atol)
         if not math.isfinite(err):
@@ -235,11 +239,14 @@ def dop853_grid(y0, p, t_eval, rtol, atol, max_steps, stop, Y):
 
 
 @jit(parallel=True)
-def dop853_grid_batch(Y0, P, t_eval, rtol, atol, max_steps, stop, Yout, info):
-    """Batched :func:`dop853_grid`: ``Y0`` (n, 8), ``P`` (n, 13), ``Yout`` (n, len(t_eval), 8),
-    ``info`` (n, 5) int64 receives (n_done, status, nfev, n_accepted, n_rejected)."""
+def dop853_grid_batch(Y0, P, t_eval, tol, stop, out):
+    """Batched :func:`dop853_grid`: ``Y0`` (n, 8), ``P`` (n, 13), ``tol`` as there, ``out =
+    (Yout, info)``: ``Yout`` (n, len(t_eval), 8) the states, ``info`` (n, 5) int64 (n_done, status,
+    nfev, n_accepted, n_rejected)."""
+    rtol, atol, max_steps = tol  # a parallel loop's body captures arrays and scalars, not tuples
+    Yout, info = out
     for m in prange(Y0.shape[0]):
-        r = dop853_grid(Y0[m], P[m], t_eval, rtol, atol, max_steps, stop, Yout[m])
+        r = dop853_grid(Y0[m], P[m], t_eval, (rtol, atol, max_steps), stop, Yout[m])
         for c in range(5):
             info[m, c] = r[c]
 

@@ -323,8 +323,9 @@ def _matvec(M, x, out):
 
 
 @jit
-def _remainder(x, yref, p, A, yw, fw, out):
-    """N(x) = f(yref + x) - A x."""
+def _remainder(x, yref, p, A, work, out):
+    """N(x) = f(yref + x) - A x; ``work = (yw, fw)``, two (8,) scratch arrays."""
+    yw, fw = work
     for i in range(8):
         yw[i] = yref[i] + x[i]
     rhs(0.0, yw, p, fw)
@@ -358,23 +359,23 @@ def etd4_step(x, yref, p, ops, w):
     t1 = w[9]
     t2 = w[10]
     Ehx = w[11]
-    _remainder(x, yref, p, A, yw, fw, Nx)
+    _remainder(x, yref, p, A, (yw, fw), Nx)
     _matvec(Eh, x, Ehx)
     _matvec(Qh, Nx, t1)
     for i in range(8):
         a[i] = Ehx[i] + t1[i]
-    _remainder(a, yref, p, A, yw, fw, Na)
+    _remainder(a, yref, p, A, (yw, fw), Na)
     _matvec(Qh, Na, t1)
     for i in range(8):
         b[i] = Ehx[i] + t1[i]
-    _remainder(b, yref, p, A, yw, fw, Nb)
+    _remainder(b, yref, p, A, (yw, fw), Nb)
     for i in range(8):
         t2[i] = 2.0 * Nb[i] - Nx[i]
     _matvec(Qh, t2, t1)
     _matvec(Eh, a, c)
     for i in range(8):
         c[i] += t1[i]
-    _remainder(c, yref, p, A, yw, fw, Nc)
+    _remainder(c, yref, p, A, (yw, fw), Nc)
     # x_new = E x + F1 Nx + F2 (Na + Nb) + F3 Nc
     for i in range(8):
         t2[i] = Na[i] + Nb[i]
@@ -403,10 +404,11 @@ def _check(y, p, stop):
 
 
 @jit
-def etd4_grid(y0, p, yref, ops, mon, t_eval, nsub, stop, Y):
+def etd4_grid(y0, p, split, t_eval, nsub, stop, Y):
     """Integrate with ETDRK4 from ``y0`` over the uniform grid ``t_eval`` with ``nsub`` steps per
-    interval (``ops`` and ``mon`` built for h = (t_eval[1] - t_eval[0]) / nsub) and write the
-    states into ``Y`` (len(t_eval), 8).
+    interval and write the states into ``Y`` (len(t_eval), 8). ``split = (yref, ops, mon)``: the
+    splitting's reference state, operators and slack monitor (:func:`etd4_setup`, built for
+    h = (t_eval[1] - t_eval[0]) / nsub).
 
     Same return convention as :func:`twinsat_gym.dynamics.integrators.dop853_grid`:
     ``(n_done, status, nfev, n_steps, 0)``. The stop criteria are checked at every output sample;
@@ -416,6 +418,7 @@ def etd4_grid(y0, p, yref, ops, mon, t_eval, nsub, stop, Y):
         raise ValueError("etd4_grid: nsub must be an integer >= 1")
     if t_eval.shape[0] < 2 or Y.shape[0] < t_eval.shape[0]:
         raise ValueError("etd4_grid: t_eval needs >= 2 points and Y one row per point")
+    yref, ops, mon = split
     w = np.empty((12, 8))
     x = np.empty(8)
     y = np.empty(8)
@@ -474,11 +477,14 @@ def etd4_setup_batch(P, h, YREF, OPS, MON, ok):
 
 
 @jit(parallel=True)
-def etd4_grid_batch(Y0, P, YREF, OPS, MON, t_eval, nsub, stop, Yout, info):
-    """Batched :func:`etd4_grid`: ``Y0`` (n, 8), ``P`` (n, 13), ``YREF`` (n, 8), ``OPS``
-    (n, 7, 8, 8), ``MON`` (n, 17, 8), ``Yout`` (n, len(t_eval), 8), ``info`` (n, 5) int64."""
+def etd4_grid_batch(Y0, P, SPLIT, t_eval, nsub, stop, out):
+    """Batched :func:`etd4_grid`: ``Y0`` (n, 8), ``P`` (n, 13), ``SPLIT = (YREF, OPS, MON)``
+    ((n, 8), (n, 7, 8, 8), (n, 17, 8)), ``out = (Yout, info)``: (n, len(t_eval), 8) and (n, 5)
+    int64."""
+    YREF, OPS, MON = SPLIT  # a parallel loop's body captures arrays, not tuples
+    Yout, info = out
     for m in prange(Y0.shape[0]):
-        r = etd4_grid(Y0[m], P[m], YREF[m], OPS[m], MON[m], t_eval, nsub, stop, Yout[m])
+        r = etd4_grid(Y0[m], P[m], (YREF[m], OPS[m], MON[m]), t_eval, nsub, stop, Yout[m])
         for c in range(5):
             info[m, c] = r[c]
 

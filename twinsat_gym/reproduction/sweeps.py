@@ -105,8 +105,8 @@ def amplitude_sweep(systems: Sequence[SystemParams], rates0, orbits: float = 5.0
         e = min(n, s + chunk)
         Yout = np.empty((e - s, n_t, 8))
         info = np.zeros((e - s, 5), dtype=np.int64)
-        integrators.dop853_grid_batch(np.ascontiguousarray(Y0[s:e]), np.ascontiguousarray(P[s:e]), t_eval, rtol,
-                                      atol, 50_000_000, stop, Yout, info)
+        integrators.dop853_grid_batch(np.ascontiguousarray(Y0[s:e]), np.ascontiguousarray(P[s:e]), t_eval,
+                                      (float(rtol), float(atol), 50_000_000), stop, (Yout, info))
         for m in range(e - s):
             k = int(info[m, 0])
             st = int(info[m, 1])
