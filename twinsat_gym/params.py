@@ -41,11 +41,6 @@ P_L0 = 9  # l110, l120, l210, l220
 N_PARAMS = 13
 
 
-def _check_finite(name: str, value, lo=None, hi=None, lo_open=True, hi_open=True) -> float:
-    """Finite float in the range, or ValueError naming it (see :func:`.validation.check_real`)."""
-    return check_real(name, value, lo, hi, lo_open, hi_open)
-
-
 def _check_pairs(name: str, value) -> tuple[tuple[float, float], tuple[float, float]]:
     try:
         arr = np.asarray(value, dtype=float)
@@ -55,7 +50,7 @@ def _check_pairs(name: str, value) -> tuple[tuple[float, float], tuple[float, fl
         raise ValueError(f"{name} must have shape (2, 2) (satellite i, tether j), got shape {arr.shape}")
     for i in range(2):
         for j in range(2):
-            _check_finite(f"{name}[{i}][{j}]", arr[i, j], lo=0.0)
+            check_real(f"{name}[{i}][{j}]", arr[i, j], lo=0.0)
     return ((float(arr[0, 0]), float(arr[0, 1])), (float(arr[1, 0]), float(arr[1, 1])))
 
 
@@ -149,13 +144,13 @@ class SystemParams:
 
     def __post_init__(self):
         set_ = object.__setattr__
-        set_(self, "C", _check_finite("C", self.C, lo=0.0))
-        set_(self, "f", _check_finite("f", self.f, lo=0.0))
-        set_(self, "g", _check_finite("g", self.g, lo=0.0))
-        set_(self, "Ir1", _check_finite("Ir1", self.Ir1, lo=-1.0, hi=1.0, lo_open=False, hi_open=False))
-        set_(self, "Ir2", _check_finite("Ir2", self.Ir2, lo=-1.0, hi=1.0, lo_open=False, hi_open=False))
-        set_(self, "a_hat", _check_finite("a_hat", self.a_hat, lo=0.0))
-        set_(self, "lt0", _check_finite("lt0", self.lt0, lo=0.0))
+        set_(self, "C", check_real("C", self.C, lo=0.0))
+        set_(self, "f", check_real("f", self.f, lo=0.0))
+        set_(self, "g", check_real("g", self.g, lo=0.0))
+        set_(self, "Ir1", check_real("Ir1", self.Ir1, lo=-1.0, hi=1.0, lo_open=False, hi_open=False))
+        set_(self, "Ir2", check_real("Ir2", self.Ir2, lo=-1.0, hi=1.0, lo_open=False, hi_open=False))
+        set_(self, "a_hat", check_real("a_hat", self.a_hat, lo=0.0))
+        set_(self, "lt0", check_real("lt0", self.lt0, lo=0.0))
         if self.offsets is not None:
             set_(self, "offsets", _check_pairs("offsets", self.offsets))
         if self.lengths is not None:
@@ -284,7 +279,7 @@ class SystemParams:
         vals = {}
         for name, v in dict(m1=m1, m2=m2, Ix1=Ix1, Ix2=Ix2, Iy1=Iy1, Iy2=Iy2, Iz1=Iz1, Iz2=Iz2, EA=EA,
                             a1=a1, a2=a2, Lt0=Lt0, orbit_radius=orbit_radius, mu=mu).items():
-            vals[name] = _check_finite(name, v, lo=0.0)
+            vals[name] = check_real(name, v, lo=0.0)
         omega2 = vals["mu"] / vals["orbit_radius"] ** 3
         L_ref = math.sqrt(vals["Ix1"] / vals["m2"])
         Ir1 = (vals["Iy1"] - vals["Iz1"]) / vals["Ix1"]

@@ -15,7 +15,8 @@ import numpy as np
 
 from .dynamics import equilibrium, integrators, kernel, stiff
 from .dynamics.integrators import STATUS_MESSAGES
-from .params import SystemParams, _check_finite
+from .params import SystemParams
+from .validation import check_real
 
 METHODS = ("auto", "dop853", "rk4", "etd4")
 STATE_NAMES = ("alpha1", "alpha2", "beta", "l", "dalpha1", "dalpha2", "dbeta", "dl")
@@ -154,7 +155,7 @@ def _vec(name, value, n):
     if arr.shape != (n,):
         raise ValueError(f"{name} must have {n} entries, got shape {arr.shape}")
     for i, v in enumerate(arr):
-        _check_finite(f"{name}[{i}]", v)
+        check_real(f"{name}[{i}]", v)
     return arr
 
 
@@ -170,7 +171,7 @@ def initial_state(params: SystemParams, rates0=(0.01, 0.0, 0.0, 0.0), angles0=(0
     if l0 is None:
         y[3] = q[3]
     else:
-        y[3] = _check_finite("l0", l0, lo=0.0)
+        y[3] = check_real("l0", l0, lo=0.0)
     y[4:] = rates0
     return y, float(q[3])
 
@@ -216,18 +217,18 @@ def simulate(
         collision). A stop ends the run with ``status`` and ``message`` set, never with NaN.
     """
     params = SystemParams() if params is None else SystemParams.from_dict(params)
-    orbits = _check_finite("orbits", orbits, lo=0.0, hi=1e6)
+    orbits = check_real("orbits", orbits, lo=0.0, hi=1e6)
     if isinstance(samples_per_orbit, bool) or not isinstance(samples_per_orbit, (int, np.integer)) \
             or samples_per_orbit < 1:
         raise ValueError(f"samples_per_orbit={samples_per_orbit!r} must be an integer in [1, inf)")
     if method not in METHODS:
         raise ValueError(f"method={method!r} is not one of {METHODS}")
-    rtol = _check_finite("rtol", rtol, lo=1e-15, hi=1.0)
-    atol = _check_finite("atol", atol, lo=0.0, hi=1.0)
+    rtol = check_real("rtol", rtol, lo=1e-15, hi=1.0)
+    atol = check_real("atol", atol, lo=0.0, hi=1.0)
     lim = math.inf if angle_limit_deg is None else math.radians(
-        _check_finite("angle_limit_deg", angle_limit_deg, lo=0.0, hi=180.0, hi_open=False))
-    ms = math.inf if max_strain is None else _check_finite("max_strain", max_strain, lo=0.0)
-    sep = _check_finite("min_separation", min_separation, lo=0.0, lo_open=False)
+        check_real("angle_limit_deg", angle_limit_deg, lo=0.0, hi=180.0, hi_open=False))
+    ms = math.inf if max_strain is None else check_real("max_strain", max_strain, lo=0.0)
+    sep = check_real("min_separation", min_separation, lo=0.0, lo_open=False)
     if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
         raise ValueError(f"max_steps={max_steps!r} must be an integer in [1, inf)")
 

@@ -76,7 +76,7 @@ from numba import prange
 
 from ..jit import jit
 from .integrators import NONFINITE, OK, STATUS_MESSAGES, check_state
-from .kernel import equilibrium, jacobian, rhs, tether_geometry
+from .kernel import equilibrium, jacobian, rhs, tether_geometry, tether_length
 
 #: status code of the stiff path: a tether went slack, outside the splitting's validity.
 SLACK = 7
@@ -243,7 +243,7 @@ def strain_gradient(y, p, G, eps):
             sg = -1.0 if j == 0 else 1.0
             a = p[5 + 2 * i + j]
             l0 = p[9 + 2 * i + j]
-            r = math.sqrt(a * a + l * l + 2.0 * sg * a * l * s)
+            r = tether_length(a, l, s, sg)
             eps[2 * i + j] = r / l0 - 1.0
             dphi = sg * a * l * c / (r * l0)
             G[2 * i + j, i] = dphi

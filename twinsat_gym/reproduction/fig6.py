@@ -17,7 +17,7 @@ from twinsat_gym.dynamics.integrators import OK
 
 from . import _common as cm
 from . import claims as cl
-from .sweeps import amplitude_sweep, amplitude_sweep_engine, engine_options, engine_record
+from .sweeps import amplitude_sweep, amplitude_sweep_engine, engine_record, start_figure
 
 NAME = "fig6"
 KEYS = ("system", "rates", "directions", "run")
@@ -68,12 +68,7 @@ def run(out_dir, quick: bool = False, context: cm.Context | None = None, engine:
     """Make Fig. 6 in ``out_dir``; ``quick`` uses the config's coarser grid and shorter runs.
     ``engine="sweep"`` computes the amplitudes on the sweep engine (``backend`` local or ray,
     ``address`` of a Ray cluster; stores in ``out_dir/sweep_store``) instead of in-process batches."""
-    t0 = time.perf_counter()
-    ctx = cm.default_context(context, NAME, out_dir, quick)
-    eng = engine_options(engine, backend, address, Path(out_dir) / "sweep_store", ctx.progress, ctx.command)
-    out = cm.ensure_dir(out_dir)
-    cfg = cm.load_config(NAME, quick, ctx, required=KEYS)
-    p = cm.system(cfg, "system", cfg["system"])
+    t0, ctx, eng, out, cfg, p = start_figure(NAME, KEYS, out_dir, quick, context, (engine, backend, address))
     rates = cm.grid(cfg, "rates", cfg["rates"])
     directions = _directions(cfg)
     runs = cm.run_settings(cfg)

@@ -22,10 +22,10 @@ from . import claims as cl
 from .sweeps import (
     amplitude_sweep,
     amplitude_sweep_engine,
-    engine_options,
     engine_record,
     stability_rows,
     stability_rows_engine,
+    start_figure,
 )
 
 NAME = "fig7"
@@ -69,12 +69,7 @@ def run(out_dir, quick: bool = False, context: cm.Context | None = None, engine:
     """Make Fig. 7 in ``out_dir``; ``quick`` uses the config's coarser grids and shorter runs.
     ``engine="sweep"`` computes amplitudes and exact stability on the sweep engine (``backend``
     local or ray, ``address`` of a Ray cluster; stores in ``out_dir/sweep_store``)."""
-    t0 = time.perf_counter()
-    ctx = cm.default_context(context, NAME, out_dir, quick)
-    eng = engine_options(engine, backend, address, Path(out_dir) / "sweep_store", ctx.progress, ctx.command)
-    out = cm.ensure_dir(out_dir)
-    cfg = cm.load_config(NAME, quick, ctx, required=KEYS)
-    p = cm.system(cfg, "system", cfg["system"])
+    t0, ctx, eng, out, cfg, p = start_figure(NAME, KEYS, out_dir, quick, context, (engine, backend, address))
     rates0 = cm.rates(cfg, "rates0", cfg["rates0"])
     sw = cfg["sweeps"]
     if not isinstance(sw, dict) or sorted(sw) != sorted(PARAMS):

@@ -18,7 +18,9 @@ Units: angles in degrees in the outputs, rates per rad of orbit, everything else
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -26,6 +28,8 @@ from twinsat_gym.analysis import SCALAR_FIELDS, STABILITY_TOL, analyze_stability
 from twinsat_gym.dynamics import integrators, kernel
 from twinsat_gym.params import P_A, P_C, P_G, P_IR1, P_IR2, P_K, P_L0, SystemParams
 from twinsat_gym.simulate import initial_state
+
+from . import _common as cm
 
 
 def _progress(it, enabled: bool, **kw):
@@ -375,3 +379,16 @@ def stability_grid_engine(base: SystemParams, x_name: str, xs, y_name: str, ys, 
     shape = (ys.size, xs.size)
     return {"x": xs, "y": ys, "x_name": x_name, "y_name": y_name, "stable": r["stable"].reshape(shape),
             "growth": r["growth"].reshape(shape), "valid": r["valid"].reshape(shape)}
+
+
+def start_figure(name: str, keys, out_dir, quick: bool, context, engine: tuple):
+    """The common start of a sweep figure's ``run``: the start time, the run context, the engine
+    options (:func:`engine_options` of ``engine = (engine, backend, address)``, stores in
+    ``out_dir/sweep_store``), the output folder, the figure's config (``configs/paper/<name>.yaml``,
+    required ``keys``) and its system. Returns ``(t0, context, engine_options, out, cfg, params)``."""
+    t0 = time.perf_counter()
+    ctx = cm.default_context(context, name, out_dir, quick)
+    eng = engine_options(*engine, Path(out_dir) / "sweep_store", ctx.progress, ctx.command)
+    out = cm.ensure_dir(out_dir)
+    cfg = cm.load_config(name, quick, ctx, required=keys)
+    return t0, ctx, eng, out, cfg, cm.system(cfg, "system", cfg["system"])
