@@ -16,7 +16,7 @@ def test_defaults_are_the_papers_nominal_system():
     assert p.k == 2.0 and p.symmetric
     np.testing.assert_array_equal(p.a, np.full((2, 2), 0.1))
     v = p.as_array()
-    assert v.shape == (13,) and v[0] == 1e4 and v[1] == 2.0
+    assert v.shape == (14,) and v[0] == 1e4 and v[1] == 2.0
 
 
 def test_per_tether_geometry():

@@ -1,7 +1,14 @@
 """Independent truth for the right-hand side: sympy derives the Euler-Lagrange equations from the
 paper's dimensional T and V (Eqs. 2-3, per-tether offsets and unstretched lengths, the strains
 eliminated through the constraints Eq. 1), converts them to theta = Omega t and L = L_ref l, and
-they must equal the compiled kernel at random states and parameter sets."""
+they must equal the compiled kernel at random states and parameter sets.
+
+The elliptic orbit (beyond the paper): the same T and V with the orbit's radius R(t) and true
+anomaly nu(t) as prescribed functions of time (a Keplerian orbit, which the attitude does not
+perturb), the Euler-Lagrange equations in t converted to nu, compared with the kernel at random
+anomalies and eccentricities; and the energy function h = sum q' dL/dq' - L of the Lagrangian in
+nu, derived here, against :func:`~twinsat_gym.dynamics.kernel.energy` and, along trajectories of
+the kernel, the balance dh/dnu = -dL/dnu."""
 
 from __future__ import annotations
 
@@ -15,8 +22,10 @@ from twinsat_gym import SystemParams
 from twinsat_gym.dynamics import kernel
 
 
-@functools.lru_cache(maxsize=1)
-def _symbolic_accelerations():
+def _lagrangian(elliptic):
+    """The paper's T - V (Eqs. 2-3) in time t: returns (t, coordinates, Lagrangian, symbols) where on
+    the circular orbit theta_dot = Omega = sqrt(mu/R^3), and on the elliptic one R(t) and nu(t) are
+    functions of t (``symbols["orbit"] = (R(t), nu(t))``)."""
     t = sp.symbols("t", real=True)
     m1, m2, Ix1, Ix2, Iy1, Iy2, Iz1, Iz2, EA, R, mu = sp.symbols(
         "m1 m2 Ix1 Ix2 Iy1 Iy2 Iz1 Iz2 EA R mu", positive=True)
@@ -25,11 +34,17 @@ def _symbolic_accelerations():
     U = sp.symbols("U11 U12 U21 U22", nonnegative=True)  # unit step U(eps_ij), constant off the kink
     al1, al2, be, L = (sp.Function(n)(t) for n in ("alpha1", "alpha2", "beta", "L"))
     q = [al1, al2, be, L]
-    Om = sp.sqrt(mu / R**3)
+    if elliptic:
+        R, nu = sp.Function("R")(t), sp.Function("nu")(t)
+        Om = nu.diff(t)
+        orbit_ke = sp.Rational(1, 2) * (m1 + m2) * (R.diff(t) ** 2 + R**2 * Om**2)
+    else:
+        Om = sp.sqrt(mu / R**3)
+        orbit_ke = sp.Rational(1, 2) * (m1 + m2) * Om**2 * R**2
     f = m1 / m2
     mred = m2 / (1 + 1 / f)
-    # Eq. 2 (theta_dot = Omega on the circular orbit)
-    T = (sp.Rational(1, 2) * (m1 + m2) * Om**2 * R**2
+    # Eq. 2 (theta_dot = Omega on the circular orbit, nu_dot(t) on the elliptic one)
+    T = (orbit_ke
          + sp.Rational(1, 2) * mred * (L.diff(t) ** 2 + L**2 * (Om + be.diff(t)) ** 2)
          + sp.Rational(1, 2) * Ix1 * (Om + al1.diff(t)) ** 2 + sp.Rational(1, 2) * Ix2 * (Om + al2.diff(t)) ** 2)
     # Eq. 3, with the strains from the constraints Eq. 1
@@ -45,21 +60,47 @@ def _symbolic_accelerations():
             eps = Lij / L0[idx] - 1
             strain_energy += EA * L0[idx] * eps**2 * U[idx]
     V += sp.Rational(1, 2) * (mu / R**3 * mred * (1 - 3 * sp.cos(be) ** 2) * L**2 + strain_energy)
-    Lag = T - V
+    syms = dict(phys=(m1, m2, Ix1, Ix2, Iy1, Iy2, Iz1, Iz2, EA, mu), R=R, a=a, L0=L0, U=U,
+                orbit=(R, nu) if elliptic else None, orbit_terms=orbit_ke + mu / R * m1 + mu / R * m2)
+    return t, q, T - V, syms
+
+
+def _plain(expr, t, q, syms, y):
+    """``expr`` with the coordinates, their rates and (elliptic) R, R', nu' and nu'' as plain symbols
+    ``y`` (8) and ``orb = (Rs, Rd, nud, nudd)``; returns (expr, orb)."""
+    subs = {}
+    orb = ()
+    if syms["orbit"] is not None:
+        R, nu = syms["orbit"]
+        orb = sp.symbols("Rs Rd nud nudd", real=True)
+        subs.update({nu.diff(t, 2): orb[3], nu.diff(t): orb[2], R.diff(t): orb[1]})
+    for k_, qi in enumerate(q):
+        subs[qi.diff(t)] = y[4 + k_]
+    e = expr.subs(subs)
+    e = e.subs({q[0]: y[0], q[1]: y[1], q[2]: y[2], q[3]: y[3]})
+    if orb:
+        e = e.subs(syms["orbit"][0], orb[0])
+    return e, orb
+
+
+@functools.lru_cache(maxsize=2)
+def _symbolic_accelerations(elliptic=False):
+    """lambdified (phys..., R, a, L0, U, y, [Rs, Rd, nud, nudd]) -> the 4 accelerations d2q/dt2."""
+    t, q, Lag, syms = _lagrangian(elliptic)
     qdd = [qi.diff(t, 2) for qi in q]
     eqs = [sp.diff(Lag.diff(qi.diff(t)), t) - Lag.diff(qi) for qi in q]
     sol = sp.solve(eqs, qdd, dict=True)[0]
     # replace functions by plain symbols
     y = sp.symbols("y0:8", real=True)
-    subs = {}
-    for k_, qi in enumerate(q):
-        subs[qi.diff(t)] = y[4 + k_]
     acc = []
+    orb = ()
     for qd in qdd:
-        e = sol[qd].subs(subs)
-        e = e.subs({al1: y[0], al2: y[1], be: y[2], L: y[3]})
+        e, orb = _plain(sol[qd], t, q, syms, y)
         acc.append(e)
-    args = (m1, m2, Ix1, Ix2, Iy1, Iy2, Iz1, Iz2, EA, R, mu, *a, *L0, *U, *y)
+    m1, m2, Ix1, Ix2, Iy1, Iy2, Iz1, Iz2, EA, mu = syms["phys"]
+    R = sp.symbols("Rs", real=True) if elliptic else syms["R"]
+    args = (m1, m2, Ix1, Ix2, Iy1, Iy2, Iz1, Iz2, EA, R if not elliptic else sp.Dummy(), mu, *syms["a"], *syms["L0"],
+            *syms["U"], *y, *orb)
     return sp.lambdify(args, acc, modules="math")
 
 
@@ -141,3 +182,130 @@ def test_jacobi_integral_matches_symbolic_energy():
          + 0.5 * ms * (1 - 3 * np.cos(y[2]) ** 2) * y[3] ** 2
          + 0.5 * params.C * np.sum(l0 * eps**2 * (eps > 0)))
     assert kernel.jacobi(y, p) == pytest.approx(h, rel=1e-13, abs=1e-13)
+
+
+# ------------------------------------------------------------------------------ elliptic orbit
+def _kepler(e, nu, n, A):
+    """Keplerian orbit of eccentricity ``e``, mean motion ``n`` and semi-major axis ``A`` at true
+    anomaly ``nu``: (R, R_dot, nu_dot, nu_ddot)."""
+    kap = 1.0 + e * np.cos(nu)
+    eta = 1.0 - e * e
+    nud = n * kap**2 / eta**1.5
+    R = A * eta / kap
+    Rd = A * eta * e * np.sin(nu) / kap**2 * nud
+    nudd = -2.0 * e * np.sin(nu) * n**2 * kap**3 / eta**3
+    return R, Rd, nud, nudd
+
+
+@pytest.mark.slow
+def test_elliptic_rhs_equals_euler_lagrange_in_time_converted_to_true_anomaly():
+    """d2q/dt2 from sympy with R(t), nu(t) prescribed, then q'' = (q_ddot - nu_ddot q') / nu_dot^2
+    (d/dnu), against the kernel at random states, parameters, eccentricities (0.01 .. 0.7) and
+    anomalies. C is defined with the mean motion n (``_random_case`` sets EA with n^2 = mu/A^3)."""
+    acc_fn = _symbolic_accelerations(True)
+    rng = np.random.default_rng(20261216)
+    worst = 0.0
+    for _ in range(25):
+        phys, params, y = _random_case(rng)
+        e = rng.uniform(0.01, 0.7)
+        nu = rng.uniform(0.0, 2.0 * np.pi)
+        params = params.replace(eccentricity=e)
+        p = params.as_array()
+        lij, eps, lam = np.empty(4), np.empty(4), np.empty(4)
+        kernel.tether_geometry(y, p, lij, eps, lam)
+        U = (eps > 0).astype(float)
+        n, L_ref = phys["Om"], phys["L_ref"]
+        R, Rd, nud, nudd = _kepler(e, nu, n, phys["R"])
+        ydim = [y[0], y[1], y[2], y[3] * L_ref, nud * y[4], nud * y[5], nud * y[6], nud * L_ref * y[7]]
+        qdd = acc_fn(phys["m1"], phys["m2"], phys["Ix1"], phys["Ix2"], phys["Iy1"], phys["Iy2"], phys["Iz1"],
+                     phys["Iz2"], phys["EA"], 0.0, phys["mu"], *phys["a"], *phys["L0"], *U, *ydim, R, Rd, nud, nudd)
+        expected = np.array([(qdd[0] - nudd * y[4]) / nud**2, (qdd[1] - nudd * y[5]) / nud**2,
+                             (qdd[2] - nudd * y[6]) / nud**2, (qdd[3] / L_ref - nudd * y[7]) / nud**2])
+        dy = np.empty(8)
+        kernel.rhs(nu, y, p, dy)
+        np.testing.assert_allclose(dy[:4], y[4:])
+        err = np.abs(dy[4:] - expected) / np.maximum(np.abs(expected), 1.0)
+        worst = max(worst, float(err.max()))
+        # the circular model at the same state is different: the test can tell the orbits apart
+        dyc = np.empty(8)
+        kernel.rhs(nu, y, params.replace(eccentricity=0.0).as_array(), dyc)
+        assert np.max(np.abs(dyc[4:] - expected) / np.maximum(np.abs(expected), 1.0)) > 1e-4
+    assert worst < 1e-10, worst
+
+
+@functools.lru_cache(maxsize=1)
+def _symbolic_energy():
+    """The Lagrangian in nu (per Ix1 n, with q-independent orbit terms dropped) from the paper's
+    T - V: L_nu(q, q', nu) = L_t(q, nu_dot q', R(nu)) / (Ix1 n nu_dot). Returns lambdified
+    (h, dL/dnu) of (phys..., A, a, L0, U, y, nu), h = sum q' dL/dq' - L."""
+    t, q, Lag, syms = _lagrangian(True)
+    Lq = Lag - syms["orbit_terms"]
+    R, nu = syms["orbit"]
+    m1, m2, Ix1, Ix2, Iy1, Iy2, Iz1, Iz2, EA, mu = syms["phys"]
+    A, e, nus = sp.symbols("A e nus", positive=True)
+    n = sp.sqrt(mu / A**3)
+    kap = 1 + e * sp.cos(nus)
+    eta = 1 - e**2
+    nud = n * kap**2 / eta ** sp.Rational(3, 2)
+    y = sp.symbols("y0:8", real=True)
+    expr = Lq.subs({qi.diff(t): nud * y[4 + i] for i, qi in enumerate(q)})
+    expr = expr.subs(nu.diff(t), nud).subs(R, A * eta / kap)
+    expr = expr.subs({q[0]: y[0], q[1]: y[1], q[2]: y[2], q[3]: y[3]})
+    Lnu = expr / (Ix1 * n * nud)
+    h = sum(y[4 + i] * sp.diff(Lnu, y[4 + i]) for i in range(4)) - Lnu
+    args = (*syms["phys"], A, e, *syms["a"], *syms["L0"], *syms["U"], *y, nus)
+    return sp.lambdify(args, [h, sp.diff(Lnu, nus)], modules="numpy")
+
+
+def _dimensional(phys, y):
+    """The kernel's state in the variables of the symbolic Lagrangian in nu: L = L_ref l, l' = dl/dnu."""
+    L_ref = phys["L_ref"]
+    return [y[..., 0], y[..., 1], y[..., 2], y[..., 3] * L_ref, y[..., 4], y[..., 5], y[..., 6], y[..., 7] * L_ref]
+
+
+@pytest.mark.slow
+def test_elliptic_energy_function_and_balance_along_kernel_trajectories():
+    """On an elliptic orbit the Jacobi integral is not conserved; the energy function h of the
+    Lagrangian in nu obeys dh/dnu = -dL/dnu. Checked twice with sympy's h and dL/dnu:
+    :func:`kernel.energy` differs from h only by a function of nu (the q-independent terms it
+    drops), and along a DOP853 trajectory of the kernel (e = 0.05, 1.5 orbits, rates on all
+    angles) h(nu) - h(0) + int_0^nu dL/dnu = 0 to the quadrature's accuracy (measured 1.3e-11,
+    while h varies by 1.6)."""
+    from scipy.integrate import cumulative_simpson
+
+    from twinsat_gym import simulate
+
+    fn = _symbolic_energy()
+    rng = np.random.default_rng(7)
+    phys, params, _ = _random_case(rng)
+    params = SystemParams(C=1e3, f=params.f, g=params.g, Ir1=params.Ir1, Ir2=params.Ir2, a_hat=0.2, lt0=4.0,
+                          eccentricity=0.05)
+    L_ref = phys["L_ref"]
+    EA = params.C * phys["m2"] * L_ref * phys["Om"] ** 2
+    a_dim = [params.a_hat * L_ref] * 4
+    L0_dim = [params.lt0 * L_ref] * 4
+    Ix1 = phys["Ix1"]
+    Ix2 = Ix1 / params.g
+    m2 = phys["m2"]
+    m1 = params.f * m2
+    Iz1, Iz2 = 0.3 * Ix1, 0.3 * Ix2
+    Iy1, Iy2 = Iz1 + params.Ir1 * Ix1, Iz2 + params.Ir2 * Ix2
+    phys_args = (m1, m2, Ix1, Ix2, Iy1, Iy2, Iz1, Iz2, EA, phys["mu"], phys["R"], params.eccentricity, *a_dim, *L0_dim,
+                 1.0, 1.0, 1.0, 1.0)
+    tr = simulate(params, rates0=(0.002, -0.0015, 0.001, 0.0), orbits=1.5, samples_per_orbit=4000, method="dop853",
+                  rtol=1e-12, atol=1e-14)
+    assert tr.completed and not tr.slack.any()
+    h, dldnu = fn(*phys_args, *_dimensional(phys, tr.state), tr.theta)
+    # the units: the symbolic Lagrangian is in Ix1 n^2 (n^2 = mu / A^3 with phys["Om"] = n)
+    drift = h - h[0]
+    balance = drift + cumulative_simpson(dldnu, x=tr.theta, initial=0.0)
+    assert np.max(np.abs(balance)) < 1e-8 * np.max(np.abs(h)), np.max(np.abs(balance))
+    assert np.max(np.abs(drift)) > 100.0 * np.max(np.abs(balance))
+    # kernel.energy = h + (a function of nu only): the same offset at two different states
+    p = params.as_array()
+    for k in (0, 1500, 4321):
+        y1 = tr.state[k]
+        y2 = y1 + np.array([0.002, -0.001, 0.0015, 1e-6, 0.003, 0.001, -0.002, 1e-6])  # tethers stay taut
+        off = [kernel.energy(tr.theta[k], yy, p) - fn(*phys_args, *_dimensional(phys, yy), tr.theta[k])[0]
+               for yy in (y1, y2)]
+        assert off[0] == pytest.approx(off[1], abs=1e-9 * max(1.0, abs(h[k])))

@@ -14,7 +14,12 @@ symbol     meaning (unit)
 ``lt0``    common unstretched tether length L_t0 / L_ref                    (-)
 ``offsets``  optional per-tether offsets ((a11, a12), (a21, a22)) / L_ref   (-)
 ``lengths``  optional per-tether unstretched lengths ((l110, l120), (l210, l220)) (-)
+``eccentricity``  orbit eccentricity e, in [0, 0.9)                          (-)
 =========  ======================================================================
+
+At ``eccentricity > 0`` (the model beyond the paper, ``docs/equations.md``) the independent
+variable is the true anomaly nu (rad from perigee) and Omega is the mean motion n; C is defined
+with n.
 
 with L_ref = sqrt(Ix1 / m2) the reference length. Tether ``ij`` is the j-th tether attached to
 satellite ``i`` at its offset point A_ij (j = 1 at -a_i, j = 2 at +a_i on its roll axis).
@@ -38,7 +43,11 @@ MU_EARTH = 3.986004418e14
 P_C, P_K, P_G, P_IR1, P_IR2 = 0, 1, 2, 3, 4
 P_A = 5  # a11, a12, a21, a22
 P_L0 = 9  # l110, l120, l210, l220
-N_PARAMS = 13
+P_E = 13  # orbit eccentricity
+N_PARAMS = 14
+
+#: allowed eccentricities: [0, E_MAX)
+E_MAX = 0.9
 
 
 def _check_pairs(name: str, value) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -127,6 +136,11 @@ class SystemParams:
         Per-tether offsets (dimensionless), each > 0. Overrides ``a_hat``.
     lengths : ((l110, l120), (l210, l220)) or None
         Per-tether unstretched lengths (dimensionless), each > its offset. Overrides ``lt0``.
+    eccentricity : float
+        Orbit eccentricity e in [0, 0.9). Default 0 (the paper's circular orbit). At e > 0 the
+        independent variable is the true anomaly nu from perigee, Omega is the mean motion and
+        the equilibrium is that of the circular orbit of the same mean motion (there is no
+        equilibrium, but a forced periodic orbit: :func:`twinsat_gym.analysis.periodic_orbit`).
 
     The tethers must all be taut at the equilibrium (checked; otherwise ``ValueError``).
     Instances are immutable; use :func:`dataclasses.replace` or :meth:`replace` for variants.
@@ -141,6 +155,7 @@ class SystemParams:
     lt0: float = 5.0
     offsets: tuple | None = field(default=None)
     lengths: tuple | None = field(default=None)
+    eccentricity: float = 0.0
 
     def __post_init__(self):
         set_ = object.__setattr__
@@ -151,6 +166,8 @@ class SystemParams:
         set_(self, "Ir2", check_real("Ir2", self.Ir2, lo=-1.0, hi=1.0, lo_open=False, hi_open=False))
         set_(self, "a_hat", check_real("a_hat", self.a_hat, lo=0.0))
         set_(self, "lt0", check_real("lt0", self.lt0, lo=0.0))
+        set_(self, "eccentricity", check_real("eccentricity", self.eccentricity, lo=0.0, hi=E_MAX,
+                                              lo_open=False))
         if self.offsets is not None:
             set_(self, "offsets", _check_pairs("offsets", self.offsets))
         if self.lengths is not None:
@@ -210,7 +227,7 @@ class SystemParams:
     def as_array(self) -> np.ndarray:
         """Flat float64 vector read by the compiled kernel.
 
-        Layout: ``[C, k, g, Ir1, Ir2, a11, a12, a21, a22, l110, l120, l210, l220]``.
+        Layout: ``[C, k, g, Ir1, Ir2, a11, a12, a21, a22, l110, l120, l210, l220, e]``.
         """
         p = np.empty(N_PARAMS)
         p[P_C] = self.C
@@ -220,6 +237,7 @@ class SystemParams:
         p[P_IR2] = self.Ir2
         p[P_A : P_A + 4] = self.a.ravel()
         p[P_L0 : P_L0 + 4] = self.l0.ravel()
+        p[P_E] = self.eccentricity
         return p
 
     def replace(self, **changes) -> SystemParams:
@@ -266,6 +284,7 @@ class SystemParams:
         Lt0: float,
         orbit_radius: float = 6.778e6,
         mu: float = MU_EARTH,
+        eccentricity: float = 0.0,
     ) -> SystemParams:
         """Dimensionless parameters from SI data.
 
@@ -273,8 +292,9 @@ class SystemParams:
         ----------
         m1, m2 : kg.  Ix*, Iy*, Iz* : principal inertias, kg m^2 (x is the pitch axis).
         EA : tether modulus of rigidity, N.  a1, a2 : tether offsets, m.  Lt0 : unstretched
-        tether length, m.  orbit_radius : circular-orbit radius R, m.  mu : gravitational
-        parameter, m^3/s^2 (Earth's by default).
+        tether length, m.  orbit_radius : circular-orbit radius R, m (for an elliptic orbit its
+        semi-major axis, which sets the mean motion n = sqrt(mu / R^3)).  mu : gravitational
+        parameter, m^3/s^2 (Earth's by default).  eccentricity : orbit eccentricity, in [0, 0.9).
         """
         vals = {}
         for name, v in dict(m1=m1, m2=m2, Ix1=Ix1, Ix2=Ix2, Iy1=Iy1, Iy2=Iy2, Iz1=Iz1, Iz2=Iz2, EA=EA,
@@ -288,4 +308,4 @@ class SystemParams:
         a1h, a2h = vals["a1"] / L_ref, vals["a2"] / L_ref
         offsets = None if a1h == a2h else ((a1h, a1h), (a2h, a2h))
         return cls(C=C, f=vals["m1"] / vals["m2"], g=vals["Ix1"] / vals["Ix2"], Ir1=Ir1, Ir2=Ir2,
-                   a_hat=a1h, lt0=vals["Lt0"] / L_ref, offsets=offsets)
+                   a_hat=a1h, lt0=vals["Lt0"] / L_ref, offsets=offsets, eccentricity=eccentricity)

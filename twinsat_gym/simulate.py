@@ -1,8 +1,9 @@
 """``simulate``: integrate the full nonlinear model from given initial pitch rates and angles,
 returning a :class:`Trajectory` that can tabulate and plot itself.
 
-Time is the orbit angle theta = Omega t (rad); one orbit is 2 pi. Angles are in rad, lengths in
-units of L_ref, rates are d/dtheta.
+Time is the orbit angle theta = Omega t (rad); one orbit is 2 pi. On an elliptic orbit
+(``params.eccentricity > 0``) theta is the true anomaly nu from perigee and rates are d/dnu.
+Angles are in rad, lengths in units of L_ref.
 """
 
 from __future__ import annotations
@@ -28,11 +29,14 @@ class Trajectory:
 
     Attributes
     ----------
-    theta : (n,) orbit angle, rad (0 .. 2 pi orbits).
+    theta : (n,) orbit angle, rad (0 .. 2 pi orbits); on an elliptic orbit the true anomaly nu
+        from perigee (``anomaly`` says which).
     state : (n, 8) ``alpha1, alpha2, beta, l, alpha1', alpha2', beta', l'`` (rad, -, per rad).
     strain, tension : (n, 2, 2) tether strains eps_ij and tensions lambda_ij (0 when slack;
         tension in units of m2 L_ref Omega^2).
-    jacobi : (n,) Jacobi integral, units of Ix1 Omega^2 (constant for the passive system).
+    jacobi : (n,) Jacobi integral, units of Ix1 Omega^2 (constant for the passive system on the
+        circular orbit); on an elliptic orbit the energy function h of
+        :func:`twinsat_gym.dynamics.kernel.energy`, which obeys dh/dnu = -dL/dnu instead.
     status, message : 0 and ``"completed"`` when the whole span was integrated; otherwise the
         stop reason (tumbling, tether break, collision, ...), and the arrays end at the stop.
     method : integrator used (``"dop853"``, ``"rk4"`` or ``"etd4"``); nfev, n_steps, n_rejected:
@@ -76,6 +80,12 @@ class Trajectory:
     def orbits(self) -> np.ndarray:
         """theta / (2 pi): time in orbits."""
         return self.theta / (2.0 * math.pi)
+
+    @property
+    def anomaly(self) -> str:
+        """What ``theta`` is: ``"orbit angle Omega t"`` (circular orbit) or ``"true anomaly from
+        perigee"`` (elliptic)."""
+        return "true anomaly from perigee" if self.params.eccentricity > 0.0 else "orbit angle Omega t"
 
     @property
     def completed(self) -> bool:
@@ -247,6 +257,12 @@ def simulate(
         used = stiff.auto_method(params.C)
         auto_note = (f"C={params.C:g} >= {stiff.AUTO_C_THRESHOLD:g}: etd4" if used == "etd4"
                      else f"C={params.C:g} < {stiff.AUTO_C_THRESHOLD:g}: dop853")
+    if params.eccentricity > 0.0 and used == "etd4":
+        if method == "etd4":
+            raise ValueError(f"method='etd4' needs a circular orbit (its splitting is around the equilibrium), "
+                             f"got eccentricity={params.eccentricity:g}; use 'dop853' or 'rk4'")
+        used = "dop853"
+        auto_note += f"; eccentricity={params.eccentricity:g} > 0: the stiff splitting needs a circular orbit, dop853"
     if used == "etd4":
         nsub_e, yref, ops, mon = stiff.plan(p, theta[1] - theta[0], etd4_steps_per_orbit)
         n_done, status, nfev, nacc, nrej = stiff.etd4_grid(y0, p, (yref, ops, mon), theta, nsub_e, stop, Y)
@@ -274,7 +290,7 @@ def simulate(
     # one trajectory: serial post-processing; waking a thread pool costs far more than the work
     # here on a loaded machine (docs/performance.md, "Design measurements")
     kernel.geometry_batch(Y, P1, L, E, LAM)
-    kernel.jacobi_batch(Y, P1, J)
+    kernel.energy_batch(theta, Y, P1, J)
     settings = dict(rates0=list(map(float, y0[4:])), angles0=list(map(float, np.asarray(angles0, float))),
                     orbits=orbits, samples_per_orbit=int(samples_per_orbit), method=used, rtol=rtol, atol=atol,
                     angle_limit_deg=angle_limit_deg, max_strain=max_strain, min_separation=sep)

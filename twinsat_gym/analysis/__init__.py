@@ -7,6 +7,12 @@
 * :func:`critical_value` -- the exact stability boundary in one parameter, by bisection on the
   eigenvalues.
 * :func:`stability_map` -- the exact stable region over a grid of two parameters.
+* :func:`periodic_orbit`, :func:`floquet`, :func:`critical_eccentricity` (:mod:`.periodic`) --
+  elliptic orbits: the forced periodic orbit by Newton shooting and its Floquet multipliers.
+
+On an elliptic orbit (``eccentricity > 0``) the linear analysis here is that of the circular orbit
+with the same mean motion (the equilibrium exists only there); :mod:`.periodic` is the analysis of
+the elliptic orbit itself.
 
 Units: everything is dimensionless; eigenvalues are per radian of orbit (theta = Omega t), so
 an eigenvalue of magnitude w is an oscillation of w cycles per orbit.
@@ -21,6 +27,15 @@ import numpy as np
 
 from ..dynamics import equilibrium_state, kernel
 from ..params import SystemParams
+from .periodic import (
+    FLOQUET_TOL,
+    Floquet,
+    PeriodicOrbit,
+    critical_eccentricity,
+    floquet,
+    forced_response,
+    periodic_orbit,
+)
 
 INPUT_MODES = (None, "length", "offset", "length+offset")
 #: relative tolerance on max Re(eig) / max |eig| below which the conservative system counts as
@@ -194,7 +209,10 @@ class StabilityReport:
 
     def summary(self) -> str:
         """Human-readable multi-line summary."""
-        lines = [f"l_e = {self.l_e:.10g}  (lt0 = {self.params.lt0:g})",
+        lines = [] if self.params.eccentricity == 0.0 else [
+            f"(the circular orbit of the same mean motion; at eccentricity {self.params.eccentricity:g} see the "
+            "Floquet analysis)"]
+        lines += [f"l_e = {self.l_e:.10g}  (lt0 = {self.params.lt0:g})",
                  f"exact (eigenvalues of the full Jacobian): {'STABLE' if self.stable else 'UNSTABLE'}"
                  f"  max Re = {self.growth_rate:.3e}"]
         for ev in sorted(self.eigenvalues, key=lambda z: (abs(z.imag), z.real)):
@@ -247,7 +265,13 @@ def critical_value(params: SystemParams, name: str, bracket, rtol: float = 1e-9,
 
     ``name`` is one of ``C, f, g, Ir1, Ir2, Ir, a_hat, lt0``. The ends must differ in stability,
     otherwise ``ValueError``; with several crossings inside, one of them is returned.
+
+    ``name="eccentricity"`` is the elliptic orbit's boundary instead: the largest e in ``bracket``
+    for which the taut periodic orbit exists and is Floquet-stable (:func:`critical_eccentricity`,
+    relative width ``max(rtol, 1e-4)``).
     """
+    if name == "eccentricity":
+        return critical_eccentricity(params, bracket=bracket, rtol=max(rtol, 1e-4))
     if name not in SCALAR_FIELDS:
         raise ValueError(f"name={name!r} is not one of {SCALAR_FIELDS}")
     try:
@@ -300,3 +324,11 @@ def stability_map(params: SystemParams, x_name: str, x_values, y_name: str, y_va
             growth[iy, ix] = rep.growth_rate
     return {"x": xs, "y": ys, "x_name": x_name, "y_name": y_name, "stable": stable, "growth": growth,
             "valid": valid}
+
+
+__all__ = [
+    "FLOQUET_TOL", "INPUT_LABELS", "INPUT_MODES", "SCALAR_FIELDS", "STABILITY_TOL", "STATE_LABELS", "Condition",
+    "Floquet", "PeriodicOrbit", "StabilityReport", "analyze_stability", "critical_eccentricity", "critical_value",
+    "eq12_conditions", "eq13_conditions", "floquet", "forced_response", "is_stable", "linearize",
+    "paper_coefficients", "paper_matrix", "periodic_orbit", "stability_map", "with_value",
+]

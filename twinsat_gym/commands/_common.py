@@ -11,10 +11,11 @@ from ..configfile import Key, Schema
 from ..params import SystemParams
 from ..presets import TABLE1
 
-FIELDS = ("C", "f", "g", "Ir1", "Ir2", "a_hat", "lt0")
+FIELDS = ("C", "f", "g", "Ir1", "Ir2", "a_hat", "lt0", "eccentricity")
 UNITS = {"C": "rigidity EA/(m2 L_ref Omega^2)", "f": "mass ratio m1/m2", "g": "inertia ratio Ix1/Ix2",
          "Ir1": "(Iy1-Iz1)/Ix1 in [-1,1]", "Ir2": "(Iy2-Iz2)/Ix2 in [-1,1]", "a_hat": "offset a/L_ref",
-         "lt0": "unstretched tether length L_t0/L_ref"}
+         "lt0": "unstretched tether length L_t0/L_ref",
+         "eccentricity": "orbit eccentricity in [0, 0.9) (beyond the paper; theta becomes the true anomaly)"}
 
 
 def add_params_arguments(parser: argparse.ArgumentParser) -> None:

@@ -23,8 +23,8 @@ from numba import prange
 from scipy.integrate._ivp import dop853_coefficients as _dc
 
 from ..jit import jit
-from .inputs import Ramp, ramp_lanes
-from .kernel import RHS_WORK_ROWS, rhs, rhs_lanes, tether_geometry
+from .inputs import Ramp, ramp_lanes, ramp_orbit_lanes
+from .kernel import RHS_WORK_ROWS, rhs, rhs_lanes, rhs_lanes_orbit, rhs_variational, tether_geometry
 
 OK, TUMBLING, TETHER_BREAK, COLLISION, NONFINITE, MAX_STEPS, STEP_UNDERFLOW = 0, 1, 2, 3, 4, 5, 6
 STATUS_MESSAGES = {
@@ -89,31 +89,6 @@ def _rms_norm(x, scale):
 
 
 @jit
-def _dop853_step(t, y, f0, h, p, work):
-    """One DOP853 step of size h from (t, y) with f0 = f(t, y). Fills the work arrays
-    ``(K (13, 8), ynew, fnew, tmp)``: the stages, the new state and its derivative."""
-    K, ynew, fnew, tmp = work
-    n = y.shape[0]
-    for i in range(n):
-        K[0, i] = f0[i]
-    for s in range(1, _NS):
-        for i in range(n):
-            acc = 0.0
-            for m in range(s):
-                acc += _A[s, m] * K[m, i]
-            tmp[i] = y[i] + h * acc
-        rhs(t + _Cn[s] * h, tmp, p, K[s])
-    for i in range(n):
-        acc = 0.0
-        for m in range(_NS):
-            acc += _B[m] * K[m, i]
-        ynew[i] = y[i] + h * acc
-    rhs(t + h, ynew, p, fnew)
-    for i in range(n):
-        K[_NS, i] = fnew[i]
-
-
-@jit
 def _dop853_error(K, h, y, ynew, rtol, atol):
     n = y.shape[0]
     e5 = 0.0
@@ -133,114 +108,157 @@ def _dop853_error(K, h, y, ynew, rtol, atol):
     return abs(h) * e5 / math.sqrt(denom * n)
 
 
-@jit
-def dop853_grid(y0, p, t_eval, tol, stop, Y):
-    """Integrate from ``t_eval[0]`` with state ``y0`` and write the state at every ``t_eval``
-    into ``Y`` (len(t_eval), 8). Steps are clamped onto the grid, so samples are exact steps.
-    ``tol = (rtol, atol, max_steps)``: the error tolerances and the step budget.
+def dop853_for(f):
+    """The adaptive DOP853 integrator, generic over the right-hand side: returns the compiled
+    ``grid(y0, p, t_eval, tol, stop, Y)`` for ``f(t, y, p, dy)`` (any state length whose first 8
+    entries are the model's state: :func:`~.kernel.rhs`, or :func:`~.kernel.rhs_variational` with
+    the 64 entries of the state-transition matrix). ``f`` is bound when the integrator is made, so
+    the composition is what numba compiles and caches (as :func:`rk4_lanes_for`)."""
 
-    Returns ``(n_done, status, nfev, n_accepted, n_rejected)``: ``Y[:n_done]`` is valid; status
-    is a code of :data:`STATUS_MESSAGES`; on a stop the last row is the offending state.
-    """
-    rtol, atol, max_steps = tol
-    n = y0.shape[0]
-    K = np.empty((_NS + 1, n))
-    y = y0.copy()
-    ynew = np.empty(n)
-    f0 = np.empty(n)
-    fnew = np.empty(n)
-    tmp = np.empty(n)
-    for i in range(n):
-        Y[0, i] = y[i]
-    st = check_state(y, p, stop)
-    if st != OK:
-        return 1, st, 0, 0, 0
-    t = t_eval[0]
-    rhs(t, y, p, f0)
-    nfev = 1
-    # initial step (Hairer, Norsett & Wanner II.4)
-    scale = np.empty(n)
-    for i in range(n):
-        scale[i] = atol + abs(y[i]) * rtol
-    d0 = _rms_norm(y, scale)
-    d1 = _rms_norm(f0, scale)
-    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
-    for i in range(n):
-        tmp[i] = y[i] + h0 * f0[i]
-    rhs(t + h0, tmp, p, fnew)
-    nfev += 1
-    for i in range(n):
-        tmp[i] = (fnew[i] - f0[i]) / scale[i]
-    d2 = 0.0
-    for i in range(n):
-        d2 += tmp[i] * tmp[i]
-    d2 = math.sqrt(d2 / n) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
-    h = min(100.0 * h0, h1)
-    nacc = 0
-    nrej = 0
-    k = 1
-    n_out = t_eval.shape[0]
-    while k < n_out:
-        target = t_eval[k]
-        if nacc + nrej >= max_steps:
-            return k, MAX_STEPS, nfev, nacc, nrej
-        remaining = target - t
-        clamped = h >= remaining
-        if clamped:
-            hs = remaining
-        else:
-            # spread the steps evenly over what is left of the output interval instead of
-            # ending it with a sliver of a step
-            m_steps = math.ceil(remaining / h)
-            hs = remaining / m_steps
-            clamped = m_steps == 1
-        if hs <= 1e-14 * max(1.0, abs(t)):
-            return k, STEP_UNDERFLOW, nfev, nacc, nrej
-        _dop853_step(t, y, f0, hs, p, (K, ynew, fnew, tmp))
-        nfev += _NS
-        err = _dop853_error(K, hs, y, ynew, rtol, atol)
-        if not math.isfinite(err):
-            h = 0.2 * hs
-            nrej += 1
-            continue
-        if err < 1.0:
-            # step-size factor bounds [0.333, 6] as in Hairer's DOP853
-            fac = 6.0 if err == 0.0 else min(6.0, 0.9 * err ** (-1.0 / 8.0))
-            t = target if clamped else t + hs
+    @jit
+    def step(t, y, f0, h, p, work):
+        """One DOP853 step of size h from (t, y) with f0 = f(t, y). Fills the work arrays
+        ``(K (13, 8), ynew, fnew, tmp)``: the stages, the new state and its derivative."""
+        K, ynew, fnew, tmp = work
+        n = y.shape[0]
+        for i in range(n):
+            K[0, i] = f0[i]
+        for s in range(1, _NS):
             for i in range(n):
-                y[i] = ynew[i]
-                f0[i] = fnew[i]
-            nacc += 1
-            if not clamped:
-                h = hs * fac
-            elif fac < 1.0:
-                h = min(h, hs * fac)
+                acc = 0.0
+                for m in range(s):
+                    acc += _A[s, m] * K[m, i]
+                tmp[i] = y[i] + h * acc
+            f(t + _Cn[s] * h, tmp, p, K[s])
+        for i in range(n):
+            acc = 0.0
+            for m in range(_NS):
+                acc += _B[m] * K[m, i]
+            ynew[i] = y[i] + h * acc
+        f(t + h, ynew, p, fnew)
+        for i in range(n):
+            K[_NS, i] = fnew[i]
+
+    @jit
+    def grid(y0, p, t_eval, tol, stop, Y):
+        """Integrate from ``t_eval[0]`` with state ``y0`` and write the state at every ``t_eval``
+        into ``Y`` (len(t_eval), len(y0)). Steps are clamped onto the grid, so samples are exact steps.
+        ``tol = (rtol, atol, max_steps)``: the error tolerances and the step budget.
+
+        Returns ``(n_done, status, nfev, n_accepted, n_rejected)``: ``Y[:n_done]`` is valid; status
+        is a code of :data:`STATUS_MESSAGES`; on a stop the last row is the offending state. The stops
+        test the first 8 entries of the state (the model's state; further entries, as the variational
+        equations', are only integrated).
+        """
+        rtol, atol, max_steps = tol
+        n = y0.shape[0]
+        K = np.empty((_NS + 1, n))
+        y = y0.copy()
+        ynew = np.empty(n)
+        f0 = np.empty(n)
+        fnew = np.empty(n)
+        tmp = np.empty(n)
+        for i in range(n):
+            Y[0, i] = y[i]
+        st = check_state(y, p, stop)
+        if st != OK:
+            return 1, st, 0, 0, 0
+        t = t_eval[0]
+        f(t, y, p, f0)
+        nfev = 1
+        # initial step (Hairer, Norsett & Wanner II.4)
+        scale = np.empty(n)
+        for i in range(n):
+            scale[i] = atol + abs(y[i]) * rtol
+        d0 = _rms_norm(y, scale)
+        d1 = _rms_norm(f0, scale)
+        h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+        for i in range(n):
+            tmp[i] = y[i] + h0 * f0[i]
+        f(t + h0, tmp, p, fnew)
+        nfev += 1
+        for i in range(n):
+            tmp[i] = (fnew[i] - f0[i]) / scale[i]
+        d2 = 0.0
+        for i in range(n):
+            d2 += tmp[i] * tmp[i]
+        d2 = math.sqrt(d2 / n) / h0
+        if d1 <= 1e-15 and d2 <= 1e-15:
+            h1 = max(1e-6, h0 * 1e-3)
+        else:
+            h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
+        h = min(100.0 * h0, h1)
+        nacc = 0
+        nrej = 0
+        k = 1
+        n_out = t_eval.shape[0]
+        while k < n_out:
+            target = t_eval[k]
+            if nacc + nrej >= max_steps:
+                return k, MAX_STEPS, nfev, nacc, nrej
+            remaining = target - t
+            clamped = h >= remaining
             if clamped:
-                for i in range(n):
-                    Y[k, i] = y[i]
-                st = check_state(y, p, stop)
-                if st != OK:
-                    return k + 1, st, nfev, nacc, nrej
-                k += 1
+                hs = remaining
             else:
-                st = check_state(y, p, stop)
-                if st == NONFINITE or st == COLLISION:
+                # spread the steps evenly over what is left of the output interval instead of
+                # ending it with a sliver of a step
+                m_steps = math.ceil(remaining / h)
+                hs = remaining / m_steps
+                clamped = m_steps == 1
+            if hs <= 1e-14 * max(1.0, abs(t)):
+                return k, STEP_UNDERFLOW, nfev, nacc, nrej
+            step(t, y, f0, hs, p, (K, ynew, fnew, tmp))
+            nfev += _NS
+            err = _dop853_error(K, hs, y, ynew, rtol, atol)
+            if not math.isfinite(err):
+                h = 0.2 * hs
+                nrej += 1
+                continue
+            if err < 1.0:
+                # step-size factor bounds [0.333, 6] as in Hairer's DOP853
+                fac = 6.0 if err == 0.0 else min(6.0, 0.9 * err ** (-1.0 / 8.0))
+                t = target if clamped else t + hs
+                for i in range(n):
+                    y[i] = ynew[i]
+                    f0[i] = fnew[i]
+                nacc += 1
+                if not clamped:
+                    h = hs * fac
+                elif fac < 1.0:
+                    h = min(h, hs * fac)
+                if clamped:
                     for i in range(n):
                         Y[k, i] = y[i]
-                    return k + 1, st, nfev, nacc, nrej
-        else:
-            h = hs * max(0.333, 0.9 * err ** (-1.0 / 8.0))
-            nrej += 1
-    return n_out, OK, nfev, nacc, nrej
+                    st = check_state(y, p, stop)
+                    if st != OK:
+                        return k + 1, st, nfev, nacc, nrej
+                    k += 1
+                else:
+                    st = check_state(y, p, stop)
+                    if st == NONFINITE or st == COLLISION:
+                        for i in range(n):
+                            Y[k, i] = y[i]
+                        return k + 1, st, nfev, nacc, nrej
+            else:
+                h = hs * max(0.333, 0.9 * err ** (-1.0 / 8.0))
+                nrej += 1
+        return n_out, OK, nfev, nacc, nrej
+
+    return grid
+
+
+#: DOP853 of the model (:func:`~.kernel.rhs`): ``dop853_grid(y0, p, t_eval, tol, stop, Y)``; see
+#: :func:`dop853_for` for the arguments and the return value
+dop853_grid = dop853_for(rhs)
+#: DOP853 of the model with its variational equations (:func:`~.kernel.rhs_variational`): state
+#: (72,) = the model's state and the state-transition matrix, row-major
+dop853_variational = dop853_for(rhs_variational)
 
 
 @jit(parallel=True)
 def dop853_grid_batch(Y0, P, t_eval, tol, stop, out):
-    """Batched :func:`dop853_grid`: ``Y0`` (n, 8), ``P`` (n, 13), ``tol`` as there, ``out =
+    """Batched :func:`dop853_grid`: ``Y0`` (n, 8), ``P`` (n, 14), ``tol`` as there, ``out =
     (Yout, info)``: ``Yout`` (n, len(t_eval), 8) the states, ``info`` (n, 5) int64 (n_done, status,
     nfev, n_accepted, n_rejected)."""
     rtol, atol, max_steps = tol  # a parallel loop's body captures arrays and scalars, not tuples
@@ -260,20 +278,23 @@ TILE = 16  #: systems per tile (the lanes' arrays, ~9 KB, stay in L1; AVX2 runs 
 
 #: The record of one tile's lanes (numpy structured dtype; each field (rows, TILE)): ``y`` the
 #: states (8), ``ys`` the stage state, ``k`` the stage derivative, ``acc`` the derivatives'
-#: weighted sum (8 each), ``par`` the entries C, k, g, Ir1, Ir2 of the parameter vector (5),
+#: weighted sum (8 each), ``par`` the entries C, k, g, Ir1, Ir2, e of the parameter vector (6),
 #: ``geom`` the input function's output (8), ``work`` the model's intermediates
-#: (:data:`~.kernel.RHS_WORK_ROWS`), and the input function's parameters ``g0``, ``gcmd``,
-#: ``rate`` (8 each; :func:`~.inputs.ramp_lanes`). One record, not separate arrays: its fields sit
+#: (:data:`~.kernel.RHS_WORK_ROWS`), the input function's parameters ``g0``, ``gcmd``,
+#: ``rate`` (8 each; :func:`~.inputs.ramp_lanes`) and, for elliptic orbits, the true anomaly at
+#: the step's start ``nu`` (1) and the orbit factors ``orb`` (3; :func:`~.inputs.ramp_orbit_lanes`).
+#: One record, not separate arrays: its fields sit
 #: at constant offsets from one pointer, so LLVM proves the lane loops independent and vectorizes
 #: them (:func:`~.kernel.rhs_lanes`).
 LANES = np.dtype([(name, np.float64, (rows, TILE)) for name, rows in
-                  (("y", 8), ("ys", 8), ("k", 8), ("acc", 8), ("par", 5), ("geom", 8), ("work", RHS_WORK_ROWS),
-                   ("g0", 8), ("gcmd", 8), ("rate", 8))], align=True)
+                  (("y", 8), ("ys", 8), ("k", 8), ("acc", 8), ("par", 6), ("geom", 8), ("work", RHS_WORK_ROWS),
+                   ("g0", 8), ("gcmd", 8), ("rate", 8), ("nu", 1), ("orb", 3))], align=True)
 
-#: Rows of systems for the batched RK4: ``y`` (n, 8) states (advanced in place), ``p`` (n, 13)
+#: Rows of systems for the batched RK4: ``y`` (n, 8) states (advanced in place), ``p`` (n, 14)
 #: parameter vectors, ``ramp`` a :class:`~.inputs.Ramp` of (n, 8) arrays, ``nsub`` (n,) substeps,
-#: ``status`` (n,) out (OK or NONFINITE).
-RK4Rows = namedtuple("RK4Rows", ["y", "p", "ramp", "nsub", "status"])
+#: ``status`` (n,) out (OK or NONFINITE), ``theta`` (n,) the true anomaly at the step's start
+#: (rad; read for rows on elliptic orbits).
+RK4Rows = namedtuple("RK4Rows", ["y", "p", "ramp", "nsub", "status", "theta"])
 
 
 @jit
@@ -350,11 +371,15 @@ def rk4_lanes_for(f, u):
 #: RK4 of the model (:func:`~.kernel.rhs_lanes`) under the actuator ramp (:func:`~.inputs.ramp_lanes`):
 #: ``rk4_ramp(lanes, nl, dt, nsub)``, the integrator of the batched forms below and of the environment
 rk4_ramp = rk4_lanes_for(rhs_lanes, ramp_lanes)
+#: the same on elliptic orbits (:data:`~.kernel.rhs_lanes_orbit` under :func:`~.inputs.ramp_orbit_lanes`)
+rk4_ramp_orbit = rk4_lanes_for(rhs_lanes_orbit, ramp_orbit_lanes)
 
 
 @jit(nrt=False)
 def load_lanes(rows, sel, lanes):
-    """Rows ``sel`` (at most TILE) of the :class:`RK4Rows` ``rows`` into lanes 0..len(sel)-1."""
+    """Rows ``sel`` (at most TILE) of the :class:`RK4Rows` ``rows`` into lanes 0..len(sel)-1.
+    Returns True when one of them is on an elliptic orbit."""
+    elliptic = False
     for e in range(sel.shape[0]):
         r = sel[e]
         for i in range(8):
@@ -364,6 +389,10 @@ def load_lanes(rows, sel, lanes):
             lanes.rate[i, e] = rows.ramp.rate[r, i]
         for i in range(5):
             lanes.par[i, e] = rows.p[r, i]
+        lanes.par[5, e] = rows.p[r, 13]
+        lanes.nu[0, e] = rows.theta[r]
+        elliptic = elliptic or rows.p[r, 13] != 0.0
+    return elliptic
 
 
 @jit(nrt=False)
@@ -372,8 +401,10 @@ def _rk4_tile(rows, dt, sel, storage):
     back and set their status (OK or NONFINITE). ``storage``: a :func:`new_lanes` array (its record
     is used while the caller holds the array)."""
     lanes = storage[0]
-    load_lanes(rows, sel, lanes)
-    rk4_ramp(lanes, sel.shape[0], dt, rows.nsub[sel[0]])
+    if load_lanes(rows, sel, lanes):
+        rk4_ramp_orbit(lanes, sel.shape[0], dt, rows.nsub[sel[0]])
+    else:
+        rk4_ramp(lanes, sel.shape[0], dt, rows.nsub[sel[0]])
     for e in range(sel.shape[0]):
         r = sel[e]
         st = OK
@@ -411,19 +442,20 @@ def tiles(nsub):
 
 
 @jit
-def rk4_control_step(y, p, ramp, dt, nsub):
-    """Advance ``y`` (8,) in place by ``dt`` (rad of theta) with ``nsub`` classical RK4 substeps.
+def rk4_control_step(y, p, ramp, dt, nsub, theta=0.0):
+    """Advance ``y`` (8,) in place by ``dt`` (rad of theta) with ``nsub`` classical RK4 substeps,
+    from ``theta`` (the true anomaly at the step's start, rad; read on an elliptic orbit).
 
-    ``p`` (13,) gives C, k, g, Ir1, Ir2; the geometry (entries 5-12) follows the actuator ramp
+    ``p`` (14,) gives C, k, g, Ir1, Ir2 and e; the geometry (entries 5-12) follows the actuator ramp
     ``ramp`` (a :class:`~.inputs.Ramp` of (8,) arrays: from ``g0`` toward ``gcmd`` at ``rate``, see
     :func:`~.inputs.ramp`), evaluated at every stage. With ``gcmd == g0`` this is the passive
     system. Returns a status: 0 or NONFINITE. Runs as a one-lane tile, bit-identical to the same
     system inside :func:`rk4_control_step_batch`.
     """
-    rows = RK4Rows(y.reshape((1, 8)).copy(), p.reshape((1, 13)).copy(),
+    rows = RK4Rows(y.reshape((1, 8)).copy(), p.reshape((1, p.shape[0])).copy(),
                    Ramp(ramp.g0.reshape((1, 8)).copy(), ramp.gcmd.reshape((1, 8)).copy(),
                         ramp.rate.reshape((1, 8)).copy()),
-                   np.full(1, nsub, dtype=np.int64), np.empty(1, dtype=np.int64))
+                   np.full(1, nsub, dtype=np.int64), np.empty(1, dtype=np.int64), np.full(1, theta))
     _rk4_tile(rows, dt, np.zeros(1, dtype=np.int64), new_lanes())
     for i in range(8):
         y[i] = rows.y[0, i]
@@ -431,22 +463,24 @@ def rk4_control_step(y, p, ramp, dt, nsub):
 
 
 @jit(parallel=True)
-def rk4_control_step_batch(Y, P, ramp, dt, nsub, status):
-    """Batched :func:`rk4_control_step` over rows: ``Y`` (n, 8) in place, ``P`` (n, 13), ``ramp`` a
+def rk4_control_step_batch(Y, P, ramp, dt, nsub, status, theta=None):
+    """Batched :func:`rk4_control_step` over rows: ``Y`` (n, 8) in place, ``P`` (n, 14), ``ramp`` a
     :class:`~.inputs.Ramp` of (n, 8) arrays, ``nsub`` (n,) int64 substeps, ``status`` (n,) int64
-    out. Vectorized tiles of :data:`TILE` rows, distributed over threads with ``prange``."""
+    out, ``theta`` (n,) the rows' true anomalies at the step's start (default 0). Vectorized tiles of
+    :data:`TILE` rows, distributed over threads with ``prange``."""
     g0, gcmd, rate = ramp.g0, ramp.gcmd, ramp.rate  # a parallel loop's body captures arrays, not tuples
+    th = np.zeros(Y.shape[0]) if theta is None else theta
     order, bounds = tiles(nsub)
     for t in prange(bounds.shape[0] - 1):
-        _rk4_tile(RK4Rows(Y, P, Ramp(g0, gcmd, rate), nsub, status), dt, order[bounds[t]:bounds[t + 1]],
+        _rk4_tile(RK4Rows(Y, P, Ramp(g0, gcmd, rate), nsub, status, th), dt, order[bounds[t]:bounds[t + 1]],
                   new_lanes())
 
 
 @jit
-def rk4_control_step_rows(Y, P, ramp, dt, nsub, status):
+def rk4_control_step_rows(Y, P, ramp, dt, nsub, status, theta=None):
     """Serial twin of :func:`rk4_control_step_batch` (same tiles and arithmetic, one thread):
     cheaper for small batches, where a parallel launch costs more than the work."""
-    rows = RK4Rows(Y, P, ramp, nsub, status)
+    rows = RK4Rows(Y, P, ramp, nsub, status, np.zeros(Y.shape[0]) if theta is None else theta)
     order, bounds = tiles(nsub)
     storage = new_lanes()
     for t in range(bounds.shape[0] - 1):
@@ -467,7 +501,7 @@ def rk4_grid(y0, p, t_eval, nsub, stop, Y):
         return 1, st, 0, 0, 0
     nfev = 0
     for k in range(1, t_eval.shape[0]):
-        rk4_control_step(y, p, hold, t_eval[k] - t_eval[k - 1], nsub)
+        rk4_control_step(y, p, hold, t_eval[k] - t_eval[k - 1], nsub, t_eval[k - 1])
         nfev += 4 * nsub
         for i in range(8):
             Y[k, i] = y[i]

@@ -4,9 +4,10 @@ The model layer: every function is compiled with the package's jit settings
 (:mod:`twinsat_gym.jit`) over plain float64 arrays or scalars.
 
 State ``y`` (8,): ``[alpha1, alpha2, beta, l, alpha1', alpha2', beta', l']`` -- angles in rad,
-``l = L/L_ref`` dimensionless, ``' = d/dtheta`` with theta = Omega t (rad of orbit).
+``l = L/L_ref`` dimensionless, ``' = d/dtheta``. On the circular orbit theta = Omega t (rad of
+orbit); on an elliptic orbit (``e > 0``) theta is the true anomaly nu (rad from perigee).
 
-Parameter vector ``p`` (13,): ``[C, k, g, Ir1, Ir2, a11, a12, a21, a22, l110, l120, l210, l220]``
+Parameter vector ``p`` (14,): ``[C, k, g, Ir1, Ir2, a11, a12, a21, a22, l110, l120, l210, l220, e]``
 (see :meth:`twinsat_gym.SystemParams.as_array`). Tether geometry (offsets ``a_ij`` and unstretched
 lengths ``l_ij0``) is read from ``p`` on every call, so a caller may change it between steps (the
 actuated schemes) without recompiling.
@@ -17,10 +18,15 @@ sigma_j = (-1)^j (j = 1: -1, j = 2: +1):
     l_ij   = sqrt(a_ij^2 + l^2 + 2 sigma_j a_ij l s_i)
     eps_ij = l_ij / l_ij0 - 1,     lambda_ij = C eps_ij if eps_ij > 0 else 0
     M_i = sum_j sigma_j a_ij lambda_ij / l_ij,    N = sum_ij lambda_ij (l + sigma_j a_ij s_i) / l_ij
-    alpha1'' =  3 Ir1 sin(a1) cos(a1) - M_1 l c_1
-    alpha2'' =  3 Ir2 sin(a2) cos(a2) - g M_2 l c_2
-    beta''   = -3 sin(b) cos(b) - 2 (1 + beta') l'/l + k (M_1 c_1 + M_2 c_2) / l
-    l''      =  [(1 + beta')^2 - (1 - 3 cos^2 b)] l - k N
+    alpha1'' =  3 Ir1 sin(a1) cos(a1) / kappa - w M_1 l c_1 - psi (1 + alpha1')
+    alpha2'' =  3 Ir2 sin(a2) cos(a2) / kappa - w g M_2 l c_2 - psi (1 + alpha2')
+    beta''   = -3 sin(b) cos(b) / kappa - (2 l'/l + psi) (1 + beta') + w k (M_1 c_1 + M_2 c_2) / l
+    l''      =  [(1 + beta')^2 - (1 - 3 cos^2 b) / kappa] l - w k N - psi l'
+
+with the orbit factors (:func:`orbit_factors`) of the true anomaly nu and the eccentricity e,
+kappa = 1 + e cos nu, psi = -2 e sin nu / kappa and w = (1 - e^2)^3 / kappa^4 (``docs/equations.md``
+derives them). On the circular orbit kappa = w = 1 and psi = 0: the paper's equations, evaluated
+with the same floating-point operations as before the elliptic extension.
 """
 
 from __future__ import annotations
@@ -34,6 +40,24 @@ from ..jit import jit
 from .vecmath import sincos, sqrt
 
 NSTATE = 8
+
+#: the orbit factors (psi, 1/kappa, w) of the circular orbit
+CIRCULAR = (0.0, 1.0, 1.0)
+
+
+@jit(inline=True)
+def orbit_factors(nu, e):
+    """The orbit factors ``(psi, 1/kappa, w)`` of the equations of motion at true anomaly ``nu``
+    (rad from perigee) on an orbit of eccentricity ``e``: kappa = 1 + e cos nu, psi = -2 e sin nu /
+    kappa (the frame's angular acceleration over its rate squared, d ln(nu_dot)/d nu),
+    1/kappa (the gravity gradient mu/R^3 over nu_dot^2) and w = (1 - e^2)^3 / kappa^4 (the mean
+    motion squared over nu_dot^2, which scales the tether forces, C being defined with the mean
+    motion). At e = 0 exactly :data:`CIRCULAR`."""
+    s, c = sincos(nu)
+    ik = 1.0 / (1.0 + e * c)
+    eta = 1.0 - e * e
+    ik2 = ik * ik
+    return -2.0 * e * s * ik, ik, eta * eta * eta * (ik2 * ik2)
 
 
 @jit(inline=True)
@@ -89,10 +113,11 @@ def _tether_pull(a, l0, l, s, sg, C):
 
 
 @jit(inline=True)
-def rhs_point(x, q):
+def rhs_point(x, q, orb):
     """The equations of motion on scalars: the 8 derivatives d/dtheta of the state tuple
     ``x = (alpha1, alpha2, beta, l, alpha1', alpha2', beta', l')`` for the parameter tuple ``q``
-    (the 13 entries of the parameter vector ``p``, module docstring).
+    (the first 13 entries of the parameter vector ``p``, module docstring) and the orbit factors
+    ``orb`` (:func:`orbit_factors`; :data:`CIRCULAR` on the circular orbit).
 
     This is the single implementation of the model's right-hand side: :func:`rhs` calls it on
     arrays, and :func:`rhs_lanes` calls its three parts (:func:`rhs_trig`, :func:`rhs_pull`,
@@ -102,7 +127,7 @@ def rhs_point(x, q):
     writes the tension per length as lambda/l_ij = C (l_ij - l_ij0) / (l_ij0 l_ij)."""
     trig = rhs_trig(x[0], x[1], x[2])
     pull = rhs_pull(trig, x[3], q[0], (q[5], q[6], q[7], q[8], q[9], q[10], q[11], q[12]))
-    return rhs_accel(trig, x, (q[1], q[2], q[3], q[4]), pull)
+    return rhs_accel(trig, x, (q[1], q[2], q[3], q[4]), pull, orb)
 
 
 @jit(inline=True)
@@ -130,113 +155,192 @@ def rhs_pull(trig, l, C, geom):
 
 
 @jit(inline=True)
-def rhs_accel(trig, x, par, pull):
+def rhs_accel(trig, x, par, pull, orb):
     """Part 3 of :func:`rhs_point`: the 8 derivatives from the trigonometry ``trig``, the state
-    tuple ``x``, ``par = (k, g, Ir1, Ir2)`` and the tether sums ``pull = (M1, M2, N)``."""
+    tuple ``x``, ``par = (k, g, Ir1, Ir2)``, the tether sums ``pull = (M1, M2, N)`` and the orbit
+    factors ``orb = (psi, 1/kappa, w)`` (:func:`orbit_factors`). With :data:`CIRCULAR` every product
+    by 1/kappa or w is exact and every psi term a zero, so the circular equations are evaluated
+    with the same operations as without the factors."""
     sa1, ca1, sa2, ca2, sb, cb = trig
     l = x[3]
     dl = x[7]
     k, g, Ir1, Ir2 = par
     M1, M2, N = pull
+    psi, ik, wt = orb
+    M1 = wt * M1
+    M2 = wt * M2
     c1 = ca1 * cb + sa1 * sb  # cos(alpha1 - beta)
     c2 = ca2 * cb + sa2 * sb
     inv_l = 1.0 / l
     w = 1.0 + x[6]
     return (x[4], x[5], x[6], dl,
-            3.0 * Ir1 * sa1 * ca1 - M1 * l * c1,
-            3.0 * Ir2 * sa2 * ca2 - g * M2 * l * c2,
-            -3.0 * sb * cb - 2.0 * w * dl * inv_l + k * (M1 * c1 + M2 * c2) * inv_l,
-            (w * w - (1.0 - 3.0 * cb * cb)) * l - k * N)
+            3.0 * Ir1 * sa1 * ca1 * ik - M1 * l * c1 - psi * (1.0 + x[4]),
+            3.0 * Ir2 * sa2 * ca2 * ik - g * M2 * l * c2 - psi * (1.0 + x[5]),
+            -3.0 * sb * cb * ik - 2.0 * w * dl * inv_l + k * (M1 * c1 + M2 * c2) * inv_l - psi * w,
+            (w * w - (1.0 - 3.0 * cb * cb) * ik) * l - k * (wt * N) - psi * dl)
 
 
 #: rows of the ``work`` field of the lanes that :func:`rhs_lanes` uses: 6 sin/cos, then M1, M2, N
 RHS_WORK_ROWS = 9
 
 
-@jit(nrt=False)
-def rhs_lanes(lanes, nl):
-    """The right-hand side dy = f(y, u, p) of many systems at once, laid out as lanes (one row of
-    TILE lanes per quantity) in the integrator's tile record
-    (:data:`twinsat_gym.dynamics.integrators.LANES`): reads the states ``ys`` (8, TILE), the input
-    ``geom`` (8, TILE), i.e. the geometry (a11, a12, a21, a22, l110, l120, l210, l220), and ``par``
-    (5, TILE), the entries C, k, g, Ir1, Ir2 of ``p``; writes the derivatives of lanes 0..nl-1 into
-    ``k`` (8, TILE), with intermediates in ``work`` (:data:`RHS_WORK_ROWS`, TILE).
+def _rhs_lanes_for(elliptic):
+    """The lane form of the right-hand side on the circular orbit (``elliptic`` False: the orbit
+    factors are the constants :data:`CIRCULAR`) or on an elliptic one (True: they are read from the
+    lanes' field ``orb`` (3, TILE), which the input function
+    :func:`~twinsat_gym.dynamics.inputs.ramp_orbit_lanes` fills at each stage). One source, two
+    compiled variants: the circular one does no work for the orbit."""
 
-    :func:`rhs_point`, as three loops over the lanes (its three parts), which LLVM vectorizes. The
-    split is for speed: one loop over the whole right-hand side is a ~300-instruction dependency
-    chain per 4 lanes that the out-of-order core cannot overlap with the next 4 (``docs/performance.md``);
-    results are bit-identical to :func:`rhs_point` lane by lane. The row-by-row stores of each part's
-    tuple keep the loops vectorizable, and so does the layout: the fields of one record sit at
-    constant offsets from one pointer, which is what lets LLVM prove the loops' stores and loads
-    independent and vectorize them (separate arrays are several times slower; ``docs/performance.md``)."""
-    y = lanes.ys
-    geom = lanes.geom
-    par = lanes.par
-    work = lanes.work
-    dy = lanes.k
-    for e in range(nl):
-        t = rhs_trig(y[0, e], y[1, e], y[2, e])
-        work[0, e] = t[0]  # row by row, not a loop over a tuple: a tuple indexed by a variable
-        work[1, e] = t[1]  # is spilled to memory, and the lane loop no longer vectorizes
-        work[2, e] = t[2]
-        work[3, e] = t[3]
-        work[4, e] = t[4]
-        work[5, e] = t[5]
-    for e in range(nl):
-        m = rhs_pull((work[0, e], work[1, e], work[2, e], work[3, e], work[4, e], work[5, e]), y[3, e], par[0, e],
-                     (geom[0, e], geom[1, e], geom[2, e], geom[3, e], geom[4, e], geom[5, e], geom[6, e], geom[7, e]))
-        work[6, e] = m[0]
-        work[7, e] = m[1]
-        work[8, e] = m[2]
-    for e in range(nl):
-        r = rhs_accel((work[0, e], work[1, e], work[2, e], work[3, e], work[4, e], work[5, e]),
-                      (y[0, e], y[1, e], y[2, e], y[3, e], y[4, e], y[5, e], y[6, e], y[7, e]),
-                      (par[1, e], par[2, e], par[3, e], par[4, e]), (work[6, e], work[7, e], work[8, e]))
-        dy[0, e] = r[0]
-        dy[1, e] = r[1]
-        dy[2, e] = r[2]
-        dy[3, e] = r[3]
-        dy[4, e] = r[4]
-        dy[5, e] = r[5]
-        dy[6, e] = r[6]
-        dy[7, e] = r[7]
+    @jit(nrt=False)
+    def rhs_lanes(lanes, nl):
+        """The right-hand side dy = f(y, u, p) of many systems at once, laid out as lanes (one row of
+        TILE lanes per quantity) in the integrator's tile record
+        (:data:`twinsat_gym.dynamics.integrators.LANES`): reads the states ``ys`` (8, TILE), the input
+        ``geom`` (8, TILE), i.e. the geometry (a11, a12, a21, a22, l110, l120, l210, l220), ``par``
+        (6, TILE), the entries C, k, g, Ir1, Ir2, e of ``p``, and (elliptic variant) the orbit factors
+        ``orb`` (3, TILE); writes the derivatives of lanes 0..nl-1 into
+        ``k`` (8, TILE), with intermediates in ``work`` (:data:`RHS_WORK_ROWS`, TILE).
+
+        :func:`rhs_point`, as three loops over the lanes (its three parts), which LLVM vectorizes. The
+        split is for speed: one loop over the whole right-hand side is a ~300-instruction dependency
+        chain per 4 lanes that the out-of-order core cannot overlap with the next 4 (``docs/performance.md``);
+        results are bit-identical to :func:`rhs_point` lane by lane. The row-by-row stores of each part's
+        tuple keep the loops vectorizable, and so does the layout: the fields of one record sit at
+        constant offsets from one pointer, which is what lets LLVM prove the loops' stores and loads
+        independent and vectorize them (separate arrays are several times slower; ``docs/performance.md``)."""
+        y = lanes.ys
+        geom = lanes.geom
+        par = lanes.par
+        work = lanes.work
+        dy = lanes.k
+        orb = lanes.orb
+        for e in range(nl):
+            t = rhs_trig(y[0, e], y[1, e], y[2, e])
+            work[0, e] = t[0]  # row by row, not a loop over a tuple: a tuple indexed by a variable
+            work[1, e] = t[1]  # is spilled to memory, and the lane loop no longer vectorizes
+            work[2, e] = t[2]
+            work[3, e] = t[3]
+            work[4, e] = t[4]
+            work[5, e] = t[5]
+        for e in range(nl):
+            m = rhs_pull((work[0, e], work[1, e], work[2, e], work[3, e], work[4, e], work[5, e]), y[3, e], par[0, e],
+                         (geom[0, e], geom[1, e], geom[2, e], geom[3, e], geom[4, e], geom[5, e], geom[6, e],
+                          geom[7, e]))
+            work[6, e] = m[0]
+            work[7, e] = m[1]
+            work[8, e] = m[2]
+        for e in range(nl):
+            r = rhs_accel((work[0, e], work[1, e], work[2, e], work[3, e], work[4, e], work[5, e]),
+                          (y[0, e], y[1, e], y[2, e], y[3, e], y[4, e], y[5, e], y[6, e], y[7, e]),
+                          (par[1, e], par[2, e], par[3, e], par[4, e]), (work[6, e], work[7, e], work[8, e]),
+                          (orb[0, e], orb[1, e], orb[2, e]) if elliptic else CIRCULAR)
+            dy[0, e] = r[0]
+            dy[1, e] = r[1]
+            dy[2, e] = r[2]
+            dy[3, e] = r[3]
+            dy[4, e] = r[4]
+            dy[5, e] = r[5]
+            dy[6, e] = r[6]
+            dy[7, e] = r[7]
+
+    return rhs_lanes
+
+
+#: the right-hand side on lanes, circular orbit (the environment's and the batched RK4's model)
+rhs_lanes = _rhs_lanes_for(False)
+#: the right-hand side on lanes with the orbit factors of each lane (elliptic orbits)
+rhs_lanes_orbit = _rhs_lanes_for(True)
 
 
 @jit
 def rhs(theta, y, p, dy):
-    """dy/dtheta of the full nonlinear model into ``dy`` (8,) (:func:`rhs_point` on arrays).
-    ``theta`` (rad) is unused (autonomous model) but kept for the integrator interface."""
+    """dy/dtheta of the full nonlinear model into ``dy`` (8,) (:func:`rhs_point` on arrays) at
+    ``theta`` (rad; the true anomaly from perigee, which matters only on an elliptic orbit,
+    ``p[13] > 0``; the circular model is autonomous)."""
+    e = p[13]
+    orb = CIRCULAR if e == 0.0 else orbit_factors(theta, e)
     r = rhs_point((y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7]),
-                  (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12]))
+                  (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12]), orb)
     for i in range(8):
         dy[i] = r[i]
+
+
+@jit
+def rhs_variational(theta, z, p, dz):
+    """The model with its variational equations: ``z`` (72,) holds the state y (8) and the
+    state-transition matrix Phi (8, 8) row-major; writes dy = f(theta, y) (:func:`rhs`) and
+    dPhi = J(theta, y) Phi (:func:`jacobian_at`, analytic) into ``dz`` (72,). Integrated from
+    Phi = I over one orbit it gives the monodromy matrix of a periodic orbit."""
+    y = z[:8]
+    rhs(theta, y, p, dz[:8])
+    J = np.empty((8, 8))
+    jacobian_at(theta, y, p, J)
+    for i in range(8):
+        for j in range(8):
+            acc = 0.0
+            for m in range(8):
+                acc += J[i, m] * z[8 + 8 * m + j]
+            dz[8 + 8 * i + j] = acc
+
+
+@jit(inline=True)
+def _energy_parts(y, p):
+    """The Jacobi integral's three parts in units of Ix1 Omega^2: the rate terms
+    T2 = 1/2 m* (l'^2 + l^2 beta'^2) + 1/2 alpha1'^2 + 1/2 alpha2'^2 / g, the gravity-gradient and
+    centrifugal potential Vg = 3/4 Ir1 cos 2 alpha1 + 3/4 (Ir2/g) cos 2 alpha2
+    + 1/2 m* (1 - 3 cos^2 beta) l^2 and the elastic energy Vt = 1/2 C sum l_ij0 eps_ij^2 (taut)."""
+    a1 = y[0]
+    a2 = y[1]
+    b = y[2]
+    l = y[3]
+    g = p[2]
+    ms = 1.0 / p[1]
+    t2 = 0.5 * ms * (y[7] ** 2 + l * l * y[6] ** 2) + 0.5 * y[4] ** 2 + 0.5 * y[5] ** 2 / g
+    vg = 0.75 * p[3] * math.cos(2.0 * a1) + 0.75 * (p[4] / g) * math.cos(2.0 * a2)
+    vg += 0.5 * ms * (1.0 - 3.0 * math.cos(b) ** 2) * l * l
+    C = p[0]
+    vt = 0.0
+    for i in range(2):
+        s = math.sin(y[i] - b)
+        for j in range(2):
+            sg = -1.0 if j == 0 else 1.0
+            l0 = p[9 + 2 * i + j]
+            e = tether_length(p[5 + 2 * i + j], l, s, sg) / l0 - 1.0
+            if e > 0.0:
+                vt += 0.5 * C * l0 * e * e
+    return t2, vg, vt
 
 
 @jit(nrt=False)
 def jacobi(y, p):
     """Jacobi integral h = T2 - T0 + V in units of Ix1 Omega^2 (EQUATIONS.md), constant for the
-    passive system with constant parameters."""
-    a1 = y[0]
-    a2 = y[1]
-    b = y[2]
-    l = y[3]
-    k = p[1]
-    g = p[2]
-    ms = 1.0 / k
-    h = 0.5 * ms * (y[7] ** 2 + l * l * y[6] ** 2) + 0.5 * y[4] ** 2 + 0.5 * y[5] ** 2 / g
-    h += -0.5 * ms * l * l + 0.75 * p[3] * math.cos(2.0 * a1) + 0.75 * (p[4] / g) * math.cos(2.0 * a2)
-    h += 0.5 * ms * (1.0 - 3.0 * math.cos(b) ** 2) * l * l
-    C = p[0]
-    for i in range(2):
-        s = math.sin(y[i] - b)
-        for j in range(2):
-            sg = -1.0 if j == 0 else 1.0
-            a = p[5 + 2 * i + j]
-            l0 = p[9 + 2 * i + j]
-            e = tether_length(a, l, s, sg) / l0 - 1.0
-            if e > 0.0:
-                h += 0.5 * C * l0 * e * e
-    return h
+    passive system with constant parameters on the circular orbit (the eccentricity ``p[13]`` is
+    not read; :func:`energy` is the elliptic generalization)."""
+    t2, vg, vt = _energy_parts(y, p)
+    return t2 - 0.5 * y[3] * y[3] / p[1] + vg + vt
+
+
+@jit(nrt=False)
+def energy(theta, y, p):
+    """The energy function h = sum_q q' dL/dq' - L of the model in the independent variable
+    ``theta`` (rad; the true anomaly on an elliptic orbit), in units of Ix1 n^2 (n the mean
+    motion), shifted by the constant 1/2 (1 + 1/g) so that on the circular orbit it is
+    :func:`jacobi` exactly. With L(q, q', nu) = phi T(q, q') - V(q, nu) / phi, phi = nu'(t)/n =
+    kappa^2 / (1 - e^2)^(3/2) (``docs/equations.md``):
+
+        h = phi (T2 - 1/2 m* l^2 - 1/2 (1 + 1/g)) + kappa / (1 - e^2)^(3/2) Vg + Vt / phi + 1/2 (1 + 1/g)
+
+    (parts as in :func:`_energy_parts`). It is not conserved at e > 0: dh/dnu = -dL/dnu, the
+    energy balance the tests check along trajectories."""
+    e = p[13]
+    if e == 0.0:
+        return jacobi(y, p)
+    t2, vg, vt = _energy_parts(y, p)
+    c0 = 0.5 * (1.0 + 1.0 / p[2])
+    kap = 1.0 + e * math.cos(theta)
+    r = (1.0 - e * e) ** 1.5
+    phi = kap * kap / r
+    return phi * (t2 - 0.5 * y[3] * y[3] / p[1] - c0) + (kap / r) * vg + vt / phi + c0
 
 
 @jit
@@ -299,10 +403,26 @@ def _dn_dl0(y, p, out):
 
 @jit
 def jacobian(y, p, J):
-    """Analytic state Jacobian d(dy/dtheta)/dy into ``J`` (8, 8). Exact where all tethers are
-    strictly taut or strictly slack (the tension has a kink at eps = 0)."""
+    """Analytic state Jacobian d(dy/dtheta)/dy into ``J`` (8, 8) on the circular orbit (the
+    eccentricity ``p[13]`` is not read: this is the linearization of the paper's autonomous model;
+    :func:`jacobian_at` is the elliptic one). Exact where all tethers are strictly taut or strictly
+    slack (the tension has a kink at eps = 0)."""
+    _jacobian(y, p, J, CIRCULAR)
+
+
+@jit
+def jacobian_at(theta, y, p, J):
+    """:func:`jacobian` of the model at ``theta`` (the true anomaly, rad from perigee) on the orbit
+    of eccentricity ``p[13]``: the matrix of the variational equations of the periodic orbit."""
+    e = p[13]
+    _jacobian(y, p, J, CIRCULAR if e == 0.0 else orbit_factors(theta, e))
+
+
+@jit
+def _jacobian(y, p, J, orb):
     P = np.empty((2, 13))
     _tether_partials(y, p, P)
+    psi, ik, w = orb
     a1 = y[0]
     a2 = y[1]
     b = y[2]
@@ -320,41 +440,58 @@ def jacobian(y, p, J):
     c1 = math.cos(a1 - b)
     s2 = math.sin(a2 - b)
     c2 = math.cos(a2 - b)
-    M1, M1l, M1p = P[0, 0], P[0, 1], P[0, 2]
-    M2, M2l, M2p = P[1, 0], P[1, 1], P[1, 2]
-    N1l, N1p = P[0, 4], P[0, 5]
-    N2l, N2p = P[1, 4], P[1, 5]
-    # alpha1'' = 3 Ir1 s c - M1 l c1
-    d1 = l * (M1p * c1 - M1 * s1)  # d(M1 l c1)/dphi1
-    J[4, 0] = 3.0 * p[3] * math.cos(2.0 * a1) - d1
+    M1, M1l, M1p = w * P[0, 0], w * P[0, 1], w * P[0, 2]
+    M2, M2l, M2p = w * P[1, 0], w * P[1, 1], w * P[1, 2]
+    N1l, N1p = w * P[0, 4], w * P[0, 5]
+    N2l, N2p = w * P[1, 4], w * P[1, 5]
+    # alpha1'' = 3 Ir1 s c / kappa - w M1 l c1 - psi (1 + alpha1')
+    d1 = l * (M1p * c1 - M1 * s1)  # d(w M1 l c1)/dphi1
+    J[4, 0] = 3.0 * p[3] * math.cos(2.0 * a1) * ik - d1
     J[4, 2] = d1
     J[4, 3] = -(M1l * l + M1) * c1
+    J[4, 4] = 0.0 - psi
     d2 = g * l * (M2p * c2 - M2 * s2)
-    J[5, 1] = 3.0 * p[4] * math.cos(2.0 * a2) - d2
+    J[5, 1] = 3.0 * p[4] * math.cos(2.0 * a2) * ik - d2
     J[5, 2] = d2
     J[5, 3] = -g * (M2l * l + M2) * c2
+    J[5, 5] = 0.0 - psi
     # beta''
     e1 = k * (M1p * c1 - M1 * s1) / l
     e2 = k * (M2p * c2 - M2 * s2) / l
     J[6, 0] = e1
     J[6, 1] = e2
-    J[6, 2] = -3.0 * math.cos(2.0 * b) - e1 - e2
+    J[6, 2] = -3.0 * math.cos(2.0 * b) * ik - e1 - e2
     J[6, 3] = 2.0 * (1.0 + db) * dl / (l * l) + k * (M1l * c1 + M2l * c2) / l - k * (M1 * c1 + M2 * c2) / (l * l)
-    J[6, 6] = -2.0 * dl / l
+    J[6, 6] = -2.0 * dl / l - psi
     J[6, 7] = -2.0 * (1.0 + db) / l
     # l''
     cb = math.cos(b)
     J[7, 0] = -k * N1p
     J[7, 1] = -k * N2p
-    J[7, 2] = -6.0 * cb * math.sin(b) * l + k * (N1p + N2p)
-    J[7, 3] = (1.0 + db) ** 2 - (1.0 - 3.0 * cb * cb) - k * (N1l + N2l)
+    J[7, 2] = -6.0 * cb * math.sin(b) * l * ik + k * (N1p + N2p)
+    J[7, 3] = (1.0 + db) ** 2 - (1.0 - 3.0 * cb * cb) * ik - k * (N1l + N2l)
     J[7, 6] = 2.0 * (1.0 + db) * l
+    J[7, 7] = 0.0 - psi
 
 
 @jit
 def input_jacobian(y, p, B):
-    """Analytic d(dy/dtheta)/d(geometry) into ``B`` (8, 8): columns 0-3 the offsets a_11, a_12,
-    a_21, a_22, columns 4-7 the unstretched lengths l_110, l_120, l_210, l_220."""
+    """Analytic d(dy/dtheta)/d(geometry) into ``B`` (8, 8) on the circular orbit (``p[13]`` not
+    read; :func:`input_jacobian_at` is the elliptic one): columns 0-3 the offsets a_11, a_12, a_21,
+    a_22, columns 4-7 the unstretched lengths l_110, l_120, l_210, l_220."""
+    _input_jacobian(y, p, B, 1.0)
+
+
+@jit
+def input_jacobian_at(theta, y, p, B):
+    """:func:`input_jacobian` at ``theta`` (the true anomaly, rad from perigee) on the orbit of
+    eccentricity ``p[13]``: the tether forces scale with w = (1 - e^2)^3 / kappa^4."""
+    e = p[13]
+    _input_jacobian(y, p, B, 1.0 if e == 0.0 else orbit_factors(theta, e)[2])
+
+
+@jit
+def _input_jacobian(y, p, B, w):
     P = np.empty((2, 13))
     _tether_partials(y, p, P)
     dNl0 = np.empty(4)
@@ -374,25 +511,26 @@ def input_jacobian(y, p, B):
         for j in range(2):
             col_a = 2 * i + j
             col_l = 4 + 2 * i + j
-            dMa = P[i, 6 + j]
-            dNa = P[i, 8 + j]
-            dMl0 = P[i, 10 + j]
+            dMa = w * P[i, 6 + j]
+            dNa = w * P[i, 8 + j]
+            dMl0 = w * P[i, 10 + j]
             B[4 + i, col_a] = -gi * dMa * l * c[i]
             B[4 + i, col_l] = -gi * dMl0 * l * c[i]
             B[6, col_a] = k * dMa * c[i] / l
             B[6, col_l] = k * dMl0 * c[i] / l
             B[7, col_a] = -k * dNa
-            B[7, col_l] = -k * dNl0[2 * i + j]
+            B[7, col_l] = -k * (w * dNl0[2 * i + j])
 
 
 @jit
-def _static_residual(q, p, res, work_y, work_dy):
+def _static_residual(q, p, res):
+    """The accelerations at rest in the configuration ``q`` (4,) on the circular orbit of the
+    parameters' mean motion (the eccentricity is not read: the equilibrium of an elliptic orbit's
+    parameters is that of the circular orbit, the centre of its forced periodic orbit)."""
+    r = rhs_point((q[0], q[1], q[2], q[3], 0.0, 0.0, 0.0, 0.0),
+                  (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12]), CIRCULAR)
     for i in range(4):
-        work_y[i] = q[i]
-        work_y[4 + i] = 0.0
-    rhs(0.0, work_y, p, work_dy)
-    for i in range(4):
-        res[i] = work_dy[4 + i]
+        res[i] = r[4 + i]
 
 
 @jit
@@ -407,12 +545,13 @@ def equilibrium(p, l_guess):
     q = np.zeros(4)
     q[3] = l_guess
     y = np.zeros(8)
-    dy = np.empty(8)
     res = np.empty(4)
     J = np.empty((8, 8))
     ok = False
     for _ in range(100):
-        _static_residual(q, p, res, y, dy)
+        _static_residual(q, p, res)
+        for i in range(4):
+            y[i] = q[i]
         nrm = 0.0
         for i in range(4):
             nrm = max(nrm, abs(res[i]))
@@ -445,14 +584,14 @@ def equilibrium(p, l_guess):
 
 @jit(parallel=True)
 def rhs_batch(Y, P, dY):
-    """Batched right-hand side: ``Y`` (n, 8), ``P`` (n, 13) -> ``dY`` (n, 8)."""
+    """Batched right-hand side: ``Y`` (n, 8), ``P`` (n, 14) -> ``dY`` (n, 8)."""
     for m in prange(Y.shape[0]):
         rhs(0.0, Y[m], P[m], dY[m])
 
 
 @jit
 def jacobi_batch(Y, P, out):
-    """Jacobi integral for each row: ``Y`` (n, 8), ``P`` (n, 13) or (1, 13) -> ``out`` (n,).
+    """Jacobi integral for each row: ``Y`` (n, 8), ``P`` (n, 14) or (1, 14) -> ``out`` (n,).
     Serial: for one trajectory this is cheaper than waking a thread pool."""
     single = P.shape[0] == 1
     for m in range(Y.shape[0]):
@@ -460,8 +599,17 @@ def jacobi_batch(Y, P, out):
 
 
 @jit
+def energy_batch(T, Y, P, out):
+    """:func:`energy` for each row at ``T`` (n,) (rad): ``Y`` (n, 8), ``P`` (n, 14) or (1, 14) ->
+    ``out`` (n,) (serial). On the circular orbit this is :func:`jacobi_batch`."""
+    single = P.shape[0] == 1
+    for m in range(Y.shape[0]):
+        out[m] = energy(T[m], Y[m], P[0] if single else P[m])
+
+
+@jit
 def geometry_batch(Y, P, L, E, LAM):
-    """Tether geometry for each row: ``Y`` (n, 8), ``P`` (n, 13) or (1, 13) -> (n, 4) arrays (serial)."""
+    """Tether geometry for each row: ``Y`` (n, 8), ``P`` (n, 14) or (1, 14) -> (n, 4) arrays (serial)."""
     single = P.shape[0] == 1
     for m in range(Y.shape[0]):
         tether_geometry(Y[m], P[0] if single else P[m], L[m], E[m], LAM[m])

@@ -75,6 +75,7 @@ import numpy as np
 from numba import prange
 
 from ..jit import jit
+from ..params import N_PARAMS
 from .integrators import NONFINITE, OK, STATUS_MESSAGES, check_state
 from .kernel import equilibrium, jacobian, rhs, tether_geometry, tether_length
 
@@ -590,8 +591,8 @@ def setup(p: np.ndarray, h: float):
     if not (math.isfinite(h) and 0.0 < h <= 10.0):
         raise ValueError(f"h={h!r} is outside the allowed range (0, 10] rad")
     p = np.ascontiguousarray(p, dtype=float)
-    if p.shape != (13,):
-        raise ValueError(f"p must have shape (13,), got {p.shape}")
+    if p.shape != (N_PARAMS,):
+        raise ValueError(f"p must have shape ({N_PARAMS},), got {p.shape}")
     yref = np.empty(8)
     ops = np.empty((N_OPS, 8, 8))
     mon = np.empty((17, 8), dtype=np.complex128)

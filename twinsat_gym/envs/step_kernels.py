@@ -43,6 +43,7 @@ from ..dynamics.integrators import NONFINITE, OK, TILE, new_lanes, rk4_ramp, sto
 from ..dynamics.kernel import jacobi, tether_geometry, tether_stretch
 from ..dynamics.vecmath import exp, sincos
 from ..jit import jit
+from ..params import N_PARAMS
 
 #: most actuated geometry entries (the action dimension of ``length+offset``)
 MAX_ACTIONS = 8
@@ -52,7 +53,7 @@ MAX_ACTIONS = 8
 #: nominal geometry, ``scale`` the physical deviation per unit action (first m entries), ``rate`` the
 #: slew limits per rad of theta, ``nsub`` the RK4 substeps, ``l_e`` the equilibrium separation, ``k``
 #: the steps taken in the episode.
-SYSTEM = np.dtype([("y", np.float64, 8), ("p", np.float64, 13), ("g", np.float64, 8), ("gnom", np.float64, 8),
+SYSTEM = np.dtype([("y", np.float64, 8), ("p", np.float64, N_PARAMS), ("g", np.float64, 8), ("gnom", np.float64, 8),
                    ("scale", np.float64, MAX_ACTIONS), ("rate", np.float64, 8), ("nsub", np.int64),
                    ("l_e", np.float64), ("k", np.int64)], align=True)
 
@@ -79,7 +80,7 @@ STEP = np.dtype([("reward", np.float64), ("terminated", np.bool_), ("truncated",
 
 #: One parameter set's episode setup (one element): ``p``, ``gnom``, ``scale`` (first m), ``rate``,
 #: ``nsub``, ``l_e`` as in :data:`SYSTEM`, and ``q_eq`` the equilibrium (alpha1, alpha2, beta, l).
-SETUP = np.dtype([("p", np.float64, 13), ("gnom", np.float64, 8), ("scale", np.float64, MAX_ACTIONS),
+SETUP = np.dtype([("p", np.float64, N_PARAMS), ("gnom", np.float64, 8), ("scale", np.float64, MAX_ACTIONS),
                   ("rate", np.float64, 8), ("nsub", np.int64), ("l_e", np.float64), ("q_eq", np.float64, 4)],
                  align=True)
 
@@ -87,11 +88,11 @@ SETUP = np.dtype([("p", np.float64, 13), ("gnom", np.float64, 8), ("scale", np.f
 #: :data:`~twinsat_gym.dynamics.integrators.LANES`: ``aclip`` the clipped actions (m rows), ``yprev``
 #: the states at the step's start, ``g_end`` the actuators at its end, ``strain``, ``tension`` (4
 #: each), ``stop`` (TILE,) the stop codes, ``cost`` the three cost terms, ``reward`` (TILE,) minus
-#: the weighted cost, ``scratch`` (21,) work space for the Jacobi integral.
+#: the weighted cost, ``scratch`` (8 + N_PARAMS,) work space for the Jacobi integral.
 POST = np.dtype([("aclip", np.float64, (MAX_ACTIONS, TILE)), ("yprev", np.float64, (8, TILE)),
                  ("g_end", np.float64, (8, TILE)), ("strain", np.float64, (4, TILE)),
                  ("tension", np.float64, (4, TILE)), ("stop", np.int64, (TILE,)), ("cost", np.float64, (3, TILE)),
-                 ("reward", np.float64, (TILE,)), ("scratch", np.float64, (21,))], align=True)
+                 ("reward", np.float64, (TILE,)), ("scratch", np.float64, (8 + N_PARAMS,))], align=True)
 
 
 @jit
@@ -255,7 +256,7 @@ def store_lanes(systems, spec, out, sel, work):
     record, obs = out
     lanes, post = work
     y = post.scratch[0:8]
-    pw = post.scratch[8:21]
+    pw = post.scratch[8:8 + N_PARAMS]
     for e in range(sel.shape[0]):
         r = sel[e]
         s = systems[r]
@@ -273,8 +274,8 @@ def store_lanes(systems, spec, out, sel, work):
             for i in range(4):
                 rec.strain[i] = post.strain[i, e]
                 rec.tension[i] = post.tension[i, e]
-            for i in range(13):
-                pw[i] = s.p[i] if i < 5 else s.g[i - 5]
+            for i in range(N_PARAMS):
+                pw[i] = s.g[i - 5] if 5 <= i < 13 else s.p[i]
             rec.jacobi = jacobi(y, pw)
             for i in range(3):
                 rec.cost_terms[i] = post.cost[i, e]
@@ -395,7 +396,7 @@ def install_row(r, y0, setup, systems):
         s.gnom[i] = setup.gnom[i]
         s.g[i] = setup.gnom[i]
         s.rate[i] = setup.rate[i]
-    for i in range(13):
+    for i in range(N_PARAMS):
         s.p[i] = setup.p[i]
     for i in range(MAX_ACTIONS):
         s.scale[i] = setup.scale[i]

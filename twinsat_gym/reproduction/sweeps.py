@@ -26,7 +26,7 @@ import numpy as np
 
 from twinsat_gym.analysis import SCALAR_FIELDS, STABILITY_TOL, analyze_stability
 from twinsat_gym.dynamics import integrators, kernel
-from twinsat_gym.params import P_A, P_C, P_G, P_IR1, P_IR2, P_K, P_L0, SystemParams
+from twinsat_gym.params import N_PARAMS, P_A, P_C, P_G, P_IR1, P_IR2, P_K, P_L0, SystemParams
 from twinsat_gym.simulate import initial_state
 
 from . import _common as cm
@@ -95,7 +95,7 @@ def amplitude_sweep(systems: Sequence[SystemParams], rates0, orbits: float = 5.0
     t_eval = np.linspace(0.0, 2.0 * math.pi * orbits, n_t)
     lim = math.inf if angle_limit_deg is None else math.radians(angle_limit_deg)
     stop = np.array([lim, math.inf, 0.0])
-    P = np.empty((n, 13))
+    P = np.empty((n, N_PARAMS))
     Y0 = np.empty((n, 8))
     for m, (p, r) in enumerate(zip(systems, R, strict=True)):
         P[m] = p.as_array()
