@@ -181,7 +181,7 @@ class ModelBasedPolicy(Policy):
             state[:, 3] = self.x_eq[3] * (1.0 + state[:, 3])
             state[:, 7] = self.x_eq[3] * state[:, 7]
             x = state - self.x_eq
-            return x, obs[:, 8:].copy()
+            return x, obs[:, 8:8 + self.action_dim].copy()
         state, act = self._obs_to_state(obs)
         state = np.asarray(state, dtype=np.float64).reshape(n, 8)
         act = np.asarray(act, dtype=np.float64).reshape(n, -1)

@@ -43,6 +43,16 @@ action mode whatever its scale. The default w = 30 came from a sweep (w in 0, 10
 short-tether, small-offset and soft-tether; w = 0 loses 17 of 40 on short-tether, w = 300 one.
 Commands are saturated at [-1, 1] (the actuator limits); saturation is not in the linear design.
 
+Elliptic orbits (beyond the paper). At eccentricity e > 0 the model is 2 pi-periodic in the true
+anomaly and has no equilibrium: about the circular equilibrium the deviation obeys
+x' = A(nu) x + B(nu) u + b(nu), with b the orbit's forcing (:func:`twinsat_gym.analysis.linearize_at`).
+:func:`design_periodic_lqr` discretizes it step by step (the same augmented actuator model, A, B
+and b frozen at each step's midpoint anomaly) and solves the periodic Riccati equation of the
+affine LQ problem by backward iteration over orbits until it repeats: gains K_k and feedforwards
+f_k, c_k = -K_k z_k - f_k, for the N steps of one orbit. The policy reads the step from the
+observation's orbit phase (cos nu, sin nu). At e = 0 the recursion converges to the circular
+DARE's gain with f_k = 0.
+
 Weights (Bryson's rule, all overridable): state deviations 1 deg on angles, 10 deg/rad on their
 rates, 1e-3 l_e on l and 0.1 l_e/rad on l'; on the inputs, ``r`` / (acceptable physical command)^2
 with the acceptable command 0.1 l_ij0 on a length and 0.05 on an offset (:data:`COMMAND_REFERENCE`).
@@ -60,6 +70,7 @@ from scipy.linalg import solve_continuous_are, solve_discrete_are
 from scipy.signal import cont2discrete
 
 from twinsat_gym import linearize
+from twinsat_gym.analysis import linearize_at
 
 from .base import ControlSpec, ModelBasedPolicy
 
@@ -206,19 +217,112 @@ def design_lqr(spec: ControlSpec, q=None, r: float = 1.0, discrete: bool = True,
         K = np.zeros((m, nz))
         K[:, :8] = Kc
         return LQRDesign(K, False, actuator, delay, spectral_radius(Phi - Gamma @ K), Qx, R)
+    Q, Rt, N = _cost(Qx, R, Bn, nz, rate_weight)
+    K = discrete_lqr(Phi, Gamma, Q, Rt, N)
+    return LQRDesign(K, True, actuator, delay, spectral_radius(Phi - Gamma @ K), Q, Rt)
+
+
+def _cost(Qx, R, Bn, nz, rate_weight):
+    """(Q (nz, nz), R, N): the state weights, and with the augmented state the rate cost
+    (c - u)' S (c - u), S = rate_weight B_acc' B_acc (module doc), as Q, R and cross terms N."""
+    m = Bn.shape[1]
     Q = np.zeros((nz, nz))
     Q[:8, :8] = Qx
     N = None
     Rt = R.copy()
-    if nz > 8 and rate_weight > 0:  # cost (c - u)' S (c - u), S = rate_weight B_acc' B_acc
+    if nz > 8 and rate_weight > 0:
         B_acc = Bn[4:]
         S = rate_weight * (B_acc.T @ B_acc)
         Q[8:, 8:] += S
         Rt = R + S
         N = np.zeros((nz, m))
         N[8:] = -S
-    K = discrete_lqr(Phi, Gamma, Q, Rt, N)
-    return LQRDesign(K, True, actuator, delay, spectral_radius(Phi - Gamma @ K), Q, Rt)
+    return Q, Rt, N
+
+
+@dataclass(frozen=True)
+class PeriodicLQRDesign:
+    """A periodic gain over one orbit of N control steps: ``c_k = -K[k] z_k - f[k]`` with z = [x, u]
+    at step k = nu / dt (mod N); ``radius`` is the spectral radius of the closed loop's monodromy
+    prod_k (Phi_k - Gamma_k K_k) (< 1: the linear periodic loop is stable); ``sweeps`` the orbits of
+    backward Riccati iteration until the gains repeated."""
+
+    K: np.ndarray
+    f: np.ndarray
+    delay: float
+    radius: float
+    sweeps: int
+
+
+def periodic_matrices(spec: ControlSpec, k: int, delay: float):
+    """Step ``k``'s discrete model z_{k+1} = Phi_k z_k + Gamma_k c_k + d_k on the augmented state
+    [x, u] (the linearization at the step's midpoint anomaly (k + 1/2) dt, held over the step)."""
+    A, B, b = linearize_at(spec.params, (k + 0.5) * spec.dt, inputs=spec.action_mode)
+    Bn = B * spec.action_scale[None, :]
+    m = Bn.shape[1]
+    Ad, G0, G1 = zoh_delay(A, Bn, spec.dt, delay)
+    d = cont2discrete((A, b[:, None], np.eye(8), np.zeros((8, 1))), spec.dt, method="zoh")[1][:, 0]
+    Phi = np.zeros((8 + m, 8 + m))
+    Phi[:8, :8] = Ad
+    Phi[:8, 8:] = G1
+    Gamma = np.zeros((8 + m, m))
+    Gamma[:8] = G0
+    Gamma[8:] = np.eye(m)
+    return Phi, Gamma, np.concatenate([d, np.zeros(m)]), Bn
+
+
+def design_periodic_lqr(spec: ControlSpec, q=None, r: float = 1.0, typical_command: float = 0.25,
+                        rate_weight: float = 30.0, max_sweeps: int = 300, rtol: float = 1e-9) -> PeriodicLQRDesign:
+    """The periodic discrete LQR of an elliptic orbit (module doc): the periodic Riccati equation of
+    the affine problem z_{k+1} = Phi_k z_k + Gamma_k c_k + d_k, cost sum z'Qz + c'Rc + 2 z'Nc, solved
+    by backward sweeps over one orbit from the circular DARE's P until P and the feedforward repeat
+    to ``rtol``. Weights as in :func:`design_lqr` (augmented actuator). The orbit must hold a whole
+    number of control steps."""
+    from twinsat_gym.dynamics import equilibrium
+
+    n_steps = 2.0 * math.pi / spec.dt
+    N = int(round(n_steps))
+    if abs(n_steps - N) > 1e-9 * N:
+        raise ValueError(f"dt={spec.dt!r}: an orbit must hold a whole number of control steps for a periodic design")
+    if not (math.isfinite(rate_weight) and rate_weight >= 0):
+        raise ValueError(f"rate_weight={rate_weight!r} is outside the allowed range [0, inf)")
+    base = design_lqr(ControlSpec(spec.params.replace(eccentricity=0.0), spec.action_mode, spec.dt, spec.action_scale,
+                                  spec.slew_rate), q=q, r=r, typical_command=typical_command, rate_weight=rate_weight)
+    l_e = float(equilibrium(spec.params)[3])
+    Qx = base.Q[:8, :8] if q is not None else np.diag(default_state_weights(l_e))
+    delay = base.delay
+    mats = [periodic_matrices(spec, k, delay) for k in range(N)]
+    m = spec.action_dim
+    nz = 8 + m
+    Q, R, Nc = _cost(Qx, np.diag(input_weights(spec, r)), mats[0][3], nz, rate_weight)
+    Nc = np.zeros((nz, m)) if Nc is None else Nc
+    P = solve_discrete_are(*sampled_data_matrices(ControlSpec(spec.params.replace(eccentricity=0.0), spec.action_mode,
+                                                              spec.dt, spec.action_scale, spec.slew_rate),
+                                                  "augmented", typical_command)[:2], Q, R, s=Nc)
+    s = np.zeros(nz)
+    K = np.zeros((N, m, nz))
+    F = np.zeros((N, m))
+    sweeps = 0
+    for _ in range(max_sweeps):
+        sweeps += 1
+        P_start, s_start = P.copy(), s.copy()
+        for k in range(N - 1, -1, -1):
+            Phi, Gam, d, _ = mats[k]
+            H = R + Gam.T @ P @ Gam
+            K[k] = np.linalg.solve(H, Gam.T @ P @ Phi + Nc.T)
+            F[k] = np.linalg.solve(H, Gam.T @ (P @ d + s))
+            Acl = Phi - Gam @ K[k]
+            s = Acl.T @ (s + P @ d)  # the linear term of the value (the N and R terms cancel at the optimum)
+            P = Q + Phi.T @ P @ Phi - (Phi.T @ P @ Gam + Nc) @ K[k]
+            P = 0.5 * (P + P.T)
+        if (np.max(np.abs(P - P_start)) <= rtol * np.max(np.abs(P))
+                and np.max(np.abs(s - s_start)) <= rtol * max(np.max(np.abs(s)), 1e-300) + 1e-300):
+            break
+    M = np.eye(nz)
+    for k in range(N):
+        Phi, Gam, _, _ = mats[k]
+        M = (Phi - Gam @ K[k]) @ M
+    return PeriodicLQRDesign(K, F, delay, spectral_radius(M), sweeps)
 
 
 class LQRPolicy(ModelBasedPolicy):
@@ -232,10 +336,20 @@ class LQRPolicy(ModelBasedPolicy):
     def __init__(self, env=None, spec: ControlSpec | None = None, obs_to_state=None, obs_dim: int | None = None,
                  **design_kwargs):
         super().__init__(env, spec=spec, obs_to_state=obs_to_state, obs_dim=obs_dim)
-        self.design = design_lqr(self.spec, **design_kwargs)
+        self.periodic = self.spec.params.eccentricity > 0.0
+        if self.periodic:  # elliptic orbit: the periodic design (module doc)
+            self.design = design_periodic_lqr(self.spec, **design_kwargs)
+        else:
+            self.design = design_lqr(self.spec, **design_kwargs)
         self.K = self.design.K
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
         x, u = self.deviations(obs)
+        if self.periodic:  # the step from the observed orbit phase (cos nu, sin nu), the last two entries
+            N = self.K.shape[0]
+            nu = np.arctan2(obs[:, -1], obs[:, -2]) % (2.0 * math.pi)
+            k = np.rint(nu / self.spec.dt).astype(np.int64) % N
+            z = np.concatenate([x, u], axis=1)
+            return -np.einsum("nmz,nz->nm", self.K[k], z) - self.design.f[k]
         z = x if self.K.shape[1] == 8 else np.concatenate([x, u], axis=1)
         return -z @ self.K.T

@@ -14,7 +14,8 @@ from twinsat_gym.configfile import Key, Schema
 
 PAPER_KEYS = {"fig2": "_response.RESPONSE_KEYS", "fig3": "_response.RESPONSE_KEYS",
               "fig4": "_response.RESPONSE_KEYS", "fig5": "_response.RESPONSE_KEYS", "fig6": "fig6.KEYS",
-              "fig7": "fig7.KEYS", "stability_maps": "stability_maps.KEYS", "table1": "table1.KEYS"}
+              "fig7": "fig7.KEYS", "stability_maps": "stability_maps.KEYS", "table1": "table1.KEYS",
+              "elliptic": "elliptic.KEYS"}
 
 
 def _keys(spec):

@@ -417,7 +417,9 @@ def test_scenario_passive_stability_as_documented(name):
 def test_scenario_values_guard_the_yaml_source():
     # configs/env/*.yaml are the one source of the scenarios: these numbers catch a bad edit
     assert sorted(SCENARIOS) == sorted(p.stem for p in CONFIG_DIR.glob("*.yaml"))
-    assert sorted(SCENARIOS) == sorted([*EXPECTED_STABLE, *(n + "-dr" for n in EXPECTED_STABLE)])
+    # the circular scenarios come in pairs (fixed, randomized); 'eccentric' is the elliptic-orbit one
+    assert sorted(SCENARIOS) == sorted([*EXPECTED_STABLE, *(n + "-dr" for n in EXPECTED_STABLE), "eccentric"])
+    assert SCENARIOS["eccentric"].params == SystemParams(eccentricity=0.04)
     nominal = SystemParams(C=1e4, f=1.0, g=1.0, Ir1=1.0, Ir2=1.0, a_hat=0.1, lt0=5.0)
     assert SCENARIOS["nominal"].params == nominal == SystemParams()
     assert SCENARIOS["short-tether"].params == nominal.replace(lt0=1.8)

@@ -38,6 +38,9 @@ EXPECTED = {
     "fig7.ir_low": True, "fig7.lt0_crit": True, "fig7.lt0_marginal": False, "fig7.a_crit": True,
     "fig7.a_little_effect": True,
     "maps.eq13_class1": True,
+    "elliptic.e001_pitch": True,
+    "elliptic.e003_slack_tumble": True,
+    "elliptic.periodic_stable_0025": True,
 }
 
 

@@ -80,6 +80,28 @@ def linearize(params: SystemParams, inputs: str | None = None):
     return A, Bfull[:, cols].copy()
 
 
+def linearize_at(params: SystemParams, nu: float, inputs: str | None = None):
+    """The time-varying linearization of the elliptic-orbit model about the circular equilibrium
+    at true anomaly ``nu`` (rad from perigee): ``(A (8, 8), B (8, m), b (8,))`` with
+    x' = A x + B u + b, where b = f(nu, y_eq) is the orbit's forcing at the equilibrium (zero on
+    the circular orbit, where A and B are :func:`linearize`'s). Inputs as in :func:`linearize`."""
+    cols = _input_columns(inputs)
+    if not isinstance(params, SystemParams):
+        params = SystemParams.from_dict(params)
+    nu = float(nu)
+    if not math.isfinite(nu):
+        raise ValueError(f"nu={nu!r} must be a finite angle (rad)")
+    y = equilibrium_state(params)
+    p = params.as_array()
+    A = np.empty((8, 8))
+    kernel.jacobian_at(nu, y, p, A)
+    Bfull = np.empty((8, 8))
+    kernel.input_jacobian_at(nu, y, p, Bfull)
+    b = np.empty(8)
+    kernel.rhs(nu, y, p, b)
+    return A, Bfull[:, cols].copy(), b
+
+
 def paper_coefficients(params: SystemParams) -> dict:
     """The paper's C1..C10 (Eq. 9, corrected as in EQUATIONS.md), using l_t0 and a_hat
     (for per-tether geometry, the mean offset and mean length)."""
@@ -329,6 +351,6 @@ def stability_map(params: SystemParams, x_name: str, x_values, y_name: str, y_va
 __all__ = [
     "FLOQUET_TOL", "INPUT_LABELS", "INPUT_MODES", "SCALAR_FIELDS", "STABILITY_TOL", "STATE_LABELS", "Condition",
     "Floquet", "PeriodicOrbit", "StabilityReport", "analyze_stability", "critical_eccentricity", "critical_value",
-    "eq12_conditions", "eq13_conditions", "floquet", "forced_response", "is_stable", "linearize",
+    "eq12_conditions", "eq13_conditions", "floquet", "forced_response", "is_stable", "linearize", "linearize_at",
     "paper_coefficients", "paper_matrix", "periodic_orbit", "stability_map", "with_value",
 ]

@@ -29,6 +29,9 @@ from ..params import SystemParams
 FLOQUET_TOL = 1e-6
 #: samples per orbit at which the converged orbit's strains are checked for slack tethers
 SAMPLES = 720
+#: DOP853 step budget of one orbit's flow (the nominal system takes ~2e3 steps; an iterate whose
+#: tethers go slack and snap can take far more, and is not a taut periodic orbit)
+MAX_STEPS = 200_000
 
 
 @dataclass(frozen=True)
@@ -67,7 +70,7 @@ class PeriodicOrbit:
         return self.converged and self.taut
 
 
-def _flow(params: SystemParams, y0: np.ndarray, rtol: float, samples: int):
+def _flow(params: SystemParams, y0: np.ndarray, rtol: float, samples: int, max_steps: int = 200_000):
     """y and the state-transition matrix over one orbit from ``y0`` at perigee; returns
     (Y (samples + 1, 8) the orbit, M (8, 8), status)."""
     p = params.as_array()
@@ -77,7 +80,7 @@ def _flow(params: SystemParams, y0: np.ndarray, rtol: float, samples: int):
     t_eval = np.linspace(0.0, 2.0 * math.pi, samples + 1)
     Z = np.empty((samples + 1, 72))
     stop = np.array([math.pi / 2.0, math.inf, 0.0])
-    n_done, status, *_ = integrators.dop853_variational(z0, p, t_eval, (rtol, 1e-3 * rtol, 10_000_000), stop, Z)
+    n_done, status, *_ = integrators.dop853_variational(z0, p, t_eval, (rtol, 1e-3 * rtol, max_steps), stop, Z)
     if status != integrators.OK:
         return Z[:n_done, :8], None, int(status)
     return Z[:, :8], Z[-1, 8:].reshape(8, 8).copy(), 0
@@ -117,7 +120,7 @@ def forced_response(params: SystemParams) -> tuple[np.ndarray, np.ndarray]:
 
 
 def periodic_orbit(params: SystemParams, guess=None, tol: float = 1e-10, rtol: float = 1e-11,
-                   max_iter: int = 25, samples: int = SAMPLES) -> PeriodicOrbit:
+                   max_iter: int = 25, samples: int = SAMPLES, max_steps: int = MAX_STEPS) -> PeriodicOrbit:
     """The forced 2 pi-periodic orbit of the passive system on an elliptic orbit, by Newton
     shooting: solve y(2 pi; y0) - y0 = 0 with the Jacobian M - I, M the monodromy matrix from the
     compiled variational equations (DOP853, relative tolerance ``rtol``).
@@ -130,6 +133,7 @@ def periodic_orbit(params: SystemParams, guess=None, tol: float = 1e-10, rtol: f
         :func:`critical_eccentricity` continues).
     tol : Newton's stopping residual, max |y(2 pi) - y(0)| (rad, L_ref, per rad).
     samples : points per orbit at which the converged orbit is sampled (slack check, amplitudes).
+    max_iter : Newton steps at most. max_steps : DOP853 step budget of one orbit's flow.
 
     Returns a :class:`PeriodicOrbit`. Shooting that does not converge (no periodic orbit nearby,
     the iterate tumbles, M - I singular at a resonance) returns ``state0 = None`` with the reason
@@ -150,7 +154,7 @@ def periodic_orbit(params: SystemParams, guess=None, tol: float = 1e-10, rtol: f
     res = math.inf
     nan3 = (math.nan, math.nan, math.nan)
     for it in range(max_iter + 1):
-        Y, M, status = _flow(params, y, rtol, samples)
+        Y, M, status = _flow(params, y, rtol, samples, max_steps)
         if M is None:
             why = integrators.STATUS_MESSAGES.get(status, f"status {status}")
             if Y.shape[0] > 1 and _min_strain(params, Y[np.all(np.isfinite(Y), axis=1)]) <= 0.0:
@@ -222,14 +226,16 @@ class Floquet:
         return "\n".join(lines)
 
 
-def floquet(params: SystemParams, tol: float = FLOQUET_TOL, orbit: PeriodicOrbit | None = None, **kw) -> Floquet:
+def floquet(params: SystemParams, tol: float = FLOQUET_TOL, orbit: PeriodicOrbit | None = None,
+            tol_newton: float = 1e-10, **kw) -> Floquet:
     """Floquet stability of the forced periodic orbit: the multipliers of its monodromy matrix
-    (:func:`periodic_orbit`, keyword arguments passed on; or an ``orbit`` already found). Stable
-    when the orbit is taut and max |multiplier| <= 1 + ``tol``."""
+    (:func:`periodic_orbit` with Newton tolerance ``tol_newton`` and the other keyword arguments
+    passed on; or an ``orbit`` already found). Stable when the orbit is taut and
+    max |multiplier| <= 1 + ``tol``."""
     tol = float(tol)
     if not (math.isfinite(tol) and tol > 0.0):
         raise ValueError(f"tol={tol!r} is outside the allowed range (0, inf)")
-    o = periodic_orbit(params, **kw) if orbit is None else orbit
+    o = periodic_orbit(params, tol=tol_newton, **kw) if orbit is None else orbit
     if o.monodromy is None:
         return Floquet(np.full(8, complex(math.nan, math.nan)), math.nan, False, o, tol)
     mu = np.linalg.eigvals(o.monodromy)

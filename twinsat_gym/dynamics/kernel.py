@@ -270,17 +270,22 @@ def rhs_variational(theta, z, p, dz):
     """The model with its variational equations: ``z`` (72,) holds the state y (8) and the
     state-transition matrix Phi (8, 8) row-major; writes dy = f(theta, y) (:func:`rhs`) and
     dPhi = J(theta, y) Phi (:func:`jacobian_at`, analytic) into ``dz`` (72,). Integrated from
-    Phi = I over one orbit it gives the monodromy matrix of a periodic orbit."""
+    Phi = I over one orbit it gives the monodromy matrix of a periodic orbit. The upper half of J
+    is [0 I] (the rates), so the upper half of dPhi is the lower half of Phi."""
     y = z[:8]
     rhs(theta, y, p, dz[:8])
     J = np.empty((8, 8))
     jacobian_at(theta, y, p, J)
-    for i in range(8):
+    for i in range(4):
         for j in range(8):
-            acc = 0.0
-            for m in range(8):
-                acc += J[i, m] * z[8 + 8 * m + j]
-            dz[8 + 8 * i + j] = acc
+            dz[8 + 8 * i + j] = z[8 + 8 * (i + 4) + j]
+    for i in range(4, 8):
+        for j in range(8):
+            dz[8 + 8 * i + j] = 0.0
+        for m in range(8):
+            a = J[i, m]
+            for j in range(8):
+                dz[8 + 8 * i + j] += a * z[8 + 8 * m + j]
 
 
 @jit(inline=True)

@@ -58,16 +58,17 @@ DEFAULT_MIN_SEPARATION = 0.5
 #: parameter ranges the environment is tested over (property tests draw from them; C log-uniform):
 #: any SystemParams inside them with the default stops gives finite episodes
 SUPPORTED_PARAM_RANGES = {"C": (500.0, 1e6), "f": (0.25, 4.0), "g": (0.2, 10.0), "Ir1": (-1.0, 1.0),
-                          "Ir2": (-1.0, 1.0), "a_hat": (0.01, 0.5), "lt0": (1.5, 10.0)}
+                          "Ir2": (-1.0, 1.0), "a_hat": (0.01, 0.5), "lt0": (1.5, 10.0), "eccentricity": (0.0, 0.2)}
 #: largest |initial rate| accepted in ``options["rates0"]`` (per rad of theta)
 MAX_INITIAL_RATE = 10.0
 
 
-def observation_layout(action_mode: str = "length") -> list:
+def observation_layout(action_mode: str = "length", phase: bool = False) -> list:
     """Rows ``(name, scale, description)`` of the observation vector for ``action_mode``.
 
     Entry = quantity / scale, with the quantity as described; the actuator entries are the
-    deviations from nominal as fractions of their ranges, in [-1, 1] (scale 1).
+    deviations from nominal as fractions of their ranges, in [-1, 1] (scale 1). With ``phase``
+    (elliptic orbits) the vector ends with the orbit phase cos nu, sin nu.
     """
     _check_choice("action_mode", action_mode, ACTION_MODES)
     rows = [
@@ -84,6 +85,9 @@ def observation_layout(action_mode: str = "length") -> list:
         nm = GEOMETRY_NAMES[j]
         what = "unstretched length" if nm.startswith("l") else "offset"
         rows.append((f"{nm}_frac", 1.0, f"{what} {nm} deviation from nominal / its range, in [-1, 1]"))
+    if phase:
+        rows.append(("cos_nu", 1.0, "cos of the true anomaly nu (0 at perigee; elliptic orbits only)"))
+        rows.append(("sin_nu", 1.0, "sin of the true anomaly nu (elliptic orbits only)"))
     return rows
 
 
@@ -152,6 +156,11 @@ class EnvConfig:
         return int(round(self.max_orbits * self.steps_per_orbit))
 
     @property
+    def phase(self) -> bool:
+        """The observation carries the orbit phase (cos nu, sin nu): the orbit is elliptic."""
+        return self.params.eccentricity > 0.0
+
+    @property
     def action_index(self) -> np.ndarray:
         return np.array(ACTION_INDEX[self.action_mode], dtype=np.int64)
 
@@ -181,6 +190,7 @@ class EnvConfig:
         spec["obs_scale"] = [r[1] for r in observation_layout(self.action_mode)[:8]]
         spec["full_record"] = bool(full_record)
         spec["rate_lo"], spec["rate_span"] = rate_bounds(self)
+        spec["phase"] = self.phase
         return spec
 
     def slew_limit(self, scale: float) -> float:
@@ -190,7 +200,7 @@ class EnvConfig:
         return 2.0 * scale / (self.slew_orbits * 2.0 * math.pi)
 
     def obs_scale(self) -> np.ndarray:
-        return np.array([r[1] for r in observation_layout(self.action_mode)])
+        return np.array([r[1] for r in observation_layout(self.action_mode, self.phase)])
 
 
 @dataclass(frozen=True)
@@ -502,26 +512,29 @@ __all__ = ["ACTION_INDEX", "ACTION_MODES", "DEFAULT_LENGTH_RANGE", "DEFAULT_MIN_
            "observation_space"]
 
 
-def observation_space(action_mode: str) -> spaces.Box:
-    """The observation space of ``action_mode``: (8 + m,) float32, state entries unbounded, actuator
-    fractions in [-1, 1]."""
-    m = len(ACTION_INDEX[action_mode])
+def observation_space(action_mode: str, phase: bool = False) -> spaces.Box:
+    """The observation space of ``action_mode``: (8 + m,) float32 (8 + m + 2 with the orbit
+    ``phase``), state entries unbounded, actuator fractions and the phase in [-1, 1]."""
+    m = len(ACTION_INDEX[action_mode]) + (2 if phase else 0)
     big = np.finfo(np.float32).max  # the state entries are unbounded: any finite float32
     low = np.concatenate([np.full(8, -big), -np.ones(m)]).astype(np.float32)
     return spaces.Box(low=low, high=-low, dtype=np.float32)
 
 
 def obs_to_state(obs, obs_scale, l_e, m):
-    """Invert the observation scaling on (..., 8 + m); ``l_e`` is a scalar or broadcasts to obs[..., 0]."""
+    """Invert the observation scaling on (..., 8 + m) (or (..., 8 + m + 2) with the orbit phase, which
+    is dropped); ``l_e`` is a scalar or broadcasts to obs[..., 0]. Returns (state (..., 8), actuator
+    fractions (..., m))."""
     try:
         o = np.asarray(obs, dtype=np.float64)
     except (TypeError, ValueError):
         raise ValueError(f"obs must be an array of observations, got {obs!r}") from None
-    if o.ndim < 1 or o.shape[-1] != 8 + m:
-        raise ValueError(f"obs must have last dimension {8 + m}, got shape {o.shape}")
+    if o.ndim < 1 or o.shape[-1] not in (8 + m, 10 + m):
+        raise ValueError(f"obs must have last dimension {8 + m} (or {10 + m} with the orbit phase), "
+                         f"got shape {o.shape}")
     state = o[..., :8] * obs_scale[:8]
     le = np.asarray(l_e, dtype=np.float64)
     state[..., 3] = le * (1.0 + state[..., 3])
     state[..., 7] = le * state[..., 7]
-    return state, o[..., 8:].copy()
+    return state, o[..., 8:8 + m].copy()
 

@@ -39,8 +39,8 @@ from numba import prange, types
 from numba.extending import intrinsic
 
 from ..dynamics.inputs import ramp_lanes
-from ..dynamics.integrators import NONFINITE, OK, TILE, new_lanes, rk4_ramp, stop_code, tiles
-from ..dynamics.kernel import jacobi, tether_geometry, tether_stretch
+from ..dynamics.integrators import NONFINITE, OK, TILE, new_lanes, rk4_ramp, rk4_ramp_orbit, stop_code, tiles
+from ..dynamics.kernel import energy, tether_geometry, tether_stretch
 from ..dynamics.vecmath import exp, sincos
 from ..jit import jit
 from ..params import N_PARAMS
@@ -64,11 +64,13 @@ SYSTEM = np.dtype([("y", np.float64, 8), ("p", np.float64, N_PARAMS), ("g", np.f
 #: (reward), ``obs_scale`` the observation scales of the state entries, ``full_record``: fill the
 #: whole :data:`STEP` record (True) or only its reward, flags and status (False: a training loop's
 #: record that nobody reads, which then also skips the Jacobi integral); ``rate_lo``, ``rate_span``: the
-#: initial rates of a new episode are ``rate_lo + rate_span * u``, u ~ U[0, 1).
+#: initial rates of a new episode are ``rate_lo + rate_span * u``, u ~ U[0, 1); ``phase``: the
+#: observation ends with the orbit phase (cos nu, sin nu) (elliptic orbits; nu = k dt from perigee).
 SPEC = np.dtype([("m", np.int64), ("idx", np.int64, MAX_ACTIONS), ("dt", np.float64), ("max_steps", np.int64),
                  ("limits", np.float64, 3), ("weights", np.float64, 3), ("angle_scale", np.float64),
                  ("survival", np.float64), ("termination_penalty", np.float64), ("obs_scale", np.float64, 8),
-                 ("full_record", np.bool_), ("rate_lo", np.float64), ("rate_span", np.float64)], align=True)
+                 ("full_record", np.bool_), ("rate_lo", np.float64), ("rate_span", np.float64),
+                 ("phase", np.bool_)], align=True)
 
 #: What one step produced, per system: ``reward``, ``terminated``, ``truncated``, ``status`` (stop
 #: code), ``state``, ``strain`` and ``tension`` eps_ij and lambda_ij (order 11, 12, 21, 22),
@@ -107,7 +109,9 @@ def command_lanes(actions, systems, spec, sel, lanes, post):
     parameters, and the actuator ramp from the geometry now (``g0``) toward the command (``gcmd``)
     at the slew limit, where entry ``idx[k]`` of the command is ``gnom + scale[k] * clip(a_k, -1, 1)``
     (actions must be finite, see :func:`first_bad_row`); the clipped actions and the states at the
-    step's start into ``post``."""
+    step's start into ``post``; on elliptic orbits the eccentricity and the true anomaly at the step's
+    start, nu = k dt. Returns True when a row of the tile is on an elliptic orbit."""
+    elliptic = False
     for e in range(sel.shape[0]):
         s = systems[sel[e]]
         for i in range(8):
@@ -119,6 +123,10 @@ def command_lanes(actions, systems, spec, sel, lanes, post):
             post.yprev[i, e] = s.y[i]
         for i in range(5):
             lanes.par[i, e] = s.p[i]
+        ecc = s.p[13]
+        lanes.par[5, e] = ecc
+        lanes.nu[0, e] = s.k * spec.dt
+        elliptic = elliptic or ecc != 0.0
         for k in range(spec.m):
             v = actions[sel[e], k]
             if v > 1.0:
@@ -128,6 +136,7 @@ def command_lanes(actions, systems, spec, sel, lanes, post):
             post.aclip[k, e] = v
             j = spec.idx[k]
             lanes.gcmd[j, e] = s.gnom[j] + s.scale[k] * v
+    return elliptic
 
 
 @jit(nrt=False)
@@ -219,7 +228,8 @@ def outcome_lanes(lanes, post, spec, nl):
 
 @jit(nrt=False)
 def observe_row(r, systems, spec, obs):
-    """Scaled float32 observation of row ``r`` (state and actuator fractions) into ``obs[r]``."""
+    """Scaled float32 observation of row ``r`` (state, actuator fractions and, on elliptic orbits,
+    the orbit phase) into ``obs[r]``."""
     s = systems[r]
     sc = spec.obs_scale
     l_e = s.l_e
@@ -238,6 +248,10 @@ def observe_row(r, systems, spec, obs):
         elif f < -1.0:
             f = -1.0
         obs[r, 8 + k] = f
+    if spec.phase:  # the anomaly of the observed state, k steps from perigee (store_lanes counts the step first)
+        nu = s.k * spec.dt
+        obs[r, 8 + spec.m] = math.cos(nu)
+        obs[r, 9 + spec.m] = math.sin(nu)
 
 
 @jit
@@ -276,12 +290,12 @@ def store_lanes(systems, spec, out, sel, work):
                 rec.tension[i] = post.tension[i, e]
             for i in range(N_PARAMS):
                 pw[i] = s.g[i - 5] if 5 <= i < 13 else s.p[i]
-            rec.jacobi = jacobi(y, pw)
+            rec.jacobi = energy((s.k + 1) * spec.dt, y, pw)
             for i in range(3):
                 rec.cost_terms[i] = post.cost[i, e]
-        observe_row(r, systems, spec, obs)
         k = s.k + 1
         s.k = k
+        observe_row(r, systems, spec, obs)
         rw = post.reward[e]
         if st != OK:
             rw -= spec.termination_penalty
@@ -298,8 +312,10 @@ def step_tile(actions, systems, spec, out, sel, work):
     records ``work`` = (lanes, post): the four pieces of the module docstring."""
     lanes, post = work
     nl = sel.shape[0]
-    command_lanes(actions, systems, spec, sel, lanes, post)
-    rk4_ramp(lanes, nl, spec.dt, systems[sel[0]].nsub)
+    if command_lanes(actions, systems, spec, sel, lanes, post):
+        rk4_ramp_orbit(lanes, nl, spec.dt, systems[sel[0]].nsub)
+    else:
+        rk4_ramp(lanes, nl, spec.dt, systems[sel[0]].nsub)
     undo_nonfinite(lanes, post, nl)
     outcome_lanes(lanes, post, spec, nl)
     store_lanes(systems, spec, out, sel, work)
@@ -381,7 +397,7 @@ def refresh_row(r, systems, record, geo):
     for i in range(4):
         rec.strain[i] = eps[i]
         rec.tension[i] = lam[i]
-    rec.jacobi = jacobi(s.y, s.p)
+    rec.jacobi = energy(0.0, s.y, s.p)  # a reset row is at perigee (nu = 0)
     for i in range(3):
         rec.cost_terms[i] = 0.0
 

@@ -73,8 +73,8 @@ class TwinSatEnv(gym.Env):
 
     ## Observation Space
 
-    ``Box(float32, (8 + m,))``; entries are quantity / scale (see :func:`observation_layout` and
-    :meth:`obs_to_state`, which inverts it):
+    ``Box(float32, (8 + m,))``, on an elliptic orbit ``(8 + m + 2,)``; entries are quantity / scale
+    (see :func:`observation_layout` and :meth:`obs_to_state`, which inverts it):
 
     | index | name        | quantity                                   | scale  |
     |-------|-------------|--------------------------------------------|--------|
@@ -87,6 +87,11 @@ class TwinSatEnv(gym.Env):
     | 6     | dbeta       | beta'                                      | 0.1    |
     | 7     | dl_rate_rel | l'/l_e per rad of orbit                    | 5e-2   |
     | 8...  | <x>_frac    | actuator deviation from nominal / its range, in [-1, 1] | 1 |
+    | 8+m, 9+m | cos_nu, sin_nu | orbit phase (only when ``params.eccentricity > 0``) | 1 |
+
+    On an elliptic orbit (``eccentricity > 0`` in ``params``; beyond the paper) the system is
+    time-varying: theta is the true anomaly nu from perigee (each episode starts at perigee, nu =
+    k dt after k steps), rates are d/dnu, and the observation ends with the orbit phase.
 
     The scales make passive motion from initial rates up to 0.05 order one (amplitudes reach
     ~0.05 rad, rates ~0.15, |l - l_e|/l_e ~ 3e-4, |l'|/l_e ~ 0.016 in the nominal and short-tether
@@ -174,6 +179,9 @@ class TwinSatEnv(gym.Env):
       ``termination`` became the one-off ``termination_penalty`` and ``survival`` was added; the
       default ``length_range`` is 3e-3 (was 0.1, ~500 times the tethers' equilibrium stretch, so
       that useful commands were ~1 % of the action box).
+    * v0 (unreleased; changed in place): ``params`` may set ``eccentricity`` (elliptic orbits; the
+      scenario ``eccentric`` has e = 0.04); the observation then ends with (cos nu, sin nu), and
+      ``info["jacobi"]`` is the energy function of the elliptic model (the Jacobi integral at e = 0).
     * v0: initial version.
     """
 
@@ -199,7 +207,7 @@ class TwinSatEnv(gym.Env):
         self.dt = c.dt
         self.max_steps = c.max_steps
         self.action_space = spaces.Box(-1.0, 1.0, (self.action_dim,), np.float32)
-        self.observation_space = observation_space(self.action_mode)
+        self.observation_space = observation_space(self.action_mode, c.phase)
         self.obs_scale = c.obs_scale()
         self._idx = c.action_index
         self._stop = c.stop_array()
@@ -324,7 +332,7 @@ class TwinSatEnv(gym.Env):
         return episode_setup(params, self._config, name)
 
     def _observe(self) -> np.ndarray:
-        obs = np.empty((1, 8 + self.action_dim), dtype=np.float32)
+        obs = np.empty((1,) + self.observation_space.shape, dtype=np.float32)
         kern.observe_rows(np.zeros(1, dtype=np.int64), self._sys, self._spec, obs)
         return obs[0]
 
@@ -355,7 +363,7 @@ class TwinSatEnv(gym.Env):
         if a.shape != (self.action_dim,):
             raise ValueError(f"action must have shape ({self.action_dim},), got shape {a.shape}")
         rec = np.empty(1, dtype=kern.STEP)
-        obs = np.empty((1, 8 + self.action_dim), dtype=np.float32)
+        obs = np.empty((1,) + self.observation_space.shape, dtype=np.float32)
         if kern.step_rows(np.ascontiguousarray(a[None, :]), self._sys, self._spec, rec, obs) < 0:
             raise ValueError(f"action={action!r} holds NaN or inf; allowed are finite values (clipped to [-1, 1])")
         # the record's fields by name (STEP's order), as Python scalars and arrays of their own

@@ -119,7 +119,7 @@ class TwinSatVectorEnv(VectorEnv):
         self.dt = c.dt
         self.max_steps = c.max_steps
         self.single_action_space = spaces.Box(-1.0, 1.0, (m,), np.float32)
-        self.single_observation_space = observation_space(c.action_mode)
+        self.single_observation_space = observation_space(c.action_mode, c.phase)
         self.action_space = batch_space(self.single_action_space, n)
         self.observation_space = batch_space(self.single_observation_space, n)
         self.obs_scale = c.obs_scale()
@@ -297,7 +297,7 @@ class TwinSatVectorEnv(VectorEnv):
         for i in rows:
             if seeds[i] is not None:
                 self._set_rng(i, seeding.np_random(int(seeds[i]))[0])
-        obs = np.empty((n, 8 + self.action_dim), dtype=np.float32)
+        obs = np.empty((n,) + self.single_observation_space.shape, dtype=np.float32)
         self._reset_rows(rows, rates0, angles0, params_opt, kern.new_record(n), obs)
         self._autoreset[rows] = False
         self._ended[rows] = False
@@ -338,7 +338,7 @@ class TwinSatVectorEnv(VectorEnv):
             raise RuntimeError("step() with ended sub-environments and autoreset disabled; reset them with "
                                "reset(options={'reset_mask': mask})")
         rec = kern.new_record(self.num_envs)
-        obs = np.empty((self.num_envs, 8 + self.action_dim), dtype=np.float32)
+        obs = np.empty((self.num_envs,) + self.single_observation_space.shape, dtype=np.float32)
         ended = self._advance(actions, rec, obs, self._spec)
         final = None
         if mode is AutoresetMode.SAME_STEP:
@@ -371,7 +371,7 @@ class TwinSatVectorEnv(VectorEnv):
         if self.autoreset_mode is not AutoresetMode.SAME_STEP:
             raise RuntimeError(f"step_same_step() needs autoreset_mode=SAME_STEP, not {self.autoreset_mode}")
         rec = self._scratch_record
-        obs = np.empty((self.num_envs, 8 + self.action_dim), dtype=np.float32)
+        obs = np.empty((self.num_envs,) + self.single_observation_space.shape, dtype=np.float32)
         ended = self._advance(actions, rec, obs, self._spec_lean)
         rewards, terminated, truncated = rec["reward"].copy(), rec["terminated"].copy(), rec["truncated"].copy()
         if not ended:

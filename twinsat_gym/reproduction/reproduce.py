@@ -17,21 +17,22 @@ from pathlib import Path
 
 from . import _common as cm
 from . import claims as cl
-from . import fig2, fig3, fig4, fig5, fig6, fig7, stability_maps, table1
+from . import elliptic, fig2, fig3, fig4, fig5, fig6, fig7, stability_maps, table1
 from .sweeps import ENGINES, check_engine
 
 DESCRIPTION = (
     "Reproduce Kumar & Kumar's Figs. 2-7, Table 1 and stability criteria from the simulator, and write report.md: "
     "every checkable claim of the paper with our number and whether it agrees "
-    "(criteria in twinsat_gym/reproduction/claims.py). "
+    "(criteria in twinsat_gym/reproduction/claims.py), and a section beyond the paper (elliptic orbits: critical "
+    "eccentricities, Floquet charts, periodic responses). "
     "--quick (coarser sweeps, shorter runs) takes well under a minute; the full run a few minutes."
 )
-STEPS = ("fig2", "fig3", "fig4", "fig5", "table1", "fig6", "fig7", "stability_maps")
+STEPS = ("fig2", "fig3", "fig4", "fig5", "table1", "fig6", "fig7", "stability_maps", "elliptic")
 #: the steps whose grids ``--engine sweep`` sends to the sweep engine (``twinsat_gym.sweep``)
 ENGINE_STEPS = ("fig6", "fig7", "stability_maps")
 #: step -> its module (each has ``run(out_dir, quick, context=...) -> dict``)
 STEP_MODULES = {"fig2": fig2, "fig3": fig3, "fig4": fig4, "fig5": fig5, "table1": table1, "fig6": fig6, "fig7": fig7,
-                "stability_maps": stability_maps}
+                "stability_maps": stability_maps, "elliptic": elliptic}
 FIGURE_TEXT = {
     "fig2": "Fig. 2: influence of the nature of the initial pitching rates (classes 1 and 2).",
     "fig3": "Fig. 3: the mass-distribution parameter Ir = Ir1 = Ir2 = 1, 0, -1 (class 1).",
@@ -40,6 +41,7 @@ FIGURE_TEXT = {
     "fig6": "Fig. 6: maximum amplitudes against the initial pitch rate, per disturbed rate.",
     "fig7": "Fig. 7: maximum amplitudes against Ir, l_t0 and a_hat; red crosses are exactly unstable points.",
     "stability_maps": "Stability maps: exact stable region (green) and Eq. 13's boundaries (lines).",
+    "elliptic": "Beyond the paper: Floquet charts and periodic responses on an elliptic orbit.",
 }
 
 
@@ -229,7 +231,23 @@ def write_report(out: Path, results: dict, claims: list, ctx: cm.Context, quick:
               "the heavy and shuttle pairs (Ir < 1) and the class-2 pairs (g = 5). Full columns and the physical "
               "data: `table1.csv`.", "",
               (out / "table1.md").read_text()]
-    figs = [s for s in results if s != "table1"]
+    if "elliptic" in results:
+        r = results["elliptic"]
+        L += ["## Beyond the paper: elliptic orbits", "",
+              "The paper's orbit is circular. On an orbit of eccentricity e the equilibrium becomes a forced periodic "
+              "orbit (`twinsat_gym.analysis.periodic`, docs/elliptic.md); e_cr is the largest e for which it exists "
+              "with taut tethers and is Floquet-stable (all multipliers on the unit circle). The checks above marked "
+              "'issue 14' are the statements of an independent model of this system.", "",
+              "| system | f | g | Ir1 | Ir2 | e_cr |", "|---|---|---|---|---|---|"]
+        for name, e in r["summary"]["e_cr"].items():
+            p = dict(zip(("f", "g", "Ir1", "Ir2"), r["summary"]["cases"][name], strict=True))
+            L.append(f"| {name} | {p['f']:g} | {p['g']:g} | {p['Ir1']:.3g} | {p['Ir2']:.3g} | {e:.4f} |")
+        L += ["", f"Floquet charts: {r['summary']['chart_points']} points in {r['summary']['chart_seconds']:.1f} s "
+              "(one process).", "", "![elliptic charts](elliptic_charts.png)", "",
+              "![elliptic responses](elliptic_response.png)", "",
+              f"Config: `{cm.config_label(r['config']['_path'])}` (sha256 `{r['config']['_sha256'][:12]}`); "
+              f"{r['seconds']:.1f} s.", ""]
+    figs = [s for s in results if s not in ("table1", "elliptic")]
     if figs:
         L += ["## Figures", ""]
         for s in figs:

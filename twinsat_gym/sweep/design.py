@@ -59,7 +59,7 @@ from .. import configfile
 from ..configfile import Key, Schema
 from .store import dumps
 
-PARAM_FIELDS = ("C", "f", "g", "Ir1", "Ir2", "a_hat", "lt0", "offsets", "lengths")
+PARAM_FIELDS = ("C", "f", "g", "Ir1", "Ir2", "a_hat", "lt0", "offsets", "lengths", "eccentricity")
 RATE_AXES = {"dalpha1": 0, "dalpha2": 1, "dbeta": 2, "dl": 3}
 ANGLE_AXES = {"alpha1_0": 0, "alpha2_0": 1, "beta_0": 2}
 #: the schema of a sweep file (``configs/sweeps/*.yaml``); the design, plot and reference blocks are

@@ -16,6 +16,8 @@ simulate      :func:`simulate_task`: max |alpha1|, |alpha2|, |beta| (deg), l ran
               slack fraction, Jacobi drift, stop reason of one :func:`twinsat_gym.simulate` run
 stability     :func:`stability_task`: exact stability, growth rate, margin, l_e, modal
               frequencies, and the paper's Eq. 12 / Eq. 13 verdicts
+floquet       :func:`floquet_task`: on an elliptic orbit, whether the forced periodic orbit exists, is
+              taut and Floquet-stable; max |multiplier|, growth rate, min strain, amplitude
 echo          :func:`echo_task`: a trivial task (returns its input) for engine tests and for
               measuring the per-task overhead of a backend; can sleep or raise on request
 ============  ================================================================================
@@ -34,6 +36,7 @@ import numpy as np
 TASKS: dict[str, str] = {
     "simulate": "twinsat_gym.sweep.tasks:simulate_task",
     "stability": "twinsat_gym.sweep.tasks:stability_task",
+    "floquet": "twinsat_gym.sweep.tasks:floquet_task",
     "echo": "twinsat_gym.sweep.tasks:echo_task",
 }
 
@@ -174,6 +177,32 @@ def stability_task(params=None) -> dict:
     for i, cond in enumerate(rep.approx_conditions.values()):
         out[f"eq13_c{i + 1}"] = cond.holds
     return out
+
+
+def floquet_task(params=None, rtol: float = 1e-9, samples: int = 64, tol: float | None = None, max_iter: int = 8,
+                 max_steps: int = 20_000) -> dict:
+    """Floquet stability of the forced periodic orbit of one parameter set on an elliptic orbit
+    (:func:`twinsat_gym.analysis.floquet`; ``rtol`` the variational integration's tolerance,
+    ``samples`` the points per orbit of the slack check, ``tol`` the unit-circle tolerance, default
+    :data:`~twinsat_gym.analysis.FLOQUET_TOL`; ``max_iter`` Newton steps and ``max_steps`` DOP853
+    steps per orbit at most: where the orbit exists Newton converges in 2-3 steps of ~2e3, so
+    these budgets only cut short the points where it does not).
+
+    Returns ``stable`` (taut periodic orbit with every multiplier on the unit circle), ``exists``
+    (shooting converged), ``taut``, ``max_modulus``, ``growth_rate`` (ln max|mu| / 2 pi, per rad),
+    ``min_strain``, ``amplitude_deg`` (max pitch amplitude on the orbit), ``iterations`` and
+    ``message``; the numbers are NaN where no periodic orbit was found.
+    """
+    from ..analysis import FLOQUET_TOL, floquet
+    from ..params import SystemParams
+
+    f = floquet(SystemParams.from_dict(dict(params or {})), tol=FLOQUET_TOL if tol is None else tol, rtol=rtol,
+                samples=int(samples), tol_newton=max(1e-10, 10.0 * rtol), max_iter=int(max_iter),
+                max_steps=int(max_steps))
+    o = f.orbit
+    return {"stable": f.stable, "exists": o.converged, "taut": o.taut, "max_modulus": f.max_modulus,
+            "growth_rate": f.growth_rate, "min_strain": o.min_strain, "amplitude_deg": max(o.amplitude_deg),
+            "iterations": o.iterations, "message": o.message}
 
 
 def echo_task(x: float = 0.0, sleep: float = 0.0, fail: bool = False, crash: bool = False,

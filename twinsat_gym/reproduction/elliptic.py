@@ -1,0 +1,185 @@
+"""Beyond the paper: elliptic orbits (``docs/elliptic.md``).
+
+``run(out_dir, quick)`` writes ``elliptic_charts.png`` (Floquet charts over (e, C), (e, l_t0) and
+(e, a_hat), classes 1 and 2), ``elliptic_response.png`` (the forced periodic orbit at e = 0.01 and
+just below e_cr, and the passive motion from the circular equilibrium at perigee),
+``critical_eccentricity.csv`` (+ provenance) and ``elliptic.json``, and returns
+``{"files", "claims", "summary"}``. Its checks are the statements of an independent model of this
+system quoted in issue 14 (not the paper's, which has no elliptic orbit).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis.periodic import critical_eccentricity, floquet, periodic_orbit
+from ..params import SystemParams
+from ..presets import TABLE1
+from ..simulate import simulate
+from . import _common as cm
+from .claims import Claim
+
+NAME = "elliptic"
+KEYS = ("systems", "table1_pairs", "critical", "charts", "floquet", "response")
+CHART_AXES = ("C", "lt0", "a_hat")
+
+
+def _axis(spec: dict) -> np.ndarray:
+    (kind, args), = spec.items()
+    if kind not in ("linspace", "geomspace"):
+        raise ValueError(f"charts: axis kind {kind!r} is not one of ('linspace', 'geomspace')")
+    return getattr(np, kind)(float(args[0]), float(args[1]), int(args[2]))
+
+
+def chart(base: SystemParams, name: str, es: np.ndarray, ys: np.ndarray, fl: dict, progress=None) -> np.ndarray:
+    """(len(ys), len(es)) bool: Floquet-stable taut periodic orbit at each (e, value of ``name``)."""
+    out = np.zeros((ys.size, es.size), dtype=bool)
+    for i, v in enumerate(ys):
+        for j, e in enumerate(es):
+            try:
+                p = base.replace(**{name: float(v), "eccentricity": float(e)})
+            except ValueError:  # no taut equilibrium at this point
+                continue
+            f = floquet(p, rtol=fl["rtol"], samples=int(fl["samples"]), max_iter=int(fl["max_iter"]),
+                        max_steps=int(fl["max_steps"]), tol_newton=max(1e-10, 10.0 * fl["rtol"]))
+            out[i, j] = f.stable
+            if progress is not None:
+                progress.update(1)
+    return out
+
+
+def _plot_charts(charts: dict, es: np.ndarray, axes_vals: dict, ecr: dict):
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+
+    fig, axs = plt.subplots(2, 3, figsize=(11, 6.2), constrained_layout=True)
+    cmap = ListedColormap(["white", "#7fc97f"])
+    for r, sys_name in enumerate(charts):
+        for c, name in enumerate(CHART_AXES):
+            ax = axs[r, c]
+            ys = axes_vals[name]
+            ax.pcolormesh(es, ys, charts[sys_name][name].astype(float), cmap=cmap, vmin=0, vmax=1, shading="nearest")
+            if name in ("C", "a_hat"):
+                ax.set_yscale("log")
+            ax.axvline(ecr[sys_name], color="k", lw=0.8, ls="--")
+            ax.set_xlabel("eccentricity e")
+            ax.set_ylabel({"C": "C", "lt0": r"$l_{t0}$", "a_hat": r"$\hat a$"}[name])
+            ax.set_title(f"{sys_name}: (e, {name})", fontsize=9)
+    return fig
+
+
+def _plot_response(resp: dict):
+    import matplotlib.pyplot as plt
+
+    fig, axs = plt.subplots(len(resp), 2, figsize=(11, 2.6 * len(resp)), constrained_layout=True, squeeze=False)
+    for r, (label, d) in enumerate(resp.items()):
+        ax = axs[r, 0]
+        nu = np.linspace(0.0, 1.0, d["orbit"].shape[0])
+        for i, nm in enumerate(("alpha1", "alpha2", "beta")):
+            ax.plot(nu, np.degrees(d["orbit"][:, i]), ("-", "--", ":")[i], label=cm.GREEK[nm])
+        ax.set_title(f"{label}: forced periodic orbit", fontsize=9)
+        ax.set_xlabel("true anomaly / 2 pi")
+        ax.set_ylabel("deg")
+        ax.legend(fontsize=7)
+        ax = axs[r, 1]
+        tr = d["from_equilibrium"]
+        for i, nm in enumerate(("alpha1", "alpha2", "beta")):
+            ax.plot(tr.orbits, np.degrees(tr.state[:, i]), ("-", "--", ":")[i], label=cm.GREEK[nm])
+        ax.set_title(f"{label}: passive, from the circular equilibrium at perigee ({tr.message.split(':')[0]})",
+                     fontsize=9)
+        ax.set_xlabel("orbits (true anomaly / 2 pi)")
+        ax.set_ylabel("deg")
+    return fig
+
+
+def _claims(nominal: SystemParams, ecr1: float) -> list:
+    """The independent model's statements (issue 14), checked with the full model."""
+    rest = (0.0, 0.0, 0.0, 0.0)
+    t01 = simulate(nominal.replace(eccentricity=0.01), rates0=rest, orbits=3)
+    amp = max(t01.max_amplitudes_deg().values())
+    t03 = simulate(nominal.replace(eccentricity=0.03), rates0=rest, orbits=3, angle_limit_deg=90.0)
+    slack = t03.slack.any(axis=(1, 2))
+    first_slack = float(t03.orbits[int(np.argmax(slack))]) if slack.any() else math.inf
+    f025 = floquet(nominal.replace(eccentricity=0.025))
+    src = "issue 14 (an independent model)"
+    return [
+        Claim("elliptic.e001_pitch", src,
+              "e = 0.01, from rest at perigee at the circular equilibrium: pitch about 2 deg",
+              "about 2 deg", f"{amp:.2f} deg", 1.5 <= amp <= 2.5, "1.5 .. 2.5 deg", values={"amplitude_deg": amp}),
+        Claim("elliptic.e003_slack_tumble", src, "e >= 0.03: the tethers go slack within about 1.5 orbits and the "
+              "satellites tumble", "slack within ~1.5 orbits, tumbling",
+              f"slack at {first_slack:.2f} orbits; {t03.message.split(':')[0]} at {t03.orbits[-1]:.2f} orbits",
+              first_slack <= 1.5 and t03.status == 1, "first slack <= 1.5 orbits and a tumbling stop",
+              values={"first_slack_orbits": first_slack, "status": t03.status}),
+        Claim("elliptic.periodic_stable_0025", src, "up to at least e = 0.025 the forced periodic orbit exists and is "
+              "Floquet-stable", ">= 0.025", f"e_cr = {ecr1:.4f}; at 0.025 max|mu| = {f025.max_modulus:.10f}",
+              f025.stable and ecr1 >= 0.025, "stable at 0.025 and e_cr >= 0.025",
+              values={"e_cr": ecr1, "max_modulus_0025": f025.max_modulus}),
+    ]
+
+
+def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict:
+    """Make the elliptic-orbit figures, table and checks in ``out_dir``."""
+    t0 = time.perf_counter()
+    ctx = cm.default_context(context, NAME, out_dir, quick)
+    out = cm.ensure_dir(out_dir)
+    cfg = cm.load_config(NAME, quick, ctx, required=KEYS)
+    systems = {k: SystemParams.from_dict(v) for k, v in cfg["systems"].items()}
+    crit = cfg["critical"]
+    bracket = tuple(float(v) for v in crit["bracket"])
+
+    def ecr_of(p):
+        return critical_eccentricity(p, bracket=bracket, step=float(crit["step"]), rtol=float(crit["rtol"]))
+
+    rows = {"system": [], "f": [], "g": [], "Ir1": [], "Ir2": [], "e_cr": []}
+    cases = dict(systems)
+    if cfg["table1_pairs"]:
+        base = systems[next(iter(systems))]
+        for name, pair in TABLE1.items():
+            cases[f"Table 1: {name}"] = base.replace(f=pair.f, g=pair.g, Ir1=pair.Ir1, Ir2=pair.Ir2)
+    ecr = {}
+    for label, p in cases.items():
+        ecr[label] = ecr_of(p)
+        for k, v in (("system", label), ("f", p.f), ("g", p.g), ("Ir1", p.Ir1), ("Ir2", p.Ir2), ("e_cr", ecr[label])):
+            rows[k].append(v)
+    files = list(cm.write_csv(Path(out) / "critical_eccentricity.csv", rows, cfg, ctx))
+    es = _axis(cfg["charts"]["eccentricity"])
+    axes_vals = {n: _axis(cfg["charts"][n]) for n in CHART_AXES}
+    bar = None
+    if ctx.progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(systems) * es.size * sum(v.size for v in axes_vals.values()), desc="Floquet charts",
+                   unit="orbit")
+    t_chart = time.perf_counter()
+    charts = {s: {n: chart(p, n, es, axes_vals[n], cfg["floquet"], bar) for n in CHART_AXES}
+              for s, p in systems.items()}
+    t_chart = time.perf_counter() - t_chart
+    if bar is not None:
+        bar.close()
+    n_points = len(systems) * es.size * sum(v.size for v in axes_vals.values())
+    files += cm.save_figure(_plot_charts(charts, es, axes_vals, ecr), Path(out) / "elliptic_charts.png", cfg, ctx,
+                            extra={"charts": {s: {n: charts[s][n].tolist() for n in CHART_AXES} for s in charts},
+                                   "eccentricity": es.tolist(), "axes": {n: v.tolist() for n, v in axes_vals.items()},
+                                   "points": n_points, "seconds": t_chart})
+    resp = {}
+    rc = cfg["response"]
+    first = next(iter(systems))
+    for e in (float(rc["e_low"]), float(rc["below_critical"]) * ecr[first]):
+        p = systems[first].replace(eccentricity=e)
+        o = periodic_orbit(p)
+        tr = simulate(p, rates0=(0.0, 0.0, 0.0, 0.0), orbits=float(rc["orbits"]),
+                      samples_per_orbit=int(rc["samples_per_orbit"]), angle_limit_deg=90.0)
+        resp[f"{first}, e = {e:.4g}"] = {"orbit": o.trajectory, "from_equilibrium": tr,
+                                          "amplitude_deg": o.amplitude_deg}
+    files += cm.save_figure(_plot_response(resp), Path(out) / "elliptic_response.png", cfg, ctx,
+                            extra={"periodic_amplitude_deg": {k: list(v["amplitude_deg"]) for k, v in resp.items()}})
+    claims = _claims(systems[first], ecr[first])
+    summary = {"e_cr": ecr, "cases": {k: [p.f, p.g, p.Ir1, p.Ir2] for k, p in cases.items()},
+               "chart_points": n_points, "chart_seconds": t_chart}
+    return {"name": NAME, "files": files, "claims": claims, "summary": summary, "config": cfg,
+            "seconds": time.perf_counter() - t0}
