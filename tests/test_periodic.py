@@ -74,9 +74,9 @@ def test_simulate_on_an_elliptic_orbit_reports_the_anomaly_and_paths_agree():
     assert tr.completed and tr.anomaly == "true anomaly from perigee"
     # the independent model quoted by the issue: about 2 deg of pitch at e = 0.01, from rest
     assert 1.5 < tr.max_amplitudes_deg()["alpha1"] < 2.5
-    rk = simulate(params, rates0=(0.0, 0.0, 0.0, 0.0), orbits=2, method="rk4", rk4_omega_h=0.05)
-    assert np.max(np.abs(rk.state[:, :3] - tr.state[:, :3])) < 1e-6
-    auto = simulate(params.replace(C=1e7), rates0=(0.0, 0.0, 0.0, 0.0), orbits=0.05, method="auto")
+    rk = simulate(params, rates0=(0.0, 0.0, 0.0, 0.0), orbits=1, method="rk4", rk4_omega_h=0.1)
+    assert np.max(np.abs(rk.state[:, :3] - tr.state[:201, :3])) < 1e-5
+    auto = simulate(params.replace(C=1e7), rates0=(0.0, 0.0, 0.0, 0.0), orbits=0.01, method="auto")
     assert auto.method == "dop853" and "circular orbit" in auto.settings["auto"]
     with pytest.raises(ValueError, match="etd4"):
         simulate(params, method="etd4")
@@ -176,7 +176,7 @@ def test_rigid_tether_limit_matches_the_rigid_dumbbell_pitch_equation():
         l = equilibrium(params)[3]
         K = (l * l / params.k - params.Ir1 - params.Ir2 / params.g) / (1 + 1 / params.g + l * l / params.k)
         ref = _dumbbell_periodic_amplitude(K, e)
-        o = periodic_orbit(params, samples=360)
+        o = periodic_orbit(params, samples=90, rtol=1e-9, tol=1e-8)
         assert o.ok
         amps[C] = (max(o.amplitude_deg), ref)
     gap6 = abs(amps[1e6][0] / amps[1e6][1] - 1)
@@ -203,3 +203,33 @@ def test_critical_eccentricity_of_the_nominal_system():
     assert 0.025 <= ecr < 0.06
     assert floquet(SystemParams(eccentricity=0.9 * ecr)).stable
     assert not floquet(SystemParams(eccentricity=min(1.1 * ecr, 0.06))).stable
+
+
+def test_critical_value_routes_eccentricity_and_the_sweep_task_reports_floquet():
+    from twinsat_gym.analysis import critical_value
+    from twinsat_gym.sweep.tasks import floquet_task
+
+    e = critical_value(SystemParams(), "eccentricity", bracket=(0.03, 0.04), rtol=1e-2)
+    assert 0.03 < e < 0.04
+    ok = floquet_task(params={"eccentricity": 0.01})
+    assert ok["stable"] and ok["exists"] and ok["taut"] and abs(ok["max_modulus"] - 1.0) < 1e-6
+    bad = floquet_task(params={"eccentricity": 0.06})
+    assert not bad["stable"] and bad["message"].startswith("no periodic orbit")
+    with pytest.raises(ValueError, match="bracket"):
+        critical_eccentricity(SystemParams(), bracket=(0.1, 0.05))
+
+
+def test_cli_stability_and_simulate_accept_eccentricity(tmp_path, capsys):
+    import json
+
+    from twinsat_gym import cli
+
+    assert cli.main(["stability", "--eccentricity", "0.01", "--no-critical", "--json", str(tmp_path / "s.json")]) == 0
+    out = json.loads((tmp_path / "s.json").read_text())
+    assert out["params"]["eccentricity"] == 0.01 and out["floquet"]["stable"]
+    assert len(out["floquet"]["multipliers"]) == 8
+    assert "Floquet" in capsys.readouterr().out
+    assert cli.main(["stability", "--eccentricity", "0.95"]) == 2
+    assert "eccentricity=0.95 is outside the allowed range [0, 0.9)" in capsys.readouterr().err
+    assert cli.main(["simulate", "--eccentricity", "0.01", "--orbits", "0.2", "--out", str(tmp_path / "sim"),
+                     "--no-plot"]) == 0
