@@ -131,7 +131,6 @@ def sampled_data_matrices(spec: ControlSpec, actuator: str = "augmented", typica
     if actuator not in ("ideal", "augmented"):
         raise ValueError(f"actuator={actuator!r} is not one of ('ideal', 'augmented')")
     A, Bn = normalized_model(spec)
-    m = Bn.shape[1]
     if actuator == "ideal" or not math.isfinite(spec.slew_rate):
         Ad, G0, _ = zoh_delay(A, Bn, spec.dt, 0.0)
         if actuator == "ideal":
@@ -143,13 +142,20 @@ def sampled_data_matrices(spec: ControlSpec, actuator: str = "augmented", typica
             raise ValueError(f"typical_command={typical_command!r} is outside the allowed range (0, 2]")
         delay = min(typical_command / (2.0 * spec.slew_rate), 0.5 * spec.dt)
         Ad, G0, G1 = zoh_delay(A, Bn, spec.dt, delay)
+    Phi, Gamma = _augmented(Ad, G0, G1)
+    return Phi, Gamma, 8, delay
+
+
+def _augmented(Ad, G0, G1):
+    """(Phi, Gamma) of the augmented state z = [x, u]: x+ = Ad x + G1 u + G0 c, u+ = c."""
+    m = G0.shape[1]
     Phi = np.zeros((8 + m, 8 + m))
     Phi[:8, :8] = Ad
     Phi[:8, 8:] = G1
     Gamma = np.zeros((8 + m, m))
     Gamma[:8] = G0
     Gamma[8:] = np.eye(m)
-    return Phi, Gamma, 8, delay
+    return Phi, Gamma
 
 
 def continuous_lqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarray:
@@ -259,16 +265,10 @@ def periodic_matrices(spec: ControlSpec, k: int, delay: float):
     [x, u] (the linearization at the step's midpoint anomaly (k + 1/2) dt, held over the step)."""
     A, B, b = linearize_at(spec.params, (k + 0.5) * spec.dt, inputs=spec.action_mode)
     Bn = B * spec.action_scale[None, :]
-    m = Bn.shape[1]
     Ad, G0, G1 = zoh_delay(A, Bn, spec.dt, delay)
     d = cont2discrete((A, b[:, None], np.eye(8), np.zeros((8, 1))), spec.dt, method="zoh")[1][:, 0]
-    Phi = np.zeros((8 + m, 8 + m))
-    Phi[:8, :8] = Ad
-    Phi[:8, 8:] = G1
-    Gamma = np.zeros((8 + m, m))
-    Gamma[:8] = G0
-    Gamma[8:] = np.eye(m)
-    return Phi, Gamma, np.concatenate([d, np.zeros(m)]), Bn
+    Phi, Gamma = _augmented(Ad, G0, G1)
+    return Phi, Gamma, np.concatenate([d, np.zeros(Bn.shape[1])]), Bn
 
 
 def design_periodic_lqr(spec: ControlSpec, q=None, r: float = 1.0, typical_command: float = 0.25,
