@@ -3,7 +3,7 @@
 ``run(out_dir, quick)`` writes ``elliptic_charts.png`` (Floquet charts over (e, C), (e, l_t0) and
 (e, a_hat), classes 1 and 2), ``elliptic_response.png`` (the forced periodic orbit at e = 0.01 and
 just below e_cr, and the passive motion from the circular equilibrium at perigee),
-``critical_eccentricity.csv`` (+ provenance) and ``elliptic.json``, and returns
+``critical_eccentricity.csv`` (+ provenance; e_cr = ``bracket_hi`` means stable over the whole bracket) and ``elliptic.json``, and returns
 ``{"files", "claims", "summary"}``. Its checks are the statements of an independent model of this
 system quoted in issue 14 (not the paper's, which has no elliptic orbit).
 """
@@ -135,7 +135,8 @@ def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict
     def ecr_of(p):
         return critical_eccentricity(p, bracket=bracket, step=float(crit["step"]), rtol=float(crit["rtol"]))
 
-    rows = {"system": [], "f": [], "g": [], "Ir1": [], "Ir2": [], "e_cr": []}
+    rows = {"system": [], "f": [], "g": [], "Ir1": [], "Ir2": [], "C": [], "a_hat": [], "lt0": [], "e_cr": [],
+            "e_cr_width": [], "bracket_hi": []}
     cases = dict(systems)
     if cfg["table1_pairs"]:
         base = systems[next(iter(systems))]
@@ -144,7 +145,9 @@ def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict
     ecr = {}
     for label, p in cases.items():
         ecr[label] = ecr_of(p)
-        for k, v in (("system", label), ("f", p.f), ("g", p.g), ("Ir1", p.Ir1), ("Ir2", p.Ir2), ("e_cr", ecr[label])):
+        for k, v in (("system", label), ("f", p.f), ("g", p.g), ("Ir1", p.Ir1), ("Ir2", p.Ir2), ("C", p.C),
+                     ("a_hat", p.a_hat), ("lt0", p.lt0), ("e_cr", ecr[label]),
+                     ("e_cr_width", float(crit["rtol"]) * ecr[label]), ("bracket_hi", bracket[1])):
             rows[k].append(v)
     files = list(cm.write_csv(Path(out) / "critical_eccentricity.csv", rows, cfg, ctx))
     es = _axis(cfg["charts"]["eccentricity"])
