@@ -3,7 +3,8 @@
 ``run(out_dir, quick)`` writes ``elliptic_charts.png`` (Floquet charts over (e, C), (e, l_t0) and
 (e, a_hat), classes 1 and 2), ``elliptic_response.png`` (the forced periodic orbit at e = 0.01 and
 just below e_cr, and the passive motion from the circular equilibrium at perigee),
-``critical_eccentricity.csv`` (+ provenance; e_cr = ``bracket_hi`` means stable over the whole bracket) and ``elliptic.json``, and returns
+each with its JSON (configuration, provenance, numbers), and ``critical_eccentricity.csv``
+(+ provenance; e_cr equal to ``bracket_hi``: stable over the whole bracket), and returns
 ``{"files", "claims", "summary"}``. Its checks are the statements of an independent model of this
 system quoted in issue 14 (not the paper's, which has no elliptic orbit).
 """
