@@ -81,8 +81,11 @@ class ControlSpec:
 
     @classmethod
     def from_env(cls, env) -> ControlSpec:
+        from twinsat_gym.wrappers import design_params
+
         u = unwrap(env)
-        params = getattr(u, "nominal_params", None) or u.params
+        # a ParameterMismatch wrapper: design on the nominal model while the env runs the perturbed one
+        params = design_params(env) or getattr(u, "nominal_params", None) or u.params
         cfg = getattr(u, "config", None)
         # the env's own slew-limit formula, in normalized action units (ideal actuator without one)
         rate = cfg.slew_limit(1.0) if hasattr(cfg, "slew_limit") else math.inf

@@ -138,11 +138,13 @@ class Trajectory:
         styles = ("-", "--", ":")
         for i, name in enumerate(labels):
             ax.plot(self.orbits, np.degrees(self.state[:, i]), styles[i % 3], label=_greek(name), **kw)
-        ax.set_xlabel("orbits")
+        ax.set_xlabel("orbits" if self.params.eccentricity == 0.0 else "orbits (true anomaly from perigee / 2 pi)")
         ax.set_ylabel("pitch angle, deg")
         if title is None:
             p = self.params
             title = f"C={p.C:g}, Ir1={p.Ir1:g}, Ir2={p.Ir2:g}, lt0={p.lt0:g}, a_hat={p.a_hat:g}, f={p.f:g}, g={p.g:g}"
+            if p.eccentricity > 0.0:
+                title += f", e={p.eccentricity:g}"
         ax.set_title(title, fontsize=9)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)

@@ -9,12 +9,14 @@ import numpy as np
 from gymnasium import spaces
 
 from ..params import SystemParams
+from ..validation import check_vector
 from . import step_kernels as kern
 from .core import (
     DEFAULT_LENGTH_RANGE,
     DEFAULT_MIN_SEPARATION,
     DEFAULT_OFFSET_RANGE,
     GEOMETRY_NAMES,
+    MAX_INITIAL_RATE,
     TERMINATION_REASONS,
     EnvConfig,
     EpisodeSetup,
@@ -288,6 +290,14 @@ class TwinSatEnv(gym.Env):
         """Invert the observation scaling: ``(state (..., 8) float64 absolute, actuator_fraction (..., m))``.
         Uses the current episode's l_e."""
         return obs_to_state(obs, self.obs_scale, self._setup.l_e, self.action_dim)
+
+    def kick(self, d_rates) -> np.ndarray:
+        """An impulsive disturbance torque now: add ``d_rates`` = (d alpha1', d alpha2', d beta') (rad
+        per rad of theta; each at most :data:`~.core.MAX_INITIAL_RATE` in size) to the state's rates
+        and return the new observation. Used by :class:`twinsat_gym.wrappers.DisturbanceTorque`."""
+        d = check_vector("d_rates", d_rates, 3, bound=MAX_INITIAL_RATE)
+        self._sys["y"][0, 4:7] += d
+        return self._observe()
 
     # ------------------------------------------------------------------ internals
     def _alloc_rows(self):
