@@ -61,10 +61,7 @@ def test_each_step_writes_its_files_and_expected_verdicts(quick_run, step):
     res = quick_run[0]["results"][step]
     assert res["files"], step
     for f in res["files"]:
-        if Path(f).suffix == ".csv":  # a small table: a header and at least one row
-            assert len(Path(f).read_text().splitlines()) >= 2, f
-        else:
-            assert Path(f).is_file() and Path(f).stat().st_size > 200, f
+        assert Path(f).is_file() and Path(f).stat().st_size > 200, f
     got = {c.id: c.agree for c in res["claims"]}
     assert got, f"{step} checks no claim"
     for cid, agree in got.items():

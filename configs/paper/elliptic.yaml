@@ -21,7 +21,6 @@ charts:
 floquet: {rtol: 1.0e-9, samples: 64, max_iter: 8, max_steps: 20000}
 response: {e_low: 0.01, below_critical: 0.95, orbits: 3, samples_per_orbit: 200}
 quick:
-  table1_pairs: false
   critical: {rtol: 2.0e-2, step: 0.005}
   charts: {eccentricity: {linspace: [0.0, 0.06, 4]}, C: {geomspace: [1.0e+3, 1.0e+5, 2]},
            lt0: {linspace: [2.0, 10.0, 2]}, a_hat: {geomspace: [0.02, 0.5, 2]}}

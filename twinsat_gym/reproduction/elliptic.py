@@ -144,8 +144,11 @@ def run(out_dir, quick: bool = False, context: cm.Context | None = None) -> dict
         for name, pair in TABLE1.items():
             cases[f"Table 1: {name}"] = base.replace(f=pair.f, g=pair.g, Ir1=pair.Ir1, Ir2=pair.Ir2)
     ecr = {}
+    done = {}  # pairs with the dimensionless parameters of another case (light and medium are class 1)
     for label, p in cases.items():
-        ecr[label] = ecr_of(p)
+        if p not in done:
+            done[p] = ecr_of(p)
+        ecr[label] = done[p]
         for k, v in (("system", label), ("f", p.f), ("g", p.g), ("Ir1", p.Ir1), ("Ir2", p.Ir2), ("C", p.C),
                      ("a_hat", p.a_hat), ("lt0", p.lt0), ("e_cr", ecr[label]),
                      ("e_cr_width", float(crit["rtol"]) * ecr[label]), ("bracket_hi", bracket[1])):
