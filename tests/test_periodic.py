@@ -73,7 +73,7 @@ def test_simulate_on_an_elliptic_orbit_reports_the_anomaly_and_paths_agree():
     tr = simulate(params, rates0=(0.0, 0.0, 0.0, 0.0), orbits=2, method="dop853", rtol=1e-12, atol=1e-14)
     assert tr.completed and tr.anomaly == "true anomaly from perigee"
     # the independent model quoted by the issue: about 2 deg of pitch at e = 0.01, from rest
-    assert 1.5 < tr.max_amplitudes_deg()["alpha1"] < 2.5
+    assert tr.max_amplitudes_deg()["alpha1"] == pytest.approx(2.0, abs=0.5)
     rk = simulate(params, rates0=(0.0, 0.0, 0.0, 0.0), orbits=1, method="rk4", rk4_omega_h=0.1)
     assert np.max(np.abs(rk.state[:, :3] - tr.state[:201, :3])) < 1e-5
     auto = simulate(params.replace(C=1e7), rates0=(0.0, 0.0, 0.0, 0.0), orbits=0.01, method="auto")
