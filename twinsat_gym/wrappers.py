@@ -24,7 +24,7 @@ from collections import deque
 import gymnasium as gym
 import numpy as np
 
-from .envs.core import OBS_ANGLE_SCALE, OBS_RATE_SCALE
+from .envs.core import ENV_SCHEMA, OBS_ANGLE_SCALE, OBS_RATE_SCALE
 from .params import SystemParams
 from .validation import check_int, check_real, check_vector
 
@@ -171,12 +171,11 @@ class ParameterMismatch(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 raise ValueError(f"ParameterMismatch: unknown parameter {k!r}; allowed are {sorted(fields)}")
         self.design_params = cfg.params
         self.actual_params = cfg.params.replace(**changes)
-        inner = type(u)(params=self.actual_params, action_mode=cfg.action_mode, steps_per_orbit=cfg.steps_per_orbit,
-                        max_orbits=cfg.max_orbits, rate_range=cfg.rate_range, length_range=cfg.length_range,
-                        offset_range=cfg.offset_range, slew_orbits=cfg.slew_orbits,
-                        reward_weights=dict(cfg.reward_weights), angle_limit_deg=cfg.angle_limit_deg,
-                        max_strain=cfg.max_strain, min_separation=cfg.min_separation, omega_h=cfg.omega_h,
-                        render_mode=cfg.render_mode)
+        # every environment argument of the schema as the env resolved it (a scenario's env_kwargs
+        # included), with the perturbed parameters and no scenario
+        kwargs = {arg.name: getattr(cfg, arg.name) for arg in ENV_SCHEMA}
+        kwargs.update(params=self.actual_params, scenario=None, reward_weights=dict(cfg.reward_weights))
+        inner = type(u)(**kwargs)
         gym.Wrapper.__init__(self, inner)
         self.changes = dict(changes)
 
