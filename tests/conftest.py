@@ -30,6 +30,20 @@ TwinSat-v0:
 """
 
 
+#: test modules that start a local Ray instance: pytest-xdist runs them on one worker, one after
+#: another (two Ray instances at once would contend for the machine's two cores and ports)
+RAY_MODULES = ("test_multiseed", "test_reproduce_sweep", "test_sweep")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Parallel runs (pytest-xdist, ``-n``; ``--dist loadgroup`` in pyproject.toml): each test
+    module is one group, so its module-scoped fixtures (a quick reproduction, a training run) are
+    computed once, on one worker; the modules that use Ray share one group."""
+    for item in items:
+        mod = item.module.__name__.rsplit(".", 1)[-1]
+        item.add_marker(pytest.mark.xdist_group("ray" if mod in RAY_MODULES else mod))
+
+
 @pytest.fixture(scope="session")
 def tiny_ppo_yaml() -> str:
     return TINY_PPO_YAML

@@ -292,6 +292,14 @@ def test_tile_rk4_rows_bitwise_equal_alone_in_any_order_and_any_thread_count():
         np.testing.assert_array_equal(y, Yp[m])
 
 
+def test_tile_order_is_the_stable_sort_by_substeps():
+    rng = np.random.default_rng(3)
+    for n, hi in [(1, 2), (7, 3), (300, 40)]:
+        nsub = rng.integers(1, hi, n)
+        rows, _ = integrators.tiles(nsub)
+        np.testing.assert_array_equal(rows, np.argsort(nsub, kind="stable"))
+
+
 def test_tiles_group_rows_by_substeps():
     nsub = np.array([5, 7, 5, 5, 7] + [9] * (integrators.TILE + 3), dtype=np.int64)
     rows, bounds = integrators.tiles(nsub)

@@ -53,6 +53,21 @@ def test_elliptic_env_observes_the_orbit_phase_and_passes_the_checker():
     assert gym.make("TwinSat-v0").observation_space.shape == (8 + m,)
 
 
+def test_a_circular_env_refuses_an_elliptic_episode_and_an_elliptic_env_runs_a_circular_one():
+    """The observation's layout (with or without the orbit phase) is fixed when the env is made."""
+    env = gym.make("TwinSat-v0")
+    with pytest.raises(ValueError, match=r"options\['params'\]\.eccentricity=0\.01"):
+        env.reset(seed=0, options={"params": {"eccentricity": 0.01}})
+    ell = gym.make("TwinSat-v0", params={"eccentricity": 0.01})
+    obs, _ = ell.reset(seed=0, options={"params": {"eccentricity": 0.0}})
+    circ = gym.make("TwinSat-v0")
+    ref, _ = circ.reset(seed=0)
+    for _ in range(5):  # the same dynamics as the circular env, with the phase observed
+        obs, *_ = ell.step(np.full(ell.action_space.shape, 0.3))
+        ref, *_ = circ.step(np.full(circ.action_space.shape, 0.3))
+        np.testing.assert_array_equal(obs[:-2], ref)
+
+
 def test_elliptic_env_is_deterministic_and_matches_simulate():
     """Same seed, same rollout; and the passive env follows the model that simulate integrates
     (RK4 at the env's substeps vs DOP853, from the same initial state)."""

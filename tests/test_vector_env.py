@@ -75,7 +75,8 @@ def test_batched_equals_single_with_next_step_autoreset(kwargs):
 
 
 @pytest.mark.parametrize("kwargs", [dict(scenario="short-tether", action_mode="offset", max_orbits=0.5),
-                                    dict(scenario="nominal-dr", action_mode="offset", max_orbits=0.3)])
+                                    dict(scenario="nominal-dr", action_mode="offset", max_orbits=0.3),
+                                    dict(scenario="eccentric", action_mode="offset", max_orbits=0.3)])
 def test_batched_equals_single_with_same_step_autoreset(kwargs):
     """SAME_STEP: an ending sub-env's last observation, record and episode length go to the final
     info and the new episode starts in the same step, exactly as a single env reset right away (the

@@ -417,6 +417,25 @@ def _rk4_tile(rows, dt, sel, storage):
 
 
 @jit
+def _stable_order(keys):
+    """The stable sort order of the small non-negative integers ``keys`` (substep counts), by
+    counting: what ``np.argsort(keys, kind="mergesort")`` returns, in O(n + max key) and without
+    compiling numba's mergesort (seconds of the env's cold start)."""
+    lo = keys.min()
+    count = np.zeros(keys.max() - lo + 2, dtype=np.int64)
+    for m in range(keys.shape[0]):
+        count[keys[m] - lo + 1] += 1
+    for j in range(1, count.shape[0]):
+        count[j] += count[j - 1]
+    rows = np.empty(keys.shape[0], dtype=np.int64)
+    for m in range(keys.shape[0]):
+        k = keys[m] - lo
+        rows[count[k]] = m
+        count[k] += 1
+    return rows
+
+
+@jit
 def tiles(nsub):
     """Row order and tile bounds: rows sorted (stably) by substep count, cut into runs of at most
     TILE rows with equal counts. Returns (rows, bounds) with tile t = rows[bounds[t]:bounds[t+1]]."""
@@ -426,7 +445,7 @@ def tiles(nsub):
         if nsub[m] != nsub[0]:
             uniform = False
             break
-    rows = np.arange(n) if uniform else np.argsort(nsub, kind="mergesort")
+    rows = np.arange(n) if uniform else _stable_order(nsub)
     bounds = np.empty(n + 1, dtype=np.int64)
     nt = 0
     lo = 0

@@ -539,6 +539,39 @@ def _static_residual(q, p, res):
 
 
 @jit
+def _solve4(J, res):
+    """The Newton step dq = -A^-1 res of :func:`equilibrium`, A = J[4:8, 0:4] (the accelerations'
+    dependence on the coordinates), by Gaussian elimination with partial pivoting (LAPACK's
+    ``dgesv`` algorithm, written out: ``np.linalg.solve`` cost most of the cold compile of the
+    env's first reset). Returns dq as a tuple (4 floats); A singular gives inf/NaN, which
+    :func:`equilibrium` reports as not converged."""
+    a = np.empty((4, 5))
+    for i in range(4):
+        for j in range(4):
+            a[i, j] = J[4 + i, j]
+        a[i, 4] = -res[i]
+    for c in range(4):
+        piv = c
+        for i in range(c + 1, 4):
+            if abs(a[i, c]) > abs(a[piv, c]):
+                piv = i
+        if piv != c:
+            for j in range(5):
+                a[c, j], a[piv, j] = a[piv, j], a[c, j]
+        for i in range(c + 1, 4):
+            f = a[i, c] / a[c, c]
+            for j in range(c, 5):
+                a[i, j] -= f * a[c, j]
+    x = np.empty(4)
+    for i in range(3, -1, -1):
+        t = a[i, 4]
+        for j in range(i + 1, 4):
+            t -= a[i, j] * x[j]
+        x[i] = t / a[i, i]
+    return x[0], x[1], x[2], x[3]
+
+
+@jit
 def equilibrium(p, l_guess):
     """Exact equilibrium (alpha1, alpha2, beta, l) with all rates zero, by Newton's method with the
     analytic Jacobian, starting from alpha = beta = 0, l = ``l_guess``.
@@ -566,8 +599,7 @@ def equilibrium(p, l_guess):
             ok = True
             break
         jacobian(y, p, J)
-        A = J[4:8, 0:4].copy()
-        dq = np.linalg.solve(A, -res)
+        dq = _solve4(J, res)
         # damp large steps in l to stay in the taut region
         lim = 0.1 * q[3]
         mx = abs(dq[3])

@@ -339,7 +339,7 @@ class EpisodeSetup:
     """Everything the compiled step needs that depends on the episode's parameters."""
 
     params: SystemParams
-    p: np.ndarray  #: (13,) kernel parameter vector (nominal geometry)
+    p: np.ndarray  #: (N_PARAMS,) kernel parameter vector (nominal geometry)
     q_eq: np.ndarray  #: (4,) exact equilibrium alpha1, alpha2, beta, l
     l_e: float
     omega_max: float  #: fastest linear mode, rad/rad
@@ -486,6 +486,10 @@ def start_episodes(rngs, cfg: EnvConfig, setup_for, rates0, angles0, params_opt,
     R3 = np.empty((n, 3))
     Q = np.empty((n, 4))
     name = "params" if params_opt is None else "options['params']"
+    if params_opt is not None and params_opt.eccentricity > 0.0 and not cfg.phase:
+        raise ValueError(f"options['params'].eccentricity={params_opt.eccentricity!r}: this env was made for a "
+                         "circular orbit (its observation has no orbit phase); allowed is 0 here, or make the env with "
+                         "params={'eccentricity': ...}")
     last = None
     for k, rng in enumerate(rngs):
         params, R3[k] = draw_episode(rng, cfg)

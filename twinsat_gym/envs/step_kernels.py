@@ -307,21 +307,6 @@ def store_lanes(systems, spec, out, sel, work):
 
 
 @jit(nrt=False)
-def step_tile(actions, systems, spec, out, sel, work):
-    """One control step of rows ``sel`` (one tile) into ``out`` = (record, obs), with the tile
-    records ``work`` = (lanes, post): the four pieces of the module docstring."""
-    lanes, post = work
-    nl = sel.shape[0]
-    if command_lanes(actions, systems, spec, sel, lanes, post):
-        rk4_ramp_orbit(lanes, nl, spec.dt, systems[sel[0]].nsub)
-    else:
-        rk4_ramp(lanes, nl, spec.dt, systems[sel[0]].nsub)
-    undo_nonfinite(lanes, post, nl)
-    outcome_lanes(lanes, post, spec, nl)
-    store_lanes(systems, spec, out, sel, work)
-
-
-@jit(nrt=False)
 def _ended(record):
     """Number of rows that terminated or were truncated."""
     n = 0
@@ -349,37 +334,87 @@ def _nsub(systems):
     return out
 
 
-@jit
-def step_rows(actions, systems, spec, record, obs):
-    """One control step of every row, on one thread: :func:`step_tile` per tile of rows with equal
-    substep counts (the single env is one row of this call, so each row equals it bitwise).
-    ``actions`` (n, m), ``systems`` (n,) :data:`SYSTEM`, ``spec`` (1,) :data:`SPEC`, ``record`` (n,)
-    :data:`STEP` and ``obs`` (n, 8 + m) float32 (out). Returns the number of rows that ended
-    (terminated or truncated), or -1 - r for the first row r whose action is not finite (then
-    nothing has changed)."""
-    bad = first_bad_row(actions)
-    if bad >= 0:
-        return -1 - bad
-    order, bounds = tiles(_nsub(systems))
-    lanes = new_lanes()
-    post = new_post()
-    for t in range(bounds.shape[0] - 1):
-        step_tile(actions, systems, spec[0], (record, obs), order[bounds[t]:bounds[t + 1]], (lanes[0], post[0]))
-    return _ended(record)
+def _integrate_for(elliptic: bool):
+    """The integration piece of :func:`step_tile`: ``integrate(lanes, nl, dt, nsub, orbit)``, where
+    ``orbit`` says whether a lane of the tile is on an elliptic orbit (:func:`command_lanes`). The
+    circular form holds only :data:`~twinsat_gym.dynamics.integrators.rk4_ramp`, so a circular
+    env never compiles the elliptic right-hand side; it must only see rows with e = 0."""
+    if elliptic:
+        @jit(nrt=False)
+        def integrate(lanes, nl, dt, nsub, orbit):
+            if orbit:
+                rk4_ramp_orbit(lanes, nl, dt, nsub)
+            else:
+                rk4_ramp(lanes, nl, dt, nsub)
+    else:
+        @jit(nrt=False)
+        def integrate(lanes, nl, dt, nsub, orbit):
+            rk4_ramp(lanes, nl, dt, nsub)
+    return integrate
 
 
-@jit(parallel=True)
-def step_rows_parallel(actions, systems, spec, record, obs):
-    """:func:`step_rows` with the tiles distributed over threads (``prange``); same results."""
-    bad = first_bad_row(actions)
-    if bad >= 0:
-        return -1 - bad
-    order, bounds = tiles(_nsub(systems))
-    for t in prange(bounds.shape[0] - 1):
+def _step_kernels_for(integrate):
+    """``(step_tile, step_rows, step_rows_parallel)`` around the integration piece ``integrate``
+    (:func:`_integrate_for`)."""
+
+    @jit(nrt=False)
+    def step_tile(actions, systems, spec, out, sel, work):
+        """One control step of rows ``sel`` (one tile) into ``out`` = (record, obs), with the tile
+        records ``work`` = (lanes, post): the four pieces of the module docstring."""
+        lanes, post = work
+        nl = sel.shape[0]
+        orbit = command_lanes(actions, systems, spec, sel, lanes, post)
+        integrate(lanes, nl, spec.dt, systems[sel[0]].nsub, orbit)
+        undo_nonfinite(lanes, post, nl)
+        outcome_lanes(lanes, post, spec, nl)
+        store_lanes(systems, spec, out, sel, work)
+
+    @jit
+    def step_rows(actions, systems, spec, record, obs):
+        """One control step of every row, on one thread: ``step_tile`` per tile of rows with equal
+        substep counts (the single env is one row of this call, so each row equals it bitwise).
+        ``actions`` (n, m), ``systems`` (n,) :data:`SYSTEM`, ``spec`` (1,) :data:`SPEC`, ``record`` (n,)
+        :data:`STEP` and ``obs`` (n, 8 + m) float32 (out). Returns the number of rows that ended
+        (terminated or truncated), or -1 - r for the first row r whose action is not finite (then
+        nothing has changed)."""
+        bad = first_bad_row(actions)
+        if bad >= 0:
+            return -1 - bad
+        order, bounds = tiles(_nsub(systems))
         lanes = new_lanes()
         post = new_post()
-        step_tile(actions, systems, spec[0], (record, obs), order[bounds[t]:bounds[t + 1]], (lanes[0], post[0]))
-    return _ended(record)
+        for t in range(bounds.shape[0] - 1):
+            step_tile(actions, systems, spec[0], (record, obs), order[bounds[t]:bounds[t + 1]], (lanes[0], post[0]))
+        return _ended(record)
+
+    @jit(parallel=True)
+    def step_rows_parallel(actions, systems, spec, record, obs):
+        """``step_rows`` with the tiles distributed over threads (``prange``); same results."""
+        bad = first_bad_row(actions)
+        if bad >= 0:
+            return -1 - bad
+        order, bounds = tiles(_nsub(systems))
+        for t in prange(bounds.shape[0] - 1):
+            lanes = new_lanes()
+            post = new_post()
+            step_tile(actions, systems, spec[0], (record, obs), order[bounds[t]:bounds[t + 1]], (lanes[0], post[0]))
+        return _ended(record)
+
+    return step_tile, step_rows, step_rows_parallel
+
+
+#: the step kernels of circular orbits (every row has e = 0) and of any orbit; each compiles on first use
+_KERNELS = {False: _step_kernels_for(_integrate_for(False)), True: _step_kernels_for(_integrate_for(True))}
+step_tile, step_rows, step_rows_parallel = _KERNELS[False]
+step_tile_orbit, step_rows_orbit, step_rows_parallel_orbit = _KERNELS[True]
+
+
+def step_function(elliptic: bool, parallel: bool = False):
+    """The step kernel for rows of which some may be on elliptic orbits (``elliptic``; else every
+    row must have e = 0): :func:`step_rows` / :func:`step_rows_parallel` or their ``_orbit`` forms.
+    One kernel per orbit kind, so that circular envs (the common case) compile only the circular
+    model."""
+    return _KERNELS[bool(elliptic)][2 if parallel else 1]
 
 
 @jit(nrt=False)
@@ -492,5 +527,6 @@ def new_record(n: int) -> np.ndarray:
 
 __all__ = ["MAX_ACTIONS", "POST", "SETUP", "SPEC", "STEP", "SYSTEM", "autoreset_rows", "command_lanes",
            "first_bad_row", "install_row", "install_rows", "new_post", "new_record", "observe_row", "observe_rows",
-           "outcome_lanes", "refresh_row", "restart_rows", "step_rows", "step_rows_parallel", "step_tile",
+           "outcome_lanes", "refresh_row", "restart_rows", "step_function", "step_rows", "step_rows_orbit",
+           "step_rows_parallel", "step_rows_parallel_orbit", "step_tile", "step_tile_orbit",
            "store_lanes", "undo_nonfinite"]

@@ -45,9 +45,10 @@ class TwinSatEnv(gym.Env):
     gradient and the tensions of four tethers, each running from an offset point on one satellite's
     roll axis to the other's mass centre. The full nonlinear model (``EQUATIONS.md``) is integrated
     by compiled classical RK4 (the vectorized tile kernels of
-    :mod:`twinsat_gym.dynamics.integrators`, through :func:`twinsat_gym.envs.step_kernels.step_rows`)
-    with ``nsub`` substeps per control step, chosen from the fastest linear mode (the tether-stretch
-    mode) so that omega_max h <= ``omega_h``. Time is the orbit angle theta (rad).
+    :mod:`twinsat_gym.dynamics.integrators`, through :func:`twinsat_gym.envs.step_kernels.step_rows`,
+    or ``step_rows_orbit`` on an elliptic orbit) with ``nsub`` substeps per control step, chosen from
+    the fastest linear mode (the tether-stretch mode) so that omega_max h <= ``omega_h``. Time is the
+    orbit angle theta (rad).
 
     Optionally the agent modulates the unstretched tether lengths l_ij0 and/or the offsets a_ij
     (the feedback schemes the paper contrasts with passive stabilization). Each actuator tracks its
@@ -374,7 +375,8 @@ class TwinSatEnv(gym.Env):
             raise ValueError(f"action must have shape ({self.action_dim},), got shape {a.shape}")
         rec = np.empty(1, dtype=kern.STEP)
         obs = np.empty((1,) + self.observation_space.shape, dtype=np.float32)
-        if kern.step_rows(np.ascontiguousarray(a[None, :]), self._sys, self._spec, rec, obs) < 0:
+        step = kern.step_function(self._setup.params.eccentricity > 0.0)
+        if step(np.ascontiguousarray(a[None, :]), self._sys, self._spec, rec, obs) < 0:
             raise ValueError(f"action={action!r} holds NaN or inf; allowed are finite values (clipped to [-1, 1])")
         # the record's fields by name (STEP's order), as Python scalars and arrays of their own
         reward, terminated, truncated, st, state, strain, tension, act, jacobi, cost_terms = rec.item(0)

@@ -141,6 +141,7 @@ class TwinSatVectorEnv(VectorEnv):
         self._ended = np.zeros(n, dtype=bool)
         self._rngs = [None] * n
         self._started = False
+        self._refresh_orbit_kind()
 
     # ------------------------------------------------------------------ properties
     @property
@@ -238,6 +239,7 @@ class TwinSatVectorEnv(VectorEnv):
                 self._custom.discard(int(i))
             else:
                 self._custom.add(int(i))
+        self._refresh_orbit_kind()
 
     def _restart(self, mask, record, obs):
         """Autoreset of the rows in ``mask`` (bool (n,)): :meth:`_reset_rows` without options. For a
@@ -252,6 +254,13 @@ class TwinSatVectorEnv(VectorEnv):
             for i in np.flatnonzero(mask):
                 self._setups[i] = self._nominal_setup
                 self._custom.discard(int(i))
+            self._refresh_orbit_kind()
+
+    def _refresh_orbit_kind(self):
+        """Whether a row may be on an elliptic orbit, which selects the step kernel
+        (:func:`~.step_kernels.step_function`): after every change of the rows' setups."""
+        self._elliptic = self._nominal_setup.params.eccentricity > 0.0 or any(
+            self._setups[i].params.eccentricity > 0.0 for i in self._custom)
 
     def __getstate__(self):
         d = self.__dict__.copy()
@@ -404,7 +413,7 @@ class TwinSatVectorEnv(VectorEnv):
                 raise ValueError(f"actions must have shape ({n}, {m}), got shape {A.shape}")
         if not A.flags.c_contiguous:
             A = np.ascontiguousarray(A)
-        step = kern.step_rows_parallel if n >= PARALLEL_MIN_ENVS else kern.step_rows
+        step = kern.step_function(self._elliptic, parallel=n >= PARALLEL_MIN_ENVS)
         ended = step(A, self._sys, spec, rec, obs)
         if ended < 0:  # checked before anything moved: nothing has changed
             bad = -1 - ended
