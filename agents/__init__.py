@@ -12,6 +12,8 @@ evaluation and the ``twinsat compare`` main job.
 * ``pd`` (:mod:`.pd`) -- differential/common tether PD law on relative pitch and separation.
 * ``lqr`` (:mod:`.lqr`) -- discrete-time LQR on the ZOH model of the env's loop, from
   :func:`twinsat_gym.linearize`, with the slew-limited actuator in the state.
+* ``mpc`` (:mod:`.mpc`) -- linear MPC on the same model with the actuator range, the slew rate and
+  the tethers' slack constraint (OSQP; the extra ``twinsat_gym[control]``).
 * ``ppo`` (:mod:`.ppo`) -- a trained SB3 model (PPO; SAC too when its record says so).
 * ``sac`` -- the same for a model saved by SB3's SAC (``path=...``).
 
@@ -21,7 +23,7 @@ CLI modules: :mod:`.train` (``twinsat train``), :mod:`.evaluate` (``twinsat eval
 
 from __future__ import annotations
 
-AGENTS = ("passive", "pd", "lqr", "ppo", "sac")
+AGENTS = ("passive", "pd", "lqr", "mpc", "ppo", "sac")
 
 __all__ = ["AGENTS", "make"]
 
@@ -52,6 +54,10 @@ def make(name: str, env, **kwargs):
         from .lqr import LQRPolicy
 
         return LQRPolicy(env, **kwargs)
+    if name == "mpc":
+        from .mpc import MPCPolicy
+
+        return MPCPolicy(env, **kwargs)
     if name == "ppo":
         from .ppo import PPOPolicy
 

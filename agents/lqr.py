@@ -188,6 +188,7 @@ class LQRDesign:
     radius: float
     Q: np.ndarray
     R: np.ndarray
+    N: np.ndarray | None = None  #: cross weights z' N c of the rate cost (augmented designs), or None
 
 
 def design_lqr(spec: ControlSpec, q=None, r: float = 1.0, discrete: bool = True, actuator: str = "augmented",
@@ -225,7 +226,7 @@ def design_lqr(spec: ControlSpec, q=None, r: float = 1.0, discrete: bool = True,
         return LQRDesign(K, False, actuator, delay, spectral_radius(Phi - Gamma @ K), Qx, R)
     Q, Rt, N = _cost(Qx, R, Bn, nz, rate_weight)
     K = discrete_lqr(Phi, Gamma, Q, Rt, N)
-    return LQRDesign(K, True, actuator, delay, spectral_radius(Phi - Gamma @ K), Q, Rt)
+    return LQRDesign(K, True, actuator, delay, spectral_radius(Phi - Gamma @ K), Q, Rt, N)
 
 
 def _cost(Qx, R, Bn, nz, rate_weight):

@@ -102,6 +102,33 @@ def linearize_at(params: SystemParams, nu: float, inputs: str | None = None):
     return A, Bfull[:, cols].copy(), b
 
 
+def strain_linearization(params: SystemParams, inputs: str | None = None):
+    """The tether strains linearized at the exact equilibrium: ``(eps (4,), Gx (4, 8), Gu (4, m))`` with
+    eps_ij ~ eps + Gx x + Gu u for state deviations x and geometry deviations u of ``inputs`` (as in
+    :func:`linearize`; order 11, 12, 21, 22). A tether goes slack where this reaches 0: the
+    constraint a tension-only model-predictive controller keeps (``agents.mpc``)."""
+    from ..dynamics import stiff
+
+    cols = _input_columns(inputs)
+    if not isinstance(params, SystemParams):
+        params = SystemParams.from_dict(params)
+    y = equilibrium_state(params)
+    p = params.as_array()
+    Gx = np.empty((4, 8))
+    eps = np.empty(4)
+    stiff.strain_gradient(y, p, Gx, eps)
+    # d eps_ij / d a_ij = (a + sigma l s) / (l_ij l_ij0) and d eps_ij / d l_ij0 = -l_ij / l_ij0^2
+    a = p[5:9]
+    l0 = p[9:13]
+    r = (1.0 + eps) * l0
+    s = np.array([math.sin(y[0] - y[2])] * 2 + [math.sin(y[1] - y[2])] * 2)
+    sg = np.array([-1.0, 1.0, -1.0, 1.0])
+    Gfull = np.zeros((4, 8))
+    Gfull[np.arange(4), np.arange(4)] = (a + sg * y[3] * s) / (r * l0)
+    Gfull[np.arange(4), 4 + np.arange(4)] = -r / l0**2
+    return eps, Gx, Gfull[:, cols].copy()
+
+
 def paper_coefficients(params: SystemParams) -> dict:
     """The paper's C1..C10 (Eq. 9, corrected as in EQUATIONS.md), using l_t0 and a_hat
     (for per-tether geometry, the mean offset and mean length)."""
@@ -352,5 +379,5 @@ __all__ = [
     "FLOQUET_TOL", "INPUT_LABELS", "INPUT_MODES", "SCALAR_FIELDS", "STABILITY_TOL", "STATE_LABELS", "Condition",
     "Floquet", "PeriodicOrbit", "StabilityReport", "analyze_stability", "critical_eccentricity", "critical_value",
     "eq12_conditions", "eq13_conditions", "floquet", "forced_response", "is_stable", "linearize", "linearize_at",
-    "paper_coefficients", "paper_matrix", "periodic_orbit", "stability_map", "with_value",
+    "paper_coefficients", "paper_matrix", "periodic_orbit", "stability_map", "strain_linearization", "with_value",
 ]
