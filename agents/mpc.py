@@ -125,7 +125,8 @@ class MPCPolicy(ModelBasedPolicy):
         self._Es_x = Ebar @ Sx[nz:]
         self._strain_lo = np.full(4 * N, strain_margin - 1.0)
         ns = 4 * N
-        w = slack_weight * float(np.mean(np.diag(Hv)))  # the penalty relative to the cost's scale
+        Hv = Hv / float(np.mean(np.diag(Hv)))  # cost in units of its mean curvature (the minimizer is the same)
+        w = slack_weight
         nv = N * m + ns
         Pq = np.zeros((nv, nv))
         Pq[:N * m, :N * m] = 2.0 * Hv
