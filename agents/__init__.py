@@ -4,7 +4,7 @@ evaluation and the ``twinsat compare`` main job.
     import agents
     from twinsat_gym.envs.twinsat_env import TwinSatEnv
     env = TwinSatEnv(scenario="short-tether")
-    policy = agents.make("lqr", env)            # or "passive", "pd", "ppo" (path=...)
+    policy = agents.make("lqr", env)            # or "passive", "pd", "mpc", "robust", "ppo" (path=...)
     obs, _ = env.reset(seed=0)
     action, _ = policy.predict(obs)             # one observation or a batch
 
@@ -14,6 +14,8 @@ evaluation and the ``twinsat compare`` main job.
   :func:`twinsat_gym.linearize`, with the slew-limited actuator in the state.
 * ``mpc`` (:mod:`.mpc`) -- linear MPC on the same model with the actuator range, the slew rate and
   the tethers' slack constraint (OSQP; the extra ``twinsat_gym[control]``).
+* ``robust`` (:mod:`.robust`) -- multi-model LQR: one gain for the parameter ranges of the ``-dr``
+  scenarios (mean LQ cost over vertex, midpoint and random models).
 * ``ppo`` (:mod:`.ppo`) -- a trained SB3 model (PPO; SAC too when its record says so).
 * ``sac`` -- the same for a model saved by SB3's SAC (``path=...``).
 
@@ -23,7 +25,7 @@ CLI modules: :mod:`.train` (``twinsat train``), :mod:`.evaluate` (``twinsat eval
 
 from __future__ import annotations
 
-AGENTS = ("passive", "pd", "lqr", "mpc", "ppo", "sac")
+AGENTS = ("passive", "pd", "lqr", "mpc", "robust", "ppo", "sac")
 
 __all__ = ["AGENTS", "make"]
 
@@ -32,7 +34,9 @@ def make(name: str, env, **kwargs):
     """A policy by name for ``env`` (a TwinSat env, its vector env or the SB3 adapter).
 
     ``kwargs`` go to the agent: ``pd``: ``gains``; ``lqr``: ``q``, ``r``, ``discrete``,
-    ``actuator``, ``typical_command``, ``rate_weight``; ``ppo``, ``sac``: ``path`` (required) or ``model``.
+    ``actuator``, ``typical_command``, ``rate_weight``; ``mpc``: ``horizon``, ``strain_margin``,
+    ``slack_weight`` and the LQR weights; ``robust``: ``ranges``, ``n_random``, ``seed`` (or ``design``)
+    and the LQR weights; ``ppo``, ``sac``: ``path`` (required) or ``model``.
     ``"ppo:PATH"`` (``"sac:PATH"``) is accepted as a shorthand for ``make("ppo", env, path=PATH)``.
     """
     for algo in ("ppo", "sac"):
@@ -58,6 +62,10 @@ def make(name: str, env, **kwargs):
         from .mpc import MPCPolicy
 
         return MPCPolicy(env, **kwargs)
+    if name == "robust":
+        from .robust import RobustLQRPolicy
+
+        return RobustLQRPolicy(env, **kwargs)
     if name == "ppo":
         from .ppo import PPOPolicy
 

@@ -49,6 +49,16 @@ class Episodes:
         return k <= self.length[None, :]
 
 
+def initial_strain(state: np.ndarray, params) -> np.ndarray:
+    """The four tether strains (4,) of ``state`` (8,) under ``params`` (a reset's, whose info does
+    not carry them)."""
+    from twinsat_gym.dynamics.kernel import tether_geometry
+
+    lij, eps, lam = np.empty(4), np.empty(4), np.empty(4)
+    tether_geometry(np.asarray(state, dtype=np.float64), params.as_array(), lij, eps, lam)
+    return eps
+
+
 def run_episodes(policy, venv, seed: int, progress=None) -> Episodes:
     """Play one episode in each sub-env of ``venv`` (NEXT_STEP autoreset) with ``policy``.
 
@@ -64,14 +74,9 @@ def run_episodes(policy, venv, seed: int, progress=None) -> Episodes:
     action = np.zeros((T, n, m))
     reward = np.zeros((T, n))
     state[0] = info["state"]
-    from twinsat_gym.dynamics.kernel import tether_geometry
-
-    lij, eps, lam = np.empty(4), np.empty(4), np.empty(4)
     for i in range(n):  # initial strains (the reset info does not carry them)
-        p = venv.params[i].as_array()
-        tether_geometry(state[0, i], p, lij, eps, lam)
-        strain[0, i] = eps
-        slack[0, i] = bool(np.any(eps <= 0.0))
+        strain[0, i] = initial_strain(state[0, i], venv.params[i])
+        slack[0, i] = bool(np.any(strain[0, i] <= 0.0))
     actuator[0] = np.asarray(obs[:, 8:], dtype=np.float64)
     alive = np.ones(n, dtype=bool)
     length = np.full(n, T, dtype=np.int64)

@@ -52,6 +52,12 @@ def _evaluate():
     return evaluate
 
 
+def _robustness():
+    from agents import robustness
+
+    return robustness
+
+
 def _reproduce():
     from .reproduction import reproduce
 
@@ -78,6 +84,7 @@ COMMANDS = {
     "train": (_train, "train PPO on TwinSat-v0 from a YAML config"),
     "rl-benchmark": (_rl_benchmark, "PPO and SAC from scratch over seeds vs passive and LQR (rliable table)"),
     "evaluate": (_evaluate, "evaluate agents on seeded episodes with bootstrap confidence intervals"),
+    "robustness": (_robustness, "every agent under noise, delay, bias, disturbances and model mismatch (seeded, CIs)"),
     "reproduce": (_reproduce, "reproduce the paper's Figs. 2-7, Table 1 and stability criteria"),
     "benchmark": (_benchmark, "measure simulator, environment and training speed"),
     "sweep": (_sweep, "parameter sweeps on a local process pool or Ray, resumable"),
