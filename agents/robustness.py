@@ -60,7 +60,8 @@ PERTURBATIONS = {
 }
 #: the unperturbed level of each perturbation
 NEUTRAL = {"noise": 0.0, "delay": 0, "bias": 0.0, "impulse": 0.0, "stiffness": 1.0}
-#: cases (scenario, action mode): the shipped unstable scenarios; --quick runs the first
+#: cases (scenario, action mode): the shipped unstable scenarios; --quick runs the first (``eccentric``,
+#: where the LQR is the periodic one and MPC and the robust LQR do not apply, is available with --cases)
 CASES = (("short-tether", "length"), ("small-offset", "offset"), ("soft-tether", "length"))
 AGENTS = ("passive", "pd", "lqr", "mpc", "robust", "ppo")
 METRICS = ("survived", "peak_pitch_deg", "effort", "slack_fraction", "saturation")
@@ -148,18 +149,15 @@ def play(policies, envs, seeds, progress=None):
     """Play one episode in each of ``envs`` (wrapped single envs) in lockstep, env i from
     ``reset(seed=seeds[i])``, with ``policies`` (one shared policy, or one per env): a
     :class:`~agents.rollout.Episodes` plus the saturation fraction of each episode."""
-    from .rollout import Episodes, initial_strain
+    from .rollout import Episodes, initial_strain, tick
 
     n = len(envs)
     u = envs[0].unwrapped
     m = u.action_dim
     T = int(u.max_steps)
-    state = np.zeros((T + 1, n, 8))
-    strain = np.zeros((T + 1, n, 4))
-    slack = np.zeros((T + 1, n), dtype=bool)
-    actuator = np.zeros((T + 1, n, m))
-    action = np.zeros((T, n, m))
-    reward = np.zeros((T, n))
+    ep = Episodes.blank(T, n, m, int(u.config.steps_per_orbit), seeds)
+    state, strain, slack, actuator, action, reward = ep.state, ep.strain, ep.slack, ep.actuator, ep.action, ep.reward
+    length, terminated, reason = ep.length, ep.terminated, ep.reason
     obs = []
     for i, (env, s) in enumerate(zip(envs, seeds, strict=True)):
         o, info = env.reset(seed=int(s))
@@ -173,9 +171,6 @@ def play(policies, envs, seeds, progress=None):
             p.reset()
     obs = np.array(obs)
     alive = np.ones(n, dtype=bool)
-    length = np.full(n, T, dtype=np.int64)
-    terminated = np.zeros(n, dtype=bool)
-    reason = np.array([""] * n, dtype=object)
     sat = np.zeros(n)
     for k in range(T):
         rows = np.flatnonzero(alive)
@@ -199,15 +194,8 @@ def play(policies, envs, seeds, progress=None):
                 length[i] = k + 1
                 terminated[i] = bool(te)
                 reason[i] = str(info.get("termination_reason", "")) if te else ""
-        if progress is not None:
-            progress.update(1)
-        if not alive.any():
-            if progress is not None:
-                progress.update(T - k - 1)
+        if tick(progress, alive, T, k):
             break
-    spo = int(u.config.steps_per_orbit)
-    ep = Episodes(2.0 * np.pi * np.arange(T + 1) / spo, state, strain, slack, actuator, action, reward, length,
-                  terminated, reason, np.asarray(seeds), spo, T)
     return ep, sat / np.maximum(length, 1)
 
 
@@ -270,9 +258,17 @@ def run_suite(cases, agent_names, perturbations, episodes: int, seed: int, max_o
 
             meta = model_metadata(model).get("env_kwargs", {})
             kw.update({k: v for k, v in meta.items() if k not in ("scenario", "action_mode", "max_orbits")})
-        steps = int(gym.make("TwinSat-v0", **kw).unwrapped.max_steps)
+        probe = gym.make("TwinSat-v0", **kw)
+        steps = int(probe.unwrapped.max_steps)
+        cache = {}  # the robust design, made once per case
+        for name in list(names):  # agents that do not apply to the case (mpc, robust on an elliptic orbit)
+            if name in ("mpc", "robust"):
+                try:
+                    make_policies(name, [probe], model, cache)
+                except ValueError as exc:
+                    names.remove(name)
+                    notes.append(f"{name} skipped: {exc}")
         cells, timing = {}, {}
-        cache = {}
         with tqdm(total=len(names) * n_levels * steps, desc=label, unit="step", disable=not progress,
                   leave=False) as bar:
             for name in names:
@@ -433,7 +429,8 @@ def run(args) -> int:
                        progress=not args.no_progress)
     from .config import equivalent_command
 
-    prov = record({"equivalent_command": equivalent_command("robustness", args), "cases": cases, "agents": agent_names, "perturbations": perts, "episodes": episodes,
+    prov = record({"equivalent_command": equivalent_command("robustness", args), "cases": cases,
+                   "agents": agent_names, "perturbations": perts, "episodes": episodes,
                    "seed": args.seed, "max_orbits": max_orbits, "quick": quick,
                    "levels": {p: PERTURBATIONS[p][1 if quick else 0] for p in perts},
                    "wall_time_s": round(time.perf_counter() - t0, 1)})

@@ -43,6 +43,15 @@ class Episodes:
     def n(self) -> int:
         return int(self.length.shape[0])
 
+    @classmethod
+    def blank(cls, T: int, n: int, m: int, steps_per_orbit: int, seeds) -> Episodes:
+        """Zero-filled records of ``n`` episodes of up to ``T`` steps and ``m`` actions, every
+        ``length`` T (a recorder shortens the ones that end), nothing terminated."""
+        return cls(2.0 * np.pi * np.arange(T + 1) / steps_per_orbit, np.zeros((T + 1, n, 8)), np.zeros((T + 1, n, 4)),
+                   np.zeros((T + 1, n), dtype=bool), np.zeros((T + 1, n, m)), np.zeros((T, n, m)), np.zeros((T, n)),
+                   np.full(n, T, dtype=np.int64), np.zeros(n, dtype=bool), np.array([""] * n, dtype=object),
+                   np.asarray(seeds), int(steps_per_orbit), int(T))
+
     def valid(self) -> np.ndarray:
         """(T+1, n) bool: sample k of episode i was recorded (k <= length[i])."""
         k = np.arange(self.state.shape[0])[:, None]
@@ -67,21 +76,15 @@ def run_episodes(policy, venv, seed: int, progress=None) -> Episodes:
     n, m = venv.num_envs, venv.action_dim
     T = int(venv.max_steps)
     obs, info = venv.reset(seed=int(seed))
-    state = np.zeros((T + 1, n, 8))
-    strain = np.zeros((T + 1, n, 4))
-    slack = np.zeros((T + 1, n), dtype=bool)
-    actuator = np.zeros((T + 1, n, m))
-    action = np.zeros((T, n, m))
-    reward = np.zeros((T, n))
+    ep = Episodes.blank(T, n, m, int(venv.config.steps_per_orbit), np.arange(n) + int(seed))
+    state, strain, slack, actuator, action, reward = ep.state, ep.strain, ep.slack, ep.actuator, ep.action, ep.reward
+    length, terminated, reason = ep.length, ep.terminated, ep.reason
     state[0] = info["state"]
     for i in range(n):  # initial strains (the reset info does not carry them)
         strain[0, i] = initial_strain(state[0, i], venv.params[i])
         slack[0, i] = bool(np.any(strain[0, i] <= 0.0))
     actuator[0] = np.asarray(obs[:, 8:], dtype=np.float64)
     alive = np.ones(n, dtype=bool)
-    length = np.full(n, T, dtype=np.int64)
-    terminated = np.zeros(n, dtype=bool)
-    reason = np.array([""] * n, dtype=object)
     for k in range(T):
         act, _ = policy.predict(obs, deterministic=True)
         act = np.clip(np.asarray(act, dtype=np.float64).reshape(n, m), -1.0, 1.0)
@@ -101,13 +104,15 @@ def run_episodes(policy, venv, seed: int, progress=None) -> Episodes:
                 for i in np.flatnonzero(ended & term):
                     reason[i] = str(info["termination_reason"][i])
             alive &= ~ended
-        if progress is not None:
-            progress.update(1)
-        if not alive.any():
-            if progress is not None:
-                progress.update(T - k - 1)
+        if tick(progress, alive, T, k):
             break
-    spo = int(venv.config.steps_per_orbit)
-    theta = 2.0 * np.pi * np.arange(T + 1) / spo
-    return Episodes(theta, state, strain, slack, actuator, action, reward, length, terminated, reason,
-                    np.arange(n) + int(seed), spo, T)
+    return ep
+
+
+def tick(progress, alive: np.ndarray, T: int, k: int) -> bool:
+    """End of step ``k`` of at most ``T``: advance the optional tqdm bar ``progress`` by the step (by
+    all the steps left when no episode is ``alive`` any more); True when every episode has ended."""
+    done = not alive.any()
+    if progress is not None:
+        progress.update(T - k if done else 1)
+    return done

@@ -77,3 +77,12 @@ def test_robustness_suite_cells_are_seeded_and_the_command_writes_everything(tmp
     assert (out / "bias.png").stat().st_size > 10_000
     assert "degrades last" in (out / "robustness.md").read_text()
     assert main(["robustness", "--agents", "lqr,ghost"]) == 2  # bad input: a clear error, exit 2
+
+
+def test_robustness_suite_skips_agents_that_do_not_apply_and_says_why():
+    r = robustness.run_suite([("eccentric", "length")], ["passive", "lqr", "mpc", "robust"], ["bias"], episodes=1,
+                             seed=0, max_orbits=0.2, quick=True, progress=False)["eccentric:length"]
+    assert r["agents"] == ["passive", "lqr"]  # the LQR is the periodic one here
+    assert any(n.startswith("robust skipped") and "eccentricity" in n for n in r["notes"])
+    if "mpc" not in " ".join(r["notes"]):  # without the control extra mpc is skipped for that reason instead
+        pytest.fail(f"no note on mpc: {r['notes']}")

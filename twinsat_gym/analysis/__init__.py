@@ -58,6 +58,14 @@ def _input_columns(inputs) -> list:
     return [4, 5, 6, 7, 0, 1, 2, 3]
 
 
+def _at_equilibrium(params, inputs):
+    """(input columns of ``inputs``, the exact equilibrium state (8,), the kernel parameter vector)."""
+    cols = _input_columns(inputs)
+    if not isinstance(params, SystemParams):
+        params = SystemParams.from_dict(params)
+    return cols, equilibrium_state(params), params.as_array()
+
+
 def linearize(params: SystemParams, inputs: str | None = None):
     """State matrix A (8, 8) and input matrix B (8, m) of the full model at its exact equilibrium.
 
@@ -68,11 +76,7 @@ def linearize(params: SystemParams, inputs: str | None = None):
     (the environment's action order),
     ``None`` -> B has zero columns. Derivatives are with respect to theta.
     """
-    cols = _input_columns(inputs)
-    if not isinstance(params, SystemParams):
-        params = SystemParams.from_dict(params)
-    y = equilibrium_state(params)
-    p = params.as_array()
+    cols, y, p = _at_equilibrium(params, inputs)
     A = np.empty((8, 8))
     kernel.jacobian(y, p, A)
     Bfull = np.empty((8, 8))
@@ -109,11 +113,7 @@ def strain_linearization(params: SystemParams, inputs: str | None = None):
     constraint a tension-only model-predictive controller keeps (``agents.mpc``)."""
     from ..dynamics import stiff
 
-    cols = _input_columns(inputs)
-    if not isinstance(params, SystemParams):
-        params = SystemParams.from_dict(params)
-    y = equilibrium_state(params)
-    p = params.as_array()
+    cols, y, p = _at_equilibrium(params, inputs)
     Gx = np.empty((4, 8))
     eps = np.empty(4)
     stiff.strain_gradient(y, p, Gx, eps)
