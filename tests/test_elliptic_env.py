@@ -114,3 +114,21 @@ def test_periodic_lqr_reduces_to_the_circular_design_at_e0():
     assert np.max(np.abs(per.f)) < 1e-12
     with pytest.raises(ValueError, match="rate_weight"):
         design_periodic_lqr(spec, rate_weight=-1.0)
+
+
+def test_circular_step_kernel_stops_an_elliptic_row_instead_of_integrating_it_wrongly():
+    """The circular kernel (step_kernels.step_function(False)) holds only the circular model; a row
+    with e > 0 reaching it (which the envs' bookkeeping prevents) ends as non-finite, state unchanged."""
+    from twinsat_gym.dynamics.integrators import NONFINITE
+    from twinsat_gym.envs import step_kernels as kern
+
+    env = gym.make("TwinSat-v0").unwrapped
+    env.reset(seed=0)
+    y0 = env._sys["y"].copy()
+    env._sys["p"][0, 13] = 0.01
+    rec = kern.new_record(1)
+    obs = np.empty((1,) + env.observation_space.shape, dtype=np.float32)
+    kern.step_function(False)(np.zeros((1, env.action_dim)), env._sys, env._spec, rec, obs)
+    assert rec["status"][0] == NONFINITE and rec["terminated"][0]
+    np.testing.assert_array_equal(env._sys["y"], y0)
+    assert np.all(np.isfinite(obs))

@@ -338,7 +338,8 @@ def _integrate_for(elliptic: bool):
     """The integration piece of :func:`step_tile`: ``integrate(lanes, nl, dt, nsub, orbit)``, where
     ``orbit`` says whether a lane of the tile is on an elliptic orbit (:func:`command_lanes`). The
     circular form holds only :data:`~twinsat_gym.dynamics.integrators.rk4_ramp`, so a circular
-    env never compiles the elliptic right-hand side; it must only see rows with e = 0."""
+    env never compiles the elliptic right-hand side; it must only see rows with e = 0 (a tile with an
+    elliptic row is not integrated: its rows end as non-finite, never silently on the circular model)."""
     if elliptic:
         @jit(nrt=False)
         def integrate(lanes, nl, dt, nsub, orbit):
@@ -349,6 +350,10 @@ def _integrate_for(elliptic: bool):
     else:
         @jit(nrt=False)
         def integrate(lanes, nl, dt, nsub, orbit):
+            if orbit:  # never with the env's bookkeeping; if it were, stop the rows rather than integrate them wrongly
+                for e in range(nl):
+                    lanes.y[0, e] = math.nan
+                return
             rk4_ramp(lanes, nl, dt, nsub)
     return integrate
 
