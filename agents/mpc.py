@@ -272,7 +272,7 @@ class MPCPolicy(ModelBasedPolicy):
             x0[:(N - 1) * m] = self._prev[m:N * m]
             x0[N * m:] = self._prev[N * m:]
             self._osqp.warm_start(x=x0)
-        res = self._osqp.solve()
+        res = self._osqp.solve(raise_error=False)  # a failed solve is reported in res.info and falls back
         status = res.info.status
         return (res.x if status in SOLVED else None), status
 
