@@ -144,3 +144,28 @@ def test_refresh_removes_the_cache_entries_of_changed_sources(tmp_path):
     assert kc.refresh_stale_caches([src], stamp) is True
     assert not any(e.exists() for e in entries) and other.exists()
     assert kc.refresh_stale_caches([src], stamp) is False  # unchanged sources: nothing happens
+
+
+def test_public_kernels_are_module_functions_so_their_disk_cache_is_reused():
+    """numba keys a cached closure on its closure variables, and compiled functions pickle
+    differently in every process: a closure over compiled functions, called from Python, recompiles
+    in every new process (the env's first step took 6 s with a warm cache, DOP853's 5 s). So every
+    compiled function a kernel module exports is a module-level function or a closure over plain
+    values, except those it lists as COMPOSITION_ONLY (called from kernels only)."""
+    import importlib
+
+    from numba.core.registry import CPUDispatcher
+
+    from twinsat_gym import _kernel_cache as kc
+
+    checked = 0
+    for src in kc.KERNEL_SOURCES:
+        mod = importlib.import_module("twinsat_gym." + src[:-3].replace("/", "."))
+        for name in getattr(mod, "__all__", None) or [n for n in vars(mod) if not n.startswith("_")]:
+            f = getattr(mod, name, None)
+            if isinstance(f, CPUDispatcher) and name not in getattr(mod, "COMPOSITION_ONLY", ()):
+                checked += 1
+                cells = [c.cell_contents for c in (f.py_func.__closure__ or ())]
+                assert not any(isinstance(c, CPUDispatcher) for c in cells), \
+                    f"{mod.__name__}.{name} is a closure over compiled functions"
+    assert checked > 20

@@ -248,12 +248,26 @@ def dop853_for(f):
     return grid
 
 
-#: DOP853 of the model (:func:`~.kernel.rhs`): ``dop853_grid(y0, p, t_eval, tol, stop, Y)``; see
-#: :func:`dop853_for` for the arguments and the return value
-dop853_grid = dop853_for(rhs)
-#: DOP853 of the model with its variational equations (:func:`~.kernel.rhs_variational`): state
-#: (72,) = the model's state and the state-transition matrix, row-major
-dop853_variational = dop853_for(rhs_variational)
+_dop853_rhs = dop853_for(rhs)
+_dop853_rhs_variational = dop853_for(rhs_variational)
+
+
+# Module-level entry points that call the factory's integrators as globals: numba's on-disk cache
+# keys a closure on its closure variables, which for compiled functions differ in every process (a
+# closure called from Python recompiled in each new process, ~5 s), while a module function's cache
+# holds the code of every kernel it calls.
+@jit
+def dop853_grid(y0, p, t_eval, tol, stop, Y):
+    """DOP853 of the model (:func:`~.kernel.rhs`); see :func:`dop853_for` for the arguments and the
+    return value."""
+    return _dop853_rhs(y0, p, t_eval, tol, stop, Y)
+
+
+@jit
+def dop853_variational(y0, p, t_eval, tol, stop, Y):
+    """DOP853 of the model with its variational equations (:func:`~.kernel.rhs_variational`): state
+    (72,) = the model's state and the state-transition matrix, row-major."""
+    return _dop853_rhs_variational(y0, p, t_eval, tol, stop, Y)
 
 
 @jit(parallel=True)
@@ -373,6 +387,9 @@ def rk4_lanes_for(f, u):
 rk4_ramp = rk4_lanes_for(rhs_lanes, ramp_lanes)
 #: the same on elliptic orbits (:data:`~.kernel.rhs_lanes_orbit` under :func:`~.inputs.ramp_orbit_lanes`)
 rk4_ramp_orbit = rk4_lanes_for(rhs_lanes_orbit, ramp_orbit_lanes)
+#: compiled closures over compiled functions, for composition inside kernels only: numba's disk cache
+#: misses such a closure in every new process, so Python calls module-level kernels instead
+COMPOSITION_ONLY = ("rk4_ramp", "rk4_ramp_orbit")
 
 
 @jit(nrt=False)

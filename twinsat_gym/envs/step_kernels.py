@@ -408,10 +408,47 @@ def _step_kernels_for(integrate):
     return step_tile, step_rows, step_rows_parallel
 
 
-#: the step kernels of circular orbits (every row has e = 0) and of any orbit; each compiles on first use
-_KERNELS = {False: _step_kernels_for(_integrate_for(False)), True: _step_kernels_for(_integrate_for(True))}
-step_tile, step_rows, step_rows_parallel = _KERNELS[False]
-step_tile_orbit, step_rows_orbit, step_rows_parallel_orbit = _KERNELS[True]
+# the step kernels of circular orbits (every row has e = 0) and of any orbit, as built by the factory
+step_tile, _rows, _rows_parallel = _step_kernels_for(_integrate_for(False))
+step_tile_orbit, _rows_orbit, _rows_parallel_orbit = _step_kernels_for(_integrate_for(True))
+
+
+# The entry points are module-level functions that call the factory's kernels as globals: numba's
+# on-disk cache keys a closure on its closure variables, which for compiled functions differ in every
+# process (a closure entry point recompiled in each new process: 6 s per first step), while a module
+# function's cache holds the code of every kernel it calls.
+@jit
+def step_rows(actions, systems, spec, record, obs):
+    """One control step of every row (circular orbits, e = 0 in every row), on one thread: the
+    tile step per tile of rows with equal substep counts (the single env is one row of this call, so
+    each row equals it bitwise). ``actions`` (n, m), ``systems`` (n,) :data:`SYSTEM`, ``spec`` (1,)
+    :data:`SPEC`, ``record`` (n,) :data:`STEP` and ``obs`` (n, 8 + m) float32 (out). Returns the
+    number of rows that ended (terminated or truncated), or -1 - r for the first row r whose action
+    is not finite (then nothing has changed)."""
+    return _rows(actions, systems, spec, record, obs)
+
+
+@jit
+def step_rows_parallel(actions, systems, spec, record, obs):
+    """:func:`step_rows` with the tiles distributed over threads (``prange``); same results."""
+    return _rows_parallel(actions, systems, spec, record, obs)
+
+
+@jit
+def step_rows_orbit(actions, systems, spec, record, obs):
+    """:func:`step_rows` for rows of which some may be on elliptic orbits."""
+    return _rows_orbit(actions, systems, spec, record, obs)
+
+
+@jit
+def step_rows_parallel_orbit(actions, systems, spec, record, obs):
+    """:func:`step_rows_orbit` with the tiles distributed over threads; same results."""
+    return _rows_parallel_orbit(actions, systems, spec, record, obs)
+
+
+_KERNELS = {False: (step_rows, step_rows_parallel), True: (step_rows_orbit, step_rows_parallel_orbit)}
+#: the factory's tile steps, for composition inside kernels only (see the comment above)
+COMPOSITION_ONLY = ("step_tile", "step_tile_orbit")
 
 
 def step_function(elliptic: bool, parallel: bool = False):
@@ -419,7 +456,7 @@ def step_function(elliptic: bool, parallel: bool = False):
     row must have e = 0): :func:`step_rows` / :func:`step_rows_parallel` or their ``_orbit`` forms.
     One kernel per orbit kind, so that circular envs (the common case) compile only the circular
     model."""
-    return _KERNELS[bool(elliptic)][2 if parallel else 1]
+    return _KERNELS[bool(elliptic)][1 if parallel else 0]
 
 
 @jit(nrt=False)
