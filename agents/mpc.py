@@ -21,11 +21,12 @@ Constraints, over the horizon:
   :data:`SLACK_QUADRATIC` times smaller), so the problem is always feasible.
 
 How hard to make the slack constraint is the design's one real choice, measured on short-tether
-(3 seeds, 5 orbits; the LQR's slack fraction there is 0.074 / 0.076 / 0.044): ``slack_weight``
-1e-4 gives 0.042 / 0.048 / 0.034 with every episode kept; 3e-4 already lets the penalty override
-the attitude loop in some episodes (slack 0.54, 0.69) and >= 1e-3 loses every episode (the
-linear model's strains cannot all be kept >= 0 while the pitch is regulated: the exactly solved
-constraint then takes all the authority). The default is 1e-4.
+(horizon 10, envelope, 5 orbits, 32 seeded episodes each on seeds 0-31 and 100-131; the LQR keeps
+every episode with a tether slack in 8.4 % / 8.3 % of the samples): ``slack_weight`` 1e-5 keeps
+all 64 with 4.3 % / 5.2 %; 3e-6 keeps all with 7.1 % / 6.4 % (nearly the LQR); 3e-5 loses 2 of 32
+on the second set (9.2 %); 1e-4 loses 3 of 16 and 6 of 32 (slack 22-24 %) and >= 1e-3 loses every
+episode: the linear model's strains cannot all be kept >= 0 while the pitch is regulated, and the
+exactly solved constraint then takes the authority the attitude needs. The default is 1e-5.
 
 Solvers (the optional extra ``twinsat_gym[control]``). The QP is condensed in the dual-mode
 parametrization c_j = -K z_j + v_j around the LQR's closed loop (v and the 4 slacks as variables;
@@ -139,7 +140,7 @@ class MPCPolicy(ModelBasedPolicy):
     name = "mpc"
 
     def __init__(self, env=None, spec: ControlSpec | None = None, obs_to_state=None, obs_dim: int | None = None,
-                 horizon: int = 10, strain_margin: float = 0.0, slack_weight: float = 1e-4, solver: str = "daqp",
+                 horizon: int = 10, strain_margin: float = 0.0, slack_weight: float = 1e-5, solver: str = "daqp",
                  envelope: bool = True, tol: float = 1e-6, max_iter: int = 1000, **design_kwargs):
         if solver not in SOLVERS:
             raise ValueError(f"solver={solver!r} is not one of {SOLVERS}")
