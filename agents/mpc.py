@@ -34,8 +34,9 @@ the cost is then sum v_j' (R + Gamma' P Gamma) v_j exactly, well conditioned, ze
 a small dense QP (N m + 4 variables). ``solver="daqp"`` (default): DAQP, a dual active-set
 method for such QPs, warm-started with the previous step's active set shifted by one step;
 ``solver="osqp"``: OSQP (ADMM), set up once, warm-started with the shifted solution. Chosen by
-measurement (docs/baselines.md): at horizon 10 DAQP solves a short-tether step in ~1 ms median,
-exactly; OSQP needs several ms and often stops at its iteration limit on this problem. When the
+measurement (docs/baselines.md): at horizon 10 DAQP solves a short-tether step in ~1.2 ms median,
+exactly; OSQP took 2-31 ms median and stopped at its iteration limit on up to a quarter of an
+episode's steps. When the
 solver returns no solution the controller falls back to the LQR's action, clipped, and says so in
 :attr:`MPCPolicy.last_info` (``{"status", "fallback", "solve_ms", "slack"}``). Solve times of every
 call are kept in :attr:`MPCPolicy.solve_ms`.
