@@ -1,7 +1,7 @@
 """``twinsat robustness``: every agent through every perturbation, at several levels, on seeded episodes.
 
     twinsat robustness --quick                  # short-tether only, 3 levels, 6 episodes: a few minutes
-    twinsat robustness --out robustness         # the full suite (three unstable cases, 5 levels, 16 episodes)
+    twinsat robustness --out robustness         # the full suite (four unstable cases, 5 levels, 16 episodes)
 
 For each case (scenario and action mode), agent, perturbation and level, ``--episodes`` episodes
 are played, episode i from the initial condition of ``reset(seed=S0 + i)`` for every agent. The
@@ -60,9 +60,9 @@ PERTURBATIONS = {
 }
 #: the unperturbed level of each perturbation
 NEUTRAL = {"noise": 0.0, "delay": 0, "bias": 0.0, "impulse": 0.0, "stiffness": 1.0}
-#: cases (scenario, action mode): the shipped unstable scenarios; --quick runs the first (``eccentric``,
-#: where the LQR is the periodic one and MPC and the robust LQR do not apply, is available with --cases)
-CASES = (("short-tether", "length"), ("small-offset", "offset"), ("soft-tether", "length"))
+#: cases (scenario, action mode): the shipped unstable scenarios; --quick runs the first. On ``eccentric``
+#: the LQR is the periodic one, and MPC and the robust LQR do not apply (skipped, with the reason)
+CASES = (("short-tether", "length"), ("small-offset", "offset"), ("soft-tether", "length"), ("eccentric", "length"))
 AGENTS = ("passive", "pd", "lqr", "mpc", "robust", "ppo")
 METRICS = ("survived", "peak_pitch_deg", "effort", "slack_fraction", "saturation")
 METRIC_HEAD = {"survived": "survival", "peak_pitch_deg": "peak pitch deg", "effort": "effort",
@@ -76,7 +76,7 @@ def add_arguments(parser) -> None:
                         help="short-tether only, 3 levels per perturbation, 6 episodes of 2 orbits (a few minutes)")
     parser.add_argument("--cases", default=None,
                         help="comma-separated scenario:action_mode pairs (default: short-tether:length,"
-                        "small-offset:offset,soft-tether:length; --quick: the first)")
+                        "small-offset:offset,soft-tether:length,eccentric:length; --quick: the first)")
     parser.add_argument("--agents", default=",".join(AGENTS), help=f"comma-separated subset of {','.join(AGENTS)}")
     parser.add_argument("--perturbations", default=",".join(PERTURBATIONS),
                         help=f"comma-separated subset of {','.join(PERTURBATIONS)}")
