@@ -195,7 +195,8 @@ def design_multimodel_lqr(spec: ControlSpec, models: list, cfg=None, r: float = 
             if not math.isfinite(J):
                 return 1e30, np.zeros_like(kt)
             S = solve_discrete_lyapunov(Acl, sigma0)
-            E = g * g * ((R / (g * g) + Gam.T @ P @ Gam) @ K - Gam.T @ P @ Phi - N.T / (g * g))
+            # the policy gradient of the loop g (Phi - Gam K), without the factor 2 Sigma
+            E = (R + g * g * Gam.T @ P @ Gam) @ K - g * g * Gam.T @ P @ Phi - N.T
             total += J
             grad += 2.0 * E @ S
         M = len(mats)
@@ -207,8 +208,8 @@ def design_multimodel_lqr(spec: ControlSpec, models: list, cfg=None, r: float = 
     if not (math.isfinite(discount) and 0.9 <= discount <= 1.0):
         raise ValueError(f"discount={discount!r} is outside the allowed range [0.9, 1]")
     ref = cost_of(nominal.K, Phi0, Gam0, discount)[0]
-    # discount continuation (Perdomo et al., 2021): the cost of the loop scaled by g < 1 is finite for
-    # any gain whose worst radius is below 1/g; optimize, then raise g until g = 1 and every model is stable
+    # discount continuation (Perdomo et al., 2021): the cost of the loop scaled by g is finite for any
+    # gain whose worst radius is below 1/g; optimize, then raise g until it reaches ``discount``
     K = nominal.K.copy()
     iterations = 0
     g = 0.0
