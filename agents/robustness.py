@@ -348,7 +348,7 @@ def markdown(result: dict, rows: list, perturbations, quick: bool, prov: dict) -
     for label, r in result.items():
         n = len(next(iter(r["cells"].values()))["survived"])
         txt += ["", f"## {label}", "", f"{n} seeded episodes per cell; mean [95 % bootstrap CI].", ""]
-        txt += [f"- {note}" for note in r["notes"]]
+        txt += [f"- {note}" for note in r["notes"]] + ([""] if r["notes"] else [])
         head = "| perturbation | level | agent | " + " | ".join(METRIC_HEAD[m] for m in METRICS) + " |"
         txt += [head, "|" + "---|" * (3 + len(METRICS))]
         for p in perturbations:
@@ -357,7 +357,7 @@ def markdown(result: dict, rows: list, perturbations, quick: bool, prov: dict) -
                     cells = []
                     for m in METRICS:
                         mean, lo, hi = by[(label, a, p, lv, m)]
-                        f = ".2f" if m != "peak_pitch_deg" else ".2f"
+                        f = ".3f" if m in ("slack_fraction", "saturation") else ".2f"
                         cells.append(f"{mean:{f}} [{lo:{f}}, {hi:{f}}]" if lo != hi else f"{mean:{f}}")
                     txt.append(f"| {p} | {lv} {PERTURBATIONS[p][2]} | {a} | " + " | ".join(cells) + " |")
         if "mpc_solve_ms" in r["wall_s"]:
