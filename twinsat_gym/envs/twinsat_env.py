@@ -307,6 +307,7 @@ class TwinSatEnv(gym.Env):
 
     def _install(self, setup: EpisodeSetup, y0: np.ndarray):
         self._setup = setup
+        self._elliptic = setup.params.eccentricity > 0.0  # selects the step kernel (one per orbit kind)
         kern.install_rows(np.zeros(1, dtype=np.int64), y0[None, :], setup.kernel, self._sys)
 
     # 1-D views of the row (properties, not attributes: a copied or unpickled env must not hold
@@ -375,7 +376,7 @@ class TwinSatEnv(gym.Env):
             raise ValueError(f"action must have shape ({self.action_dim},), got shape {a.shape}")
         rec = np.empty(1, dtype=kern.STEP)
         obs = np.empty((1,) + self.observation_space.shape, dtype=np.float32)
-        step = kern.step_function(self._setup.params.eccentricity > 0.0)
+        step = kern.step_function(self._elliptic)
         if step(np.ascontiguousarray(a[None, :]), self._sys, self._spec, rec, obs) < 0:
             raise ValueError(f"action={action!r} holds NaN or inf; allowed are finite values (clipped to [-1, 1])")
         # the record's fields by name (STEP's order), as Python scalars and arrays of their own
