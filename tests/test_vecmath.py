@@ -169,3 +169,47 @@ def test_public_kernels_are_module_functions_so_their_disk_cache_is_reused():
                 assert not any(isinstance(c, CPUDispatcher) for c in cells), \
                     f"{mod.__name__}.{name} is a closure over compiled functions"
     assert checked > 20
+
+
+def _kernel_dispatchers():
+    """Every compiled function of the kernel modules: their globals and, recursively, the compiled
+    functions their closures hold (the inner functions of the factories)."""
+    import importlib
+
+    from numba.core.registry import CPUDispatcher
+
+    from twinsat_gym import _kernel_cache as kc
+
+    found, todo = {}, []
+    for src in kc.KERNEL_SOURCES:
+        mod = importlib.import_module("twinsat_gym." + src[:-3].replace("/", "."))
+        todo += [f for f in vars(mod).values() if isinstance(f, CPUDispatcher)]
+    while todo:
+        f = todo.pop()
+        if id(f) in found:
+            continue
+        found[id(f)] = f
+        todo += [c.cell_contents for c in (f.py_func.__closure__ or ()) if isinstance(c.cell_contents, CPUDispatcher)]
+    return list(found.values())
+
+
+def test_every_compiled_function_has_its_own_qualified_name():
+    """numba tells apart the products of one factory definition by a per-process counter in their
+    linker symbols; two of them with one qualified name and signature, compiled in different
+    processes and loaded from the disk cache into one, can resolve to each other's code (DOP853 of
+    the variational equations ran the 8-state model and corrupted the heap). So every compiled
+    function -- each factory product named with ``jit(variant=...)`` -- has a unique module-qualified
+    name, which makes its symbols and cache files unique."""
+    fs = _kernel_dispatchers()
+    names = [f"{f.py_func.__module__}.{f.py_func.__qualname__}" for f in fs]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    assert not dup, f"compiled functions sharing a qualified name: {dup}"
+    assert len(fs) > 60
+    assert any(n.endswith("grid_rhs_variational") for n in names)
+
+
+def test_jit_variant_must_be_an_identifier():
+    from twinsat_gym.jit import jit
+
+    with pytest.raises(ValueError, match="variant='a b'"):
+        jit(variant="a b")

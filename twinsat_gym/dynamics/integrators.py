@@ -22,7 +22,7 @@ import numpy as np
 from numba import prange
 from scipy.integrate._ivp import dop853_coefficients as _dc
 
-from ..jit import jit
+from ..jit import jit, kernel_name
 from .inputs import Ramp, ramp_lanes, ramp_orbit_lanes
 from .kernel import RHS_WORK_ROWS, rhs, rhs_lanes, rhs_lanes_orbit, rhs_variational, tether_geometry
 
@@ -114,8 +114,9 @@ def dop853_for(f):
     entries are the model's state: :func:`~.kernel.rhs`, or :func:`~.kernel.rhs_variational` with
     the 64 entries of the state-transition matrix). ``f`` is bound when the integrator is made, so
     the composition is what numba compiles and caches (as :func:`rk4_lanes_for`)."""
+    tag = kernel_name(f)
 
-    @jit
+    @jit(variant=tag)
     def step(t, y, f0, h, p, work):
         """One DOP853 step of size h from (t, y) with f0 = f(t, y). Fills the work arrays
         ``(K (13, 8), ynew, fnew, tmp)``: the stages, the new state and its derivative."""
@@ -139,7 +140,7 @@ def dop853_for(f):
         for i in range(n):
             K[_NS, i] = fnew[i]
 
-    @jit
+    @jit(variant=tag)
     def grid(y0, p, t_eval, tol, stop, Y):
         """Integrate from ``t_eval[0]`` with state ``y0`` and write the state at every ``t_eval``
         into ``Y`` (len(t_eval), len(y0)). Steps are clamped onto the grid, so samples are exact steps.
@@ -348,7 +349,7 @@ def rk4_lanes_for(f, u):
     when the integrator is made, so the composition is what numba compiles (and caches, keyed on
     the bound functions), with direct calls, as fast as a hand-written composition."""
 
-    @jit(nrt=False)
+    @jit(nrt=False, variant=f"{kernel_name(f)}_{kernel_name(u)}")
     def rk4(lanes, nl, dt, nsub):
         y = lanes.y
         ys = lanes.ys

@@ -191,7 +191,7 @@ def _rhs_lanes_for(elliptic):
     :func:`~twinsat_gym.dynamics.inputs.ramp_orbit_lanes` fills at each stage). One source, two
     compiled variants: the circular one does no work for the orbit."""
 
-    @jit(nrt=False)
+    @jit(nrt=False, variant="orbit" if elliptic else "circular")
     def rhs_lanes(lanes, nl):
         """The right-hand side dy = f(y, u, p) of many systems at once, laid out as lanes (one row of
         TILE lanes per quantity) in the integrator's tile record

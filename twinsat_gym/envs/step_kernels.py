@@ -42,7 +42,7 @@ from ..dynamics.inputs import ramp_lanes
 from ..dynamics.integrators import NONFINITE, OK, TILE, new_lanes, rk4_ramp, rk4_ramp_orbit, stop_code, tiles
 from ..dynamics.kernel import energy, tether_geometry, tether_stretch
 from ..dynamics.vecmath import exp, sincos
-from ..jit import jit
+from ..jit import jit, kernel_name
 from ..params import N_PARAMS
 
 #: most actuated geometry entries (the action dimension of ``length+offset``)
@@ -341,14 +341,14 @@ def _integrate_for(elliptic: bool):
     env never compiles the elliptic right-hand side; it must only see rows with e = 0 (a tile with an
     elliptic row is not integrated: its rows end as non-finite, never silently on the circular model)."""
     if elliptic:
-        @jit(nrt=False)
+        @jit(nrt=False, variant="orbit")
         def integrate(lanes, nl, dt, nsub, orbit):
             if orbit:
                 rk4_ramp_orbit(lanes, nl, dt, nsub)
             else:
                 rk4_ramp(lanes, nl, dt, nsub)
     else:
-        @jit(nrt=False)
+        @jit(nrt=False, variant="circular")
         def integrate(lanes, nl, dt, nsub, orbit):
             if orbit:  # never with the env's bookkeeping; if it were, stop the rows rather than integrate them wrongly
                 for e in range(nl):
@@ -361,8 +361,9 @@ def _integrate_for(elliptic: bool):
 def _step_kernels_for(integrate):
     """``(step_tile, step_rows, step_rows_parallel)`` around the integration piece ``integrate``
     (:func:`_integrate_for`)."""
+    tag = kernel_name(integrate).rsplit("_", 1)[-1]  # circular / orbit
 
-    @jit(nrt=False)
+    @jit(nrt=False, variant=tag)
     def step_tile(actions, systems, spec, out, sel, work):
         """One control step of rows ``sel`` (one tile) into ``out`` = (record, obs), with the tile
         records ``work`` = (lanes, post): the four pieces of the module docstring."""
@@ -374,7 +375,7 @@ def _step_kernels_for(integrate):
         outcome_lanes(lanes, post, spec, nl)
         store_lanes(systems, spec, out, sel, work)
 
-    @jit
+    @jit(variant=tag)
     def step_rows(actions, systems, spec, record, obs):
         """One control step of every row, on one thread: ``step_tile`` per tile of rows with equal
         substep counts (the single env is one row of this call, so each row equals it bitwise).
@@ -392,7 +393,7 @@ def _step_kernels_for(integrate):
             step_tile(actions, systems, spec[0], (record, obs), order[bounds[t]:bounds[t + 1]], (lanes[0], post[0]))
         return _ended(record)
 
-    @jit(parallel=True)
+    @jit(parallel=True, variant=tag)
     def step_rows_parallel(actions, systems, spec, record, obs):
         """``step_rows`` with the tiles distributed over threads (``prange``); same results."""
         bad = first_bad_row(actions)
