@@ -214,7 +214,7 @@ def test_critical_value_routes_eccentricity_and_the_sweep_task_reports_floquet()
     ok = floquet_task(params={"eccentricity": 0.01})
     assert ok["stable"] and ok["exists"] and ok["taut"] and abs(ok["max_modulus"] - 1.0) < 1e-6
     bad = floquet_task(params={"eccentricity": 0.06})
-    assert not bad["stable"] and bad["message"].startswith("no periodic orbit")
+    assert not bad["stable"] and bad["message"].startswith(("no periodic orbit", "no taut periodic orbit"))
     with pytest.raises(ValueError, match="bracket"):
         critical_eccentricity(SystemParams(), bracket=(0.1, 0.05))
 

@@ -26,7 +26,7 @@ from pathlib import Path
 _PKG = Path(__file__).resolve().parent
 #: every module that holds compiled kernels (``@jit``, :mod:`twinsat_gym.jit`) or functions they inline
 KERNEL_SOURCES = ("jit.py", "dynamics/vecmath.py", "dynamics/kernel.py", "dynamics/inputs.py",
-                  "dynamics/integrators.py", "dynamics/stiff.py", "envs/step_kernels.py")
+                  "dynamics/integrators.py", "dynamics/stiff.py", "dynamics/shooting.py", "envs/step_kernels.py")
 
 
 def sources_digest(files) -> str:

@@ -14,11 +14,13 @@ systems:
 table1_pairs: true
 critical: {bracket: [0.0, 0.1], step: 0.0025, rtol: 1.0e-3}
 charts:
-  eccentricity: {linspace: [0.0, 0.08, 17]}
-  C: {geomspace: [1.0e+3, 1.0e+5, 9]}
-  lt0: {linspace: [1.5, 10.0, 9]}
-  a_hat: {geomspace: [0.02, 0.5, 9]}
-floquet: {rtol: 1.0e-9, samples: 64, max_iter: 8, max_steps: 20000}
+  eccentricity: {linspace: [0.0, 0.08, 33]}
+  C: {geomspace: [1.0e+3, 1.0e+5, 25]}
+  lt0: {linspace: [1.5, 10.0, 25]}
+  a_hat: {geomspace: [0.02, 0.5, 25]}
+# floquet_batch's options (twinsat_gym.analysis.periodic.BATCH_DEFAULTS): the half-orbit shooting's
+# multipliers are exactly in reciprocal pairs at any tolerance; rtol sets their phase error (4e-4 rad)
+floquet: {rtol: 1.0e-6, tol: 1.0e-5, samples: 32, max_iter: 8, max_steps: 10000}
 response: {e_low: 0.01, below_critical: 0.95, orbits: 3, samples_per_orbit: 200}
 quick:
   critical: {rtol: 2.0e-2, step: 0.005}

@@ -4,11 +4,18 @@ compiled kernel; beyond the paper, ``docs/equations.md``).
 On an orbit of eccentricity e > 0 the equations of motion depend on the true anomaly nu with period
 2 pi, and the circular equilibrium is no longer a solution. The system's steady state is the
 **forced periodic orbit** y*(nu + 2 pi) = y*(nu), which :func:`periodic_orbit` finds by Newton
-shooting on the period map P(y0) = y(2 pi; y0), with the monodromy matrix M = dP/dy0 integrated
-from the analytic variational equations (:func:`~twinsat_gym.dynamics.kernel.rhs_variational`),
-not from finite differences. :func:`floquet` returns the Floquet multipliers, the eigenvalues of
-M: the orbit is linearly stable when all lie on the unit circle (a conservative periodic system
-has multipliers in reciprocal pairs, so none inside without one outside).
+shooting, with the Jacobian integrated from the analytic variational equations
+(:func:`~twinsat_gym.dynamics.kernel.rhs_variational`), not from finite differences.
+
+With symmetric tethers (every preset and scenario) the model is reversible and the orbit
+symmetric about perigee, so the compiled shooting of :mod:`twinsat_gym.dynamics.shooting` needs
+half an orbit and builds the monodromy as M = R Phi_h^-1 R Phi_h, whose multipliers come in exact
+reciprocal pairs whatever the integration error. Otherwise (asymmetric offsets or lengths) Newton
+shoots on the full period map P(y0) = y(2 pi; y0) with M = dP/dy0. :func:`floquet` returns the
+Floquet multipliers, the eigenvalues of M: the orbit is linearly stable when all lie on the unit
+circle (a conservative periodic system has multipliers in reciprocal pairs, so none inside without
+one outside). :func:`floquet_batch` does many parameter sets at once on numba's threads (the
+Floquet charts).
 
 Units: dimensionless; nu in rad from perigee, rates d/dnu.
 """
@@ -20,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..dynamics import equilibrium_state, integrators, kernel
+from ..dynamics import equilibrium_state, integrators, kernel, shooting
 from ..params import SystemParams
 
 #: tolerance on max |multiplier| - 1 below which the orbit counts as on the unit circle (stable):
@@ -50,6 +57,9 @@ class PeriodicOrbit:
     amplitude_deg : max |alpha1|, |alpha2|, |beta| over the orbit, degrees.
     monodromy : (8, 8) state-transition matrix over one orbit at ``state0`` (None on failure).
     message : ``"converged"`` or the reason for failure.
+    trajectory : (samples + 1, 8) the orbit over [0, 2 pi] (None on failure).
+    method : ``"symmetric"`` (half-orbit shooting of the reversible model, the residual still measured
+        over the whole orbit) or ``"full"`` (asymmetric tether geometry).
     """
 
     params: SystemParams
@@ -63,6 +73,7 @@ class PeriodicOrbit:
     monodromy: np.ndarray | None = field(repr=False)
     message: str
     trajectory: np.ndarray | None = field(default=None, repr=False)
+    method: str = "full"
 
     @property
     def ok(self) -> bool:
@@ -100,23 +111,14 @@ def forced_response(params: SystemParams) -> tuple[np.ndarray, np.ndarray]:
     the equilibrium y_eq (8,) and the complex amplitude X (8,) solving (iI - A) X = b_c - i b_s,
     with A the circular Jacobian and b(nu) = b_c cos nu + b_s sin nu = df/de at (y_eq, e = 0) (the
     orbit factors are linear in e there: psi ~ -2 e sin nu, 1/kappa ~ 1 - e cos nu,
-    w ~ 1 - 4 e cos nu). Resonant (singular) where a circular frequency is 1 per orbit."""
-    base = params.replace(eccentricity=0.0)
-    y = equilibrium_state(base)
-    p0 = base.as_array()
-    A = np.empty((8, 8))
-    kernel.jacobian(y, p0, A)
-    de = 1e-6
-    b = []
-    for nu in (0.0, 0.5 * math.pi):
-        fp, fm = np.empty(8), np.empty(8)
-        pp, pm = p0.copy(), p0.copy()
-        pp[13], pm[13] = de, -de
-        kernel.rhs(nu, y, pp, fp)
-        kernel.rhs(nu, y, pm, fm)  # the formulas accept e < 0: a central difference
-        b.append((fp - fm) / (2.0 * de))
-    X = np.linalg.solve(1j * np.eye(8) - A, b[0] - 1j * b[1])
-    return y, X
+    w ~ 1 - 4 e cos nu; compiled, :func:`twinsat_gym.dynamics.shooting.linear_start`). Resonant
+    (singular) where a circular frequency is 1 per orbit."""
+    y = equilibrium_state(params.replace(eccentricity=0.0))
+    X = np.empty((2, 8))
+    if not shooting.linear_start(y, params.as_array(), X, np.empty((8, 8))):
+        raise ValueError(f"params: the linear forced response is resonant (a circular frequency at 1 per orbit) "
+                         f"for {params}")
+    return y, X[0] + 1j * X[1]
 
 
 def periodic_orbit(params: SystemParams, guess=None, tol: float = 1e-10, rtol: float = 1e-11,
@@ -144,15 +146,21 @@ def periodic_orbit(params: SystemParams, guess=None, tol: float = 1e-10, rtol: f
     tol = float(tol)
     if not (math.isfinite(tol) and tol > 0.0):
         raise ValueError(f"tol={tol!r} is outside the allowed range (0, inf)")
+    if guess is not None:
+        y = np.array(guess, dtype=float).reshape(8)
+        if not np.all(np.isfinite(y)):
+            raise ValueError(f"guess={guess!r} must be 8 finite numbers")
+    if shooting.symmetric(params.as_array()):
+        start = np.full((2, 8), np.nan)
+        start[0] = equilibrium_state(params.replace(eccentricity=0.0))
+        if guess is not None:
+            start[1] = y
+        return _symmetric_orbit(params, start, tol, rtol, max_iter, samples, max_steps)
     if guess is None:
         y_eq, X = forced_response(params)
         y = y_eq + params.eccentricity * X.real
-    else:
-        y = np.array(guess, dtype=float).reshape(8)
-    if not np.all(np.isfinite(y)):
-        raise ValueError(f"guess={guess!r} must be 8 finite numbers")
-    res = math.inf
     nan3 = (math.nan, math.nan, math.nan)
+    res = math.inf
     for it in range(max_iter + 1):
         Y, M, status = _flow(params, y, rtol, samples, max_steps)
         if M is None:
@@ -185,6 +193,48 @@ def periodic_orbit(params: SystemParams, guess=None, tol: float = 1e-10, rtol: f
         y = y + (dy if big <= lim else dy * (lim / big))
     return PeriodicOrbit(params, None, res, False, False, max_iter, math.nan, nan3, None,
                          f"no periodic orbit: Newton did not converge in {max_iter} steps (residual {res:.3g})")
+
+
+def _shoot_message(status: int, it: int, res: float) -> str:
+    if status == shooting.SINGULAR:
+        return "no periodic orbit: the shooting Jacobian is singular (a multiplier at 1: resonance)"
+    if status == shooting.NOT_CONVERGED:
+        return f"no periodic orbit: Newton did not converge (residual {res:.3g} after {it} steps)"
+    if status == shooting.SLACK:
+        return f"no taut periodic orbit: shooting iterate {it} went slack"
+    why = integrators.STATUS_MESSAGES.get(status, f"status {status}")
+    return f"no periodic orbit: shooting iterate {it} stopped ({why})"
+
+
+def _symmetric_orbit(params, start, tol, rtol, max_iter, samples, max_steps) -> PeriodicOrbit:
+    """:func:`periodic_orbit` of a reversible model: half-orbit shooting (:func:`shooting.shoot`),
+    then the converged orbit integrated over the whole orbit (DOP853 of the state alone) for the
+    residual |y(2 pi) - y(0)|, the strains and the amplitudes."""
+    p = params.as_array()
+    out = (np.empty(8), np.empty((8, 8)), np.empty((8, 8)), np.empty(len(shooting.INFO_FIELDS)))
+    opts = (float(rtol), float(tol), int(max_iter), int(max_steps), 4 * max(1, -(-int(samples) // 8)), 0.0)
+    status = int(shooting.shoot(start, p, opts, out))
+    it = int(out[3][1])
+    nan3 = (math.nan, math.nan, math.nan)
+    if status != shooting.OK:
+        return PeriodicOrbit(params, None, float(out[3][2]), False, False, it, math.nan, nan3, None,
+                             _shoot_message(status, it, float(out[3][2])), method="symmetric")
+    y0 = out[0].copy()
+    t_eval = np.linspace(0.0, 2.0 * math.pi, samples + 1)
+    Y = np.empty((samples + 1, 8))
+    stop = np.array([math.pi / 2.0, math.inf, 0.0])
+    n_done, st, *_ = integrators.dop853_grid(y0, p, t_eval, (rtol, 1e-3 * rtol, 2 * max_steps), stop, Y)
+    if st != integrators.OK:
+        why = integrators.STATUS_MESSAGES.get(int(st), f"status {st}")
+        return PeriodicOrbit(params, None, math.inf, False, False, it, math.nan, nan3, None,
+                             f"no periodic orbit: the converged orbit stopped over a whole orbit ({why})",
+                             method="symmetric")
+    res = float(np.max(np.abs(Y[-1] - y0)))
+    ms = _min_strain(params, Y)
+    amp = tuple(float(v) for v in np.degrees(np.max(np.abs(Y[:, :3]), axis=0)))
+    taut = ms > 0.0
+    msg = "converged" if taut else f"converged, but a tether goes slack on the orbit (min strain {ms:.3g})"
+    return PeriodicOrbit(params, y0, res, taut, True, it, ms, amp, out[2].copy(), msg, Y, method="symmetric")
 
 
 @dataclass(frozen=True)
@@ -244,6 +294,90 @@ def floquet(params: SystemParams, tol: float = FLOQUET_TOL, orbit: PeriodicOrbit
     return Floquet(mu, mx, bool(o.taut and mx <= 1.0 + tol), o, tol)
 
 
+#: defaults of :func:`floquet_batch` (the charts): DOP853's tolerance, Newton's residual, steps
+BATCH_DEFAULTS = {"rtol": 1e-6, "tol": 1e-5, "max_iter": 8, "max_steps": 10_000, "samples": 32}
+
+
+def floquet_batch(params, rtol: float = BATCH_DEFAULTS["rtol"], tol: float = BATCH_DEFAULTS["tol"],
+                  max_iter: int = BATCH_DEFAULTS["max_iter"], max_steps: int = BATCH_DEFAULTS["max_steps"],
+                  samples: int = BATCH_DEFAULTS["samples"], unit_tol: float = FLOQUET_TOL) -> dict:
+    """Floquet stability of many parameter sets at once: the compiled half-orbit shooting
+    (:func:`twinsat_gym.dynamics.shooting.shoot_batch`) on numba's threads, for the charts.
+
+    Parameters
+    ----------
+    params : sequence of :class:`SystemParams` (or dicts).
+    rtol : DOP853's relative tolerance (absolute 1e-3 rtol). The multipliers are exactly in
+        reciprocal pairs at any tolerance (module docstring); the tolerance sets their phase error
+        (measured against :func:`floquet` at its defaults: 4e-4 rad at 1e-6, 4e-5 at 1e-7, over C
+        in [1e3, 1e5]) and so how precisely an instability tongue's edges are placed.
+    tol : Newton's stopping residual (rad, L_ref, per rad; above the integration's noise, ~10 rtol).
+    max_iter, max_steps : Newton steps; DOP853 steps per quarter orbit.
+    samples : points per half orbit at which the strains are checked (a multiple of 4).
+    unit_tol : the unit-circle tolerance of the verdict (:data:`FLOQUET_TOL`).
+
+    An iterate whose tethers go as slack as the guess was taut is abandoned (a chart wants taut
+    orbits), so points without a taut orbit cost little. Rows with asymmetric tether geometry go
+    through :func:`floquet` one by one.
+
+    Returns a dict of arrays, one entry per row: ``stable``, ``exists`` (converged), ``taut``,
+    ``max_modulus``, ``growth_rate``, ``min_strain``, ``amplitude_deg`` (max pitch amplitude),
+    ``iterations``, ``status`` (:mod:`~twinsat_gym.dynamics.shooting` codes; -1 for rows done by
+    :func:`floquet`) and ``message``.
+    """
+    ps = [q if isinstance(q, SystemParams) else SystemParams.from_dict(q) for q in params]
+    for name, v, lo in (("rtol", rtol, 1e-14), ("tol", tol, 1e-14), ("unit_tol", unit_tol, 0.0)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and lo < v < 1.0):
+            raise ValueError(f"{name}={v!r} is outside the allowed range ({lo:g}, 1)")
+    for name, v in (("max_iter", max_iter), ("max_steps", max_steps), ("samples", samples)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise ValueError(f"{name}={v!r} must be an integer in [1, inf)")
+    if samples % shooting.SEGMENTS:
+        raise ValueError(f"samples={samples!r} must be a multiple of {shooting.SEGMENTS}")
+    n = len(ps)
+    P = np.array([q.as_array() for q in ps]).reshape(n, -1)
+    sym = np.array([bool(shooting.symmetric(row)) for row in P], dtype=bool)
+    idx = np.flatnonzero(sym)
+    starts = np.full((idx.size, 2, 8), np.nan)
+    for k, i in enumerate(idx):
+        starts[k, 0] = equilibrium_state(ps[i].replace(eccentricity=0.0))
+    S, PH, MM = np.zeros((idx.size, 8)), np.zeros((idx.size, 8, 8)), np.zeros((idx.size, 8, 8))
+    INFO = np.full((idx.size, len(shooting.INFO_FIELDS)), np.nan)
+    if idx.size:
+        shooting.shoot_batch(starts, np.ascontiguousarray(P[idx]),
+                             (float(rtol), float(tol), int(max_iter), int(max_steps), int(samples), 1.0),
+                             (S, PH, MM, INFO))
+    res = {k: np.full(n, np.nan) for k in ("max_modulus", "growth_rate", "min_strain", "amplitude_deg")}
+    res.update(stable=np.zeros(n, bool), exists=np.zeros(n, bool), taut=np.zeros(n, bool),
+               iterations=np.zeros(n, int), status=np.full(n, -1), message=np.empty(n, dtype=object))
+    ok = INFO[:, 0] == shooting.OK
+    if ok.any():
+        mods = np.abs(np.linalg.eigvals(MM[ok])).max(axis=1)
+    k_ok = 0
+    for k, i in enumerate(idx):
+        st, it = int(INFO[k, 0]), int(INFO[k, 1])
+        res["status"][i], res["iterations"][i] = st, it
+        if st != shooting.OK:
+            res["message"][i] = _shoot_message(st, it, float(INFO[k, 2]))
+            continue
+        mx = float(mods[k_ok])
+        k_ok += 1
+        ms = float(INFO[k, 3])
+        res["exists"][i], res["taut"][i] = True, ms > 0.0
+        res["max_modulus"][i], res["growth_rate"][i] = mx, math.log(mx) / (2.0 * math.pi)
+        res["min_strain"][i], res["amplitude_deg"][i] = ms, float(np.max(INFO[k, 4:7]))
+        res["stable"][i] = bool(ms > 0.0 and mx <= 1.0 + unit_tol)
+        res["message"][i] = "converged" if ms > 0.0 else "converged, but a tether goes slack on the orbit"
+    for i in np.flatnonzero(~sym):
+        f = floquet(ps[i], tol=unit_tol, rtol=rtol, tol_newton=tol, max_iter=max_iter, max_steps=2 * max_steps,
+                    samples=2 * samples)
+        o = f.orbit
+        res["stable"][i], res["exists"][i], res["taut"][i] = f.stable, o.converged, o.taut
+        res["max_modulus"][i], res["growth_rate"][i], res["min_strain"][i] = f.max_modulus, f.growth_rate, o.min_strain
+        res["amplitude_deg"][i], res["iterations"][i], res["message"][i] = max(o.amplitude_deg), o.iterations, o.message
+    return res
+
+
 def critical_eccentricity(params: SystemParams, bracket=(0.0, 0.1), step: float = 0.0025, rtol: float = 1e-3,
                           tol: float = FLOQUET_TOL) -> float:
     """The largest eccentricity in ``bracket`` up to which the taut periodic orbit exists and is
@@ -283,5 +417,5 @@ def critical_eccentricity(params: SystemParams, bracket=(0.0, 0.1), step: float 
     return hi
 
 
-__all__ = ["FLOQUET_TOL", "Floquet", "PeriodicOrbit", "critical_eccentricity", "floquet", "forced_response",
-           "periodic_orbit"]
+__all__ = ["BATCH_DEFAULTS", "FLOQUET_TOL", "Floquet", "PeriodicOrbit", "critical_eccentricity", "floquet",
+           "floquet_batch", "forced_response", "periodic_orbit"]

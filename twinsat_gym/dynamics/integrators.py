@@ -89,19 +89,26 @@ def _rms_norm(x, scale):
 
 
 @jit
-def _dop853_error(K, h, y, ynew, rtol, atol):
+def _dop853_error(K, h, y, ynew, rtol, atol, acc):
+    """DOP853's error norm of a step (Hairer's). The stage sums run with the state index innermost
+    (they vectorize over the state; each sum still adds its terms in stage order, so the result is
+    the same bit for bit as the stage-innermost loop). ``acc`` (2, n): work space."""
     n = y.shape[0]
+    for i in range(n):
+        acc[0, i] = 0.0
+        acc[1, i] = 0.0
+    for m in range(_NS + 1):
+        c5 = _E5[m]
+        c3 = _E3[m]
+        for i in range(n):
+            acc[0, i] += c5 * K[m, i]
+            acc[1, i] += c3 * K[m, i]
     e5 = 0.0
     e3 = 0.0
     for i in range(n):
         sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
-        a5 = 0.0
-        a3 = 0.0
-        for m in range(_NS + 1):
-            a5 += _E5[m] * K[m, i]
-            a3 += _E3[m] * K[m, i]
-        e5 += (a5 / sc) ** 2
-        e3 += (a3 / sc) ** 2
+        e5 += (acc[0, i] / sc) ** 2
+        e3 += (acc[1, i] / sc) ** 2
     if e5 == 0.0 and e3 == 0.0:
         return 0.0
     denom = e5 + 0.01 * e3
@@ -119,23 +126,32 @@ def dop853_for(f):
     @jit(variant=tag)
     def step(t, y, f0, h, p, work):
         """One DOP853 step of size h from (t, y) with f0 = f(t, y). Fills the work arrays
-        ``(K (13, 8), ynew, fnew, tmp)``: the stages, the new state and its derivative."""
-        K, ynew, fnew, tmp = work
+        ``(K (13, n), ynew, fnew, tmp, acc (2, n))``: the stages, the new state and its derivative."""
+        K, ynew, fnew, tmp, acc = work
         n = y.shape[0]
+        s0 = acc[0]
         for i in range(n):
             K[0, i] = f0[i]
+        # the stage sums with the state index innermost (vectorized over the state); each sum adds
+        # its terms in stage order, as a stage-innermost loop would: the same result bit for bit
         for s in range(1, _NS):
             for i in range(n):
-                acc = 0.0
-                for m in range(s):
-                    acc += _A[s, m] * K[m, i]
-                tmp[i] = y[i] + h * acc
+                s0[i] = 0.0
+            for m in range(s):
+                a = _A[s, m]
+                for i in range(n):
+                    s0[i] += a * K[m, i]
+            for i in range(n):
+                tmp[i] = y[i] + h * s0[i]
             f(t + _Cn[s] * h, tmp, p, K[s])
         for i in range(n):
-            acc = 0.0
-            for m in range(_NS):
-                acc += _B[m] * K[m, i]
-            ynew[i] = y[i] + h * acc
+            s0[i] = 0.0
+        for m in range(_NS):
+            b = _B[m]
+            for i in range(n):
+                s0[i] += b * K[m, i]
+        for i in range(n):
+            ynew[i] = y[i] + h * s0[i]
         f(t + h, ynew, p, fnew)
         for i in range(n):
             K[_NS, i] = fnew[i]
@@ -159,6 +175,7 @@ def dop853_for(f):
         f0 = np.empty(n)
         fnew = np.empty(n)
         tmp = np.empty(n)
+        acc = np.empty((2, n))
         for i in range(n):
             Y[0, i] = y[i]
         st = check_state(y, p, stop)
@@ -209,9 +226,9 @@ def dop853_for(f):
                 clamped = m_steps == 1
             if hs <= 1e-14 * max(1.0, abs(t)):
                 return k, STEP_UNDERFLOW, nfev, nacc, nrej
-            step(t, y, f0, hs, p, (K, ynew, fnew, tmp))
+            step(t, y, f0, hs, p, (K, ynew, fnew, tmp, acc))
             nfev += _NS
-            err = _dop853_error(K, hs, y, ynew, rtol, atol)
+            err = _dop853_error(K, hs, y, ynew, rtol, atol, acc)
             if not math.isfinite(err):
                 h = 0.2 * hs
                 nrej += 1

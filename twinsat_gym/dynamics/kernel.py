@@ -268,24 +268,34 @@ def rhs(theta, y, p, dy):
 @jit
 def rhs_variational(theta, z, p, dz):
     """The model with its variational equations: ``z`` (72,) holds the state y (8) and the
-    state-transition matrix Phi (8, 8) row-major; writes dy = f(theta, y) (:func:`rhs`) and
-    dPhi = J(theta, y) Phi (:func:`jacobian_at`, analytic) into ``dz`` (72,). Integrated from
-    Phi = I over one orbit it gives the monodromy matrix of a periodic orbit. The upper half of J
-    is [0 I] (the rates), so the upper half of dPhi is the lower half of Phi."""
-    y = z[:8]
-    rhs(theta, y, p, dz[:8])
+    state-transition matrix Phi (8, 8) row-major; writes dy = f(theta, y) (the same operations as
+    :func:`rhs`) and dPhi = J(theta, y) Phi (the analytic Jacobian of :func:`jacobian_at`, its
+    trigonometry taken from the right-hand side's by the addition theorems, so equal to it within
+    rounding) into ``dz`` (72,). Integrated from Phi = I over one orbit it gives the monodromy matrix
+    of a periodic orbit. The upper half of J is [0 I] (the rates), so the upper half of dPhi is the
+    lower half of Phi."""
+    e = p[13]
+    orb = CIRCULAR if e == 0.0 else orbit_factors(theta, e)
+    x = (z[0], z[1], z[2], z[3], z[4], z[5], z[6], z[7])
+    trig = rhs_trig(x[0], x[1], x[2])
+    pull = rhs_pull(trig, x[3], p[0], (p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12]))
+    r = rhs_accel(trig, x, (p[1], p[2], p[3], p[4]), pull, orb)
+    for i in range(8):
+        dz[i] = r[i]
+    sa1, ca1, sa2, ca2, sb, cb = trig
+    tr = (sa1 * cb - ca1 * sb, ca1 * cb + sa1 * sb, sa2 * cb - ca2 * sb, ca2 * cb + sa2 * sb,
+          ca1 * ca1 - sa1 * sa1, ca2 * ca2 - sa2 * sa2, cb * cb - sb * sb, sb, cb)
     J = np.empty((8, 8))
-    jacobian_at(theta, y, p, J)
+    _jacobian_trig(z[:8], p, J, orb, tr)
     for i in range(4):
         for j in range(8):
             dz[8 + 8 * i + j] = z[8 + 8 * (i + 4) + j]
     for i in range(4, 8):
         for j in range(8):
-            dz[8 + 8 * i + j] = 0.0
-        for m in range(8):
-            a = J[i, m]
-            for j in range(8):
-                dz[8 + 8 * i + j] += a * z[8 + 8 * m + j]
+            acc = 0.0
+            for m in range(8):
+                acc += J[i, m] * z[8 + 8 * m + j]
+            dz[8 + 8 * i + j] = acc
 
 
 @jit(inline=True)
@@ -348,6 +358,13 @@ def energy(theta, y, p):
     return phi * (t2 - 0.5 * y[3] * y[3] / p[1] - c0) + (kap / r) * vg + vt / phi + c0
 
 
+@jit(inline=True)
+def _phase_trig(y):
+    """(sin phi_1, cos phi_1, sin phi_2, cos phi_2) of phi_i = alpha_i - beta, by the library's
+    sin and cos (the Jacobians' own evaluation)."""
+    return math.sin(y[0] - y[2]), math.cos(y[0] - y[2]), math.sin(y[1] - y[2]), math.cos(y[1] - y[2])
+
+
 @jit
 def _tether_partials(y, p, out):
     """Per-satellite sums and their partial derivatives, for the analytic Jacobians.
@@ -357,14 +374,19 @@ def _tether_partials(y, p, out):
     6-7 dM_i/da_ij (j=1,2), 8-9 dN_i/da_ij, 10-11 dM_i/dl_ij0, 12 unused.
     dN_i/dl_ij0 is returned in a separate pass (``_dn_dl0``) to keep the layout small.
     """
+    _tether_partials_trig(y, p, out, _phase_trig(y))
+
+
+@jit(inline=True)
+def _tether_partials_trig(y, p, out, sc):
+    """:func:`_tether_partials` with ``sc`` = (sin phi_1, cos phi_1, sin phi_2, cos phi_2) given."""
     l = y[3]
     C = p[0]
     for i in range(2):
         for col in range(13):
             out[i, col] = 0.0
-        phi = y[i] - y[2]
-        s = math.sin(phi)
-        c = math.cos(phi)
+        s = sc[0] if i == 0 else sc[2]
+        c = sc[1] if i == 0 else sc[3]
         for j in range(2):
             sg = -1.0 if j == 0 else 1.0
             a = p[5 + 2 * i + j]
@@ -425,12 +447,21 @@ def jacobian_at(theta, y, p, J):
 
 @jit
 def _jacobian(y, p, J, orb):
-    P = np.empty((2, 13))
-    _tether_partials(y, p, P)
-    psi, ik, w = orb
-    a1 = y[0]
-    a2 = y[1]
     b = y[2]
+    sc = _phase_trig(y)
+    tr = (sc[0], sc[1], sc[2], sc[3], math.cos(2.0 * y[0]), math.cos(2.0 * y[1]), math.cos(2.0 * b), math.sin(b),
+          math.cos(b))
+    _jacobian_trig(y, p, J, orb, tr)
+
+
+@jit(inline=True)
+def _jacobian_trig(y, p, J, orb, tr):
+    """The analytic Jacobian (:func:`jacobian_at`) with the trigonometry given: ``tr`` = (sin phi_1,
+    cos phi_1, sin phi_2, cos phi_2, cos 2 alpha1, cos 2 alpha2, cos 2 beta, sin beta, cos beta),
+    phi_i = alpha_i - beta."""
+    P = np.empty((2, 13))
+    _tether_partials_trig(y, p, P, (tr[0], tr[1], tr[2], tr[3]))
+    psi, ik, w = orb
     l = y[3]
     db = y[6]
     dl = y[7]
@@ -441,22 +472,19 @@ def _jacobian(y, p, J, orb):
             J[r_, c_] = 0.0
     for r_ in range(4):
         J[r_, r_ + 4] = 1.0
-    s1 = math.sin(a1 - b)
-    c1 = math.cos(a1 - b)
-    s2 = math.sin(a2 - b)
-    c2 = math.cos(a2 - b)
+    s1, c1, s2, c2 = tr[0], tr[1], tr[2], tr[3]
     M1, M1l, M1p = w * P[0, 0], w * P[0, 1], w * P[0, 2]
     M2, M2l, M2p = w * P[1, 0], w * P[1, 1], w * P[1, 2]
     N1l, N1p = w * P[0, 4], w * P[0, 5]
     N2l, N2p = w * P[1, 4], w * P[1, 5]
     # alpha1'' = 3 Ir1 s c / kappa - w M1 l c1 - psi (1 + alpha1')
     d1 = l * (M1p * c1 - M1 * s1)  # d(w M1 l c1)/dphi1
-    J[4, 0] = 3.0 * p[3] * math.cos(2.0 * a1) * ik - d1
+    J[4, 0] = 3.0 * p[3] * tr[4] * ik - d1
     J[4, 2] = d1
     J[4, 3] = -(M1l * l + M1) * c1
     J[4, 4] = 0.0 - psi
     d2 = g * l * (M2p * c2 - M2 * s2)
-    J[5, 1] = 3.0 * p[4] * math.cos(2.0 * a2) * ik - d2
+    J[5, 1] = 3.0 * p[4] * tr[5] * ik - d2
     J[5, 2] = d2
     J[5, 3] = -g * (M2l * l + M2) * c2
     J[5, 5] = 0.0 - psi
@@ -465,15 +493,15 @@ def _jacobian(y, p, J, orb):
     e2 = k * (M2p * c2 - M2 * s2) / l
     J[6, 0] = e1
     J[6, 1] = e2
-    J[6, 2] = -3.0 * math.cos(2.0 * b) * ik - e1 - e2
+    J[6, 2] = -3.0 * tr[6] * ik - e1 - e2
     J[6, 3] = 2.0 * (1.0 + db) * dl / (l * l) + k * (M1l * c1 + M2l * c2) / l - k * (M1 * c1 + M2 * c2) / (l * l)
     J[6, 6] = -2.0 * dl / l - psi
     J[6, 7] = -2.0 * (1.0 + db) / l
     # l''
-    cb = math.cos(b)
+    cb = tr[8]
     J[7, 0] = -k * N1p
     J[7, 1] = -k * N2p
-    J[7, 2] = -6.0 * cb * math.sin(b) * l * ik + k * (N1p + N2p)
+    J[7, 2] = -6.0 * cb * tr[7] * l * ik + k * (N1p + N2p)
     J[7, 3] = (1.0 + db) ** 2 - (1.0 - 3.0 * cb * cb) * ik - k * (N1l + N2l)
     J[7, 6] = 2.0 * (1.0 + db) * l
     J[7, 7] = 0.0 - psi

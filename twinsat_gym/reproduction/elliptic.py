@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.periodic import critical_eccentricity, floquet, periodic_orbit
+from ..analysis.periodic import critical_eccentricity, floquet, floquet_batch, periodic_orbit
 from ..params import SystemParams
 from ..presets import TABLE1
 from ..simulate import simulate
@@ -37,19 +37,24 @@ def _axis(spec: dict) -> np.ndarray:
 
 
 def chart(base: SystemParams, name: str, es: np.ndarray, ys: np.ndarray, fl: dict, progress=None) -> np.ndarray:
-    """(len(ys), len(es)) bool: Floquet-stable taut periodic orbit at each (e, value of ``name``)."""
+    """(len(ys), len(es)) bool: Floquet-stable taut periodic orbit at each (e, value of ``name``), all
+    points in one :func:`~twinsat_gym.analysis.floquet_batch` (options ``fl``)."""
     out = np.zeros((ys.size, es.size), dtype=bool)
+    cells, ps = [], []
     for i, v in enumerate(ys):
         for j, e in enumerate(es):
             try:
-                p = base.replace(**{name: float(v), "eccentricity": float(e)})
+                ps.append(base.replace(**{name: float(v), "eccentricity": float(e)}))
             except ValueError:  # no taut equilibrium at this point
                 continue
-            f = floquet(p, rtol=fl["rtol"], samples=int(fl["samples"]), max_iter=int(fl["max_iter"]),
-                        max_steps=int(fl["max_steps"]), tol_newton=max(1e-10, 10.0 * fl["rtol"]))
-            out[i, j] = f.stable
-            if progress is not None:
-                progress.update(1)
+            cells.append((i, j))
+    if ps:
+        r = floquet_batch(ps, **{k: (int(v) if k in ("samples", "max_iter", "max_steps") else float(v))
+                                 for k, v in fl.items()})
+        for (i, j), st in zip(cells, r["stable"], strict=True):
+            out[i, j] = st
+    if progress is not None:
+        progress.update(ys.size * es.size)
     return out
 
 

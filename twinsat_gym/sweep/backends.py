@@ -48,7 +48,9 @@ def _single_thread() -> None:
 
 def execute_chunk(path: str, items: list) -> list[dict]:
     """Run the tasks ``items = [(idx, kwargs), ...]`` of function ``path`` in this process
-    (``kwargs`` already holds the task's seed when the function takes one).
+    (``kwargs`` already holds the task's seed when the function takes one). A function with a
+    ``batch`` attribute (:func:`~twinsat_gym.sweep.tasks.floquet_task`) runs the whole chunk in one
+    call of it; the elapsed time of each task is then the chunk's share.
 
     Never raises for a task's failure: each item gives a dict with ``idx, status ("ok"/"error"),
     metrics, error, elapsed (s), worker``. A task's metrics must be a mapping of JSON-serializable
@@ -64,6 +66,20 @@ def execute_chunk(path: str, items: list) -> list[dict]:
     except Exception as exc:  # noqa: BLE001 - recorded, not raised
         err = f"{type(exc).__name__}: {exc}"
         return [dict(idx=i, status="error", metrics=None, error=err, elapsed=0.0, worker=worker) for i, _ in items]
+    batch = getattr(fn, "batch", None)
+    if batch is not None and len(items) > 1:
+        # a task that can run many calls at once (``fn.batch(list of kwargs) -> list of dicts``, with
+        # the results of one call each): one call for the chunk; if it fails, the tasks run one by
+        # one below, so that each failure is recorded with its own task
+        t0 = time.perf_counter()
+        try:
+            results = batch([kw for _, kw in items])
+            if len(results) == len(items) and all(isinstance(r, dict) for r in results):
+                el = (time.perf_counter() - t0) / len(items)
+                return [dict(idx=i, status="ok", metrics=to_jsonable(r), error=None, elapsed=el, worker=worker)
+                        for (i, _), r in zip(items, results, strict=True)]
+        except Exception:  # noqa: BLE001 - rerun one by one to attribute the error
+            pass
     for idx, kwargs in items:
         t0 = time.perf_counter()
         try:

@@ -179,30 +179,57 @@ def stability_task(params=None) -> dict:
     return out
 
 
-def floquet_task(params=None, rtol: float = 1e-9, samples: int = 64, tol: float | None = None, max_iter: int = 8,
-                 max_steps: int = 20_000) -> dict:
+def floquet_task(params=None, rtol: float | None = None, tol: float | None = None, samples: int | None = None,
+                 max_iter: int | None = None, max_steps: int | None = None, unit_tol: float | None = None) -> dict:
     """Floquet stability of the forced periodic orbit of one parameter set on an elliptic orbit
-    (:func:`twinsat_gym.analysis.floquet`; ``rtol`` the variational integration's tolerance,
-    ``samples`` the points per orbit of the slack check, ``tol`` the unit-circle tolerance, default
-    :data:`~twinsat_gym.analysis.FLOQUET_TOL`; ``max_iter`` Newton steps and ``max_steps`` DOP853
-    steps per orbit at most: where the orbit exists Newton converges in 2-3 steps of ~2e3, so
-    these budgets only cut short the points where it does not).
+    (:func:`twinsat_gym.analysis.floquet_batch` of one row; the defaults are its
+    :data:`~twinsat_gym.analysis.periodic.BATCH_DEFAULTS`: ``rtol`` DOP853's tolerance, ``tol``
+    Newton's residual, ``samples`` the strain samples per half orbit, ``max_iter`` Newton steps,
+    ``max_steps`` DOP853 steps per quarter orbit, ``unit_tol`` the unit-circle tolerance, default
+    :data:`~twinsat_gym.analysis.FLOQUET_TOL`). The engine runs a chunk of these tasks as one
+    batch (:func:`floquet_tasks`), with the same results.
 
     Returns ``stable`` (taut periodic orbit with every multiplier on the unit circle), ``exists``
     (shooting converged), ``taut``, ``max_modulus``, ``growth_rate`` (ln max|mu| / 2 pi, per rad),
     ``min_strain``, ``amplitude_deg`` (max pitch amplitude on the orbit), ``iterations`` and
     ``message``; the numbers are NaN where no periodic orbit was found.
     """
-    from ..analysis import FLOQUET_TOL, floquet
+    return floquet_tasks([dict(params=params, rtol=rtol, tol=tol, samples=samples, max_iter=max_iter,
+                               max_steps=max_steps, unit_tol=unit_tol)])[0]
+
+
+_FLOQUET_OUT = ("stable", "exists", "taut", "max_modulus", "growth_rate", "min_strain", "amplitude_deg", "iterations",
+                "message")
+
+
+def floquet_tasks(calls: list) -> list:
+    """:func:`floquet_task` for a list of keyword dicts at once: the calls that share their settings
+    go through one :func:`~twinsat_gym.analysis.floquet_batch` (rows are independent, so the
+    results are those of one call each). Raises ``ValueError`` on an unknown keyword."""
+    from ..analysis import FLOQUET_TOL, floquet_batch
+    from ..analysis.periodic import BATCH_DEFAULTS
     from ..params import SystemParams
 
-    f = floquet(SystemParams.from_dict(dict(params or {})), tol=FLOQUET_TOL if tol is None else tol, rtol=rtol,
-                samples=int(samples), tol_newton=max(1e-10, 10.0 * rtol), max_iter=int(max_iter),
-                max_steps=int(max_steps))
-    o = f.orbit
-    return {"stable": f.stable, "exists": o.converged, "taut": o.taut, "max_modulus": f.max_modulus,
-            "growth_rate": f.growth_rate, "min_strain": o.min_strain, "amplitude_deg": max(o.amplitude_deg),
-            "iterations": o.iterations, "message": o.message}
+    allowed = {"params", "unit_tol", *BATCH_DEFAULTS}
+    groups: dict = {}
+    for k, kw in enumerate(calls):
+        extra = sorted(set(kw) - allowed)
+        if extra:
+            raise ValueError(f"floquet task: unknown argument(s) {extra}; allowed: {sorted(allowed)}")
+        opts = {n: (BATCH_DEFAULTS[n] if kw.get(n) is None else kw[n]) for n in BATCH_DEFAULTS}
+        opts["unit_tol"] = FLOQUET_TOL if kw.get("unit_tol") is None else kw["unit_tol"]
+        key = tuple(sorted(opts.items()))
+        groups.setdefault(key, (opts, []))[1].append((k, SystemParams.from_dict(dict(kw.get("params") or {}))))
+    out: list = [None] * len(calls)
+    for opts, rows in groups.values():
+        r = floquet_batch([q for _, q in rows], **opts)
+        for j, (k, _) in enumerate(rows):
+            d = {n: r[n][j].item() if hasattr(r[n][j], "item") else r[n][j] for n in _FLOQUET_OUT}
+            out[k] = d
+    return out
+
+
+floquet_task.batch = floquet_tasks
 
 
 def echo_task(x: float = 0.0, sleep: float = 0.0, fail: bool = False, crash: bool = False,

@@ -1,0 +1,133 @@
+"""The compiled half-orbit shooting of the reversible model (twinsat_gym.dynamics.shooting) and the
+batched Floquet charts built on it, checked against the full-orbit computation and against
+numpy/scipy."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from twinsat_gym import SystemParams
+from twinsat_gym.analysis import floquet, floquet_batch, forced_response
+from twinsat_gym.analysis.periodic import _flow
+from twinsat_gym.dynamics import equilibrium_state, kernel, shooting
+
+R = np.diag(shooting.SIGNS)
+
+
+def test_the_model_is_reversible_with_symmetric_tethers_only():
+    """The premise of the half-orbit shooting: f(-nu, R y) = -R f(nu, y), evaluated on the compiled
+    right-hand side at random states and anomalies; it fails once a pair's offsets differ."""
+    rng = np.random.default_rng(3)
+    p = SystemParams(eccentricity=0.05).as_array()
+    assert shooting.symmetric(p)
+    f1, f2 = np.empty(8), np.empty(8)
+    for _ in range(20):
+        y = equilibrium_state(SystemParams()) + rng.normal(scale=[0.2, 0.2, 0.2, 0.01, 0.1, 0.1, 0.1, 0.01])
+        nu = rng.uniform(-math.pi, math.pi)
+        kernel.rhs(nu, y, p, f1)
+        kernel.rhs(-nu, R @ y, p, f2)
+        assert np.allclose(f2, -R @ f1, rtol=1e-13, atol=1e-12)
+    q = SystemParams(eccentricity=0.05, offsets=((0.1, 0.12), (0.1, 0.1))).as_array()
+    assert not shooting.symmetric(q)
+    kernel.rhs(0.3, y, q, f1)
+    kernel.rhs(-0.3, R @ y, q, f2)
+    assert not np.allclose(f2, -R @ f1, rtol=1e-6)
+
+
+def test_linear_start_and_expm_match_numpy_and_scipy():
+    params = SystemParams(eccentricity=0.01, C=3e3)
+    y_eq = equilibrium_state(params.replace(eccentricity=0.0))
+    X, phi0 = np.empty((2, 8)), np.empty((8, 8))
+    assert shooting.linear_start(y_eq, params.as_array(), X, phi0)
+    A = np.empty((8, 8))
+    kernel.jacobian(y_eq, params.replace(eccentricity=0.0).as_array(), A)
+    assert np.allclose(phi0, scipy.linalg.expm(math.pi * A), rtol=1e-9, atol=1e-9)
+    # the amplitude solves (i I - A) X = b_c - i b_s (forced_response wraps the same kernel; here
+    # the residual of the complex system, with b by a numpy central difference)
+    p = params.as_array()
+    b = []
+    for nu in (0.0, 0.5 * math.pi):
+        fp, fm = np.empty(8), np.empty(8)
+        pp, pm = p.copy(), p.copy()
+        pp[13], pm[13] = 1e-6, -1e-6
+        kernel.rhs(nu, y_eq, pp, fp)
+        kernel.rhs(nu, y_eq, pm, fm)
+        b.append((fp - fm) / 2e-6)
+    Xc = X[0] + 1j * X[1]
+    assert np.allclose((1j * np.eye(8) - A) @ Xc, b[0] - 1j * b[1], rtol=1e-9, atol=1e-9)
+    assert np.allclose(forced_response(params)[1], Xc)
+    B = np.random.default_rng(0).normal(size=(5, 5))
+    E = np.empty((5, 5))
+    shooting.expm_into(B, 2.0, E)
+    assert np.allclose(E, scipy.linalg.expm(2.0 * B), rtol=1e-11)
+
+
+def test_half_orbit_monodromy_equals_the_full_orbit_one():
+    """M = R Phi_h^-1 R Phi_h against the variational equations integrated over the whole orbit from
+    the same state (independent of the reversibility argument)."""
+    params = SystemParams(eccentricity=0.02)
+    f = floquet(params)
+    o = f.orbit
+    assert o.method == "symmetric" and o.ok and o.residual <= 1e-9
+    Y, M_full, status = _flow(params, o.state0, 1e-12, 8)
+    assert status == 0
+    assert np.allclose(o.monodromy, M_full, rtol=1e-7, atol=1e-7 * np.abs(M_full).max())
+    mu_full = np.linalg.eigvals(M_full)
+    assert np.allclose(np.sort(np.angle(f.multipliers)), np.sort(np.angle(mu_full)), atol=1e-6)
+
+
+def test_multipliers_stay_on_the_unit_circle_at_any_tolerance():
+    """The reversible construction pairs the multipliers exactly: at a loose tolerance the phases
+    move (by about 1e3 rtol) but every modulus of a stable orbit stays 1 to rounding."""
+    params = SystemParams(eccentricity=0.015)
+    ref = floquet(params).multipliers
+    for rtol in (1e-4, 1e-6):
+        r = floquet_batch([params], rtol=rtol, tol=10 * rtol)
+        assert r["stable"][0] and abs(r["max_modulus"][0] - 1.0) < 1e-10
+        start = np.full((2, 8), np.nan)
+        start[0] = equilibrium_state(SystemParams())
+        out = (np.empty(8), np.empty((8, 8)), np.empty((8, 8)), np.empty(7))
+        assert shooting.shoot(start, params.as_array(), (rtol, 10 * rtol, 8, 10_000, 32, 1.0), out) == shooting.OK
+        mu = np.linalg.eigvals(out[2])
+        assert np.allclose(np.abs(mu), 1.0, atol=1e-10)
+        assert np.max(np.abs(np.sort(np.angle(mu)) - np.sort(np.angle(ref)))) < 3e3 * rtol
+
+
+def test_batch_agrees_with_floquet_on_stable_unstable_failing_and_asymmetric_rows():
+    rows = [SystemParams(eccentricity=0.01),  # stable
+            SystemParams(eccentricity=0.005, C=1e3),  # inside an instability tongue (|mu| ~ 1.08)
+            SystemParams(eccentricity=0.06),  # no taut orbit
+            SystemParams(eccentricity=0.01, offsets=((0.1, 0.1), (0.1, 0.1 + 1e-9)))]  # asymmetric
+    r = floquet_batch(rows)
+    refs = [floquet(p) for p in rows]
+    assert [bool(v) for v in r["stable"]] == [f.stable for f in refs] == [True, False, False, True]
+    assert r["max_modulus"][1] == pytest.approx(refs[1].max_modulus, rel=1e-6) and r["max_modulus"][1] > 1.05
+    assert r["exists"][1] and r["taut"][1] and not r["exists"][2]
+    assert r["message"][2].startswith("no taut periodic orbit") and r["status"][2] == shooting.SLACK
+    assert r["status"][3] == -1 and r["message"][3] == "converged"  # the full-orbit path
+    assert r["min_strain"][0] == pytest.approx(refs[0].orbit.min_strain, rel=1e-3)
+    with pytest.raises(ValueError, match="samples=30"):
+        floquet_batch(rows[:1], samples=30)
+    with pytest.raises(ValueError, match="rtol"):
+        floquet_batch(rows[:1], rtol=0.0)
+
+
+def test_sweep_engine_runs_a_chunk_of_floquet_tasks_as_one_batch_with_the_same_results():
+    from twinsat_gym.sweep.backends import execute_chunk
+    from twinsat_gym.sweep.tasks import floquet_task, floquet_tasks
+
+    calls = [{"params": {"eccentricity": e, "C": c}} for e in (0.0, 0.01, 0.05) for c in (3e3, 1e4)]
+    batch = execute_chunk("twinsat_gym.sweep.tasks:floquet_task", list(enumerate(calls)))
+    assert [b["status"] for b in batch] == ["ok"] * len(calls)
+    for b, kw in zip(batch, calls, strict=True):
+        assert b["metrics"] == pytest.approx(floquet_task(**kw), nan_ok=True)
+    # one bad task in a chunk: the batch fails, the chunk reruns one by one and only it is an error
+    bad = execute_chunk("twinsat_gym.sweep.tasks:floquet_task",
+                        list(enumerate(calls[:2] + [{"params": {"eccentricity": -0.1}}])))
+    assert [b["status"] for b in bad] == ["ok", "ok", "error"] and "eccentricity" in bad[2]["error"]
+    with pytest.raises(ValueError, match="unknown argument"):
+        floquet_tasks([{"params": {}, "bogus": 1}])

@@ -1,0 +1,400 @@
+"""Compiled shooting for the forced periodic orbit on an elliptic orbit, using the model's
+reversibility (numpy + numba only; the analysis is :mod:`twinsat_gym.analysis.periodic`).
+
+**Reversibility.** With symmetric tethers (a_i1 = a_i2 and l_i10 = l_i20: mirroring the angles
+swaps the two tethers of a pair), the equations of motion satisfy f(-nu, R y) = -R f(nu, y) for
+the involution R = diag(-1, -1, -1, 1, 1, 1, 1, -1) on ``[alpha1, alpha2, beta, l, alpha1',
+alpha2', beta', l']``: the orbit factors psi is odd in nu, 1/kappa and w are even. So if y(nu)
+is a solution, R y(-nu) is one too, and the forced periodic orbit (unique near the circular
+equilibrium away from resonances) is symmetric: it crosses the fixed set Fix(R) = {angles = 0,
+l' = 0} at perigee and at apogee.
+
+**Shooting over half an orbit.** The unknowns are the four free components (l, alpha1', alpha2',
+beta') of the state at perigee on Fix(R); the four equations say that the state at nu = pi is on
+Fix(R) again (alpha1 = alpha2 = beta = l' = 0). Newton's Jacobian is the 4 x 4 block of the
+half-orbit state-transition matrix Phi_h = Phi(pi, 0), integrated from the analytic variational
+equations (:func:`~.kernel.rhs_variational`). Half an orbit is half the cost of the full one.
+
+**Monodromy.** Reversibility and periodicity give Phi(2 pi, pi) = Phi(0, -pi) = R Phi_h^-1 R, so
+
+    M = R Phi_h^-1 R Phi_h,
+
+and then M^-1 = R M R: M is similar to its inverse for *any* Phi_h, so its multipliers come in
+exact pairs (mu, 1/mu). Integration error moves a simple multiplier on the unit circle along the
+circle, never off it; only a collision of two of them (the edge of an instability tongue) lets a
+pair leave. The stability verdict therefore does not depend on the integration tolerance, which
+only shifts where the tongues' edges lie (by the phase error, ``docs/elliptic.md``).
+
+Units: dimensionless; nu in rad from perigee, rates d/dnu.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import prange
+
+from ..jit import jit
+from .integrators import OK, dop853_grid, dop853_variational
+from .kernel import jacobian, rhs, tether_geometry
+
+#: the involution's signs: R = diag(SIGNS)
+SIGNS = np.array([-1.0, -1.0, -1.0, 1.0, 1.0, 1.0, 1.0, -1.0])
+#: state components that are zero on Fix(R) (the equations at apogee) ...
+ODD = np.array([0, 1, 2, 7])
+#: ... and the free ones at perigee (the unknowns)
+EVEN = np.array([3, 4, 5, 6])
+#: shooting outcomes besides the integrator's status codes (:data:`~.integrators.STATUS_MESSAGES`)
+NOT_CONVERGED, SINGULAR, SLACK = 100, 101, 102
+#: the half orbit is integrated in this many pieces, with the strain tested between them (an iterate
+#: whose tethers go slack is abandoned there when asked to, before the costly slack-and-snap motion)
+SEGMENTS = 4
+#: Newton switches from the variational flow to the state's alone once the residual is below this:
+#: the next step then lands within ~residual^2 of the orbit, and the monodromy of the current
+#: iterate (1e-6 from the orbit) differs from the orbit's by that much
+VARIATIONAL_BELOW = 1e-5
+#: the largest Newton step in the angles' rates (rad per rad): larger steps are scaled down
+STEP_LIMIT = 0.2
+#: info fields of :func:`shoot`
+INFO_FIELDS = ("status", "iterations", "residual", "min_strain", "amp_alpha1", "amp_alpha2", "amp_beta")
+
+
+@jit
+def symmetric(p):
+    """Whether the tether geometry of ``p`` (14,) is symmetric (a_i1 = a_i2, l_i10 = l_i20), so that
+    the model is reversible (module docstring)."""
+    return p[5] == p[6] and p[7] == p[8] and p[9] == p[10] and p[11] == p[12]
+
+
+@jit
+def solve_into(A, B, X):
+    """X = A^-1 B for A (n, n), B and X (n, m), by Gaussian elimination with partial pivoting (A and B
+    are not changed). Returns False when a pivot is zero or not finite (A singular)."""
+    n = A.shape[0]
+    m = B.shape[1]
+    a = np.empty((n, n + m))
+    for i in range(n):
+        for j in range(n):
+            a[i, j] = A[i, j]
+        for j in range(m):
+            a[i, n + j] = B[i, j]
+    for c in range(n):
+        piv = c
+        for i in range(c + 1, n):
+            if abs(a[i, c]) > abs(a[piv, c]):
+                piv = i
+        if not (abs(a[piv, c]) > 0.0 and math.isfinite(a[piv, c])):
+            return False
+        if piv != c:
+            for j in range(n + m):
+                a[c, j], a[piv, j] = a[piv, j], a[c, j]
+        for i in range(c + 1, n):
+            f = a[i, c] / a[c, c]
+            for j in range(c, n + m):
+                a[i, j] -= f * a[c, j]
+    for k in range(m):
+        for i in range(n - 1, -1, -1):
+            t = a[i, n + k]
+            for j in range(i + 1, n):
+                t -= a[i, j] * X[j, k]
+            X[i, k] = t / a[i, i]
+    return True
+
+
+@jit
+def monodromy_into(phi_h, M):
+    """The monodromy M = R Phi_h^-1 R Phi_h (8, 8) of a symmetric periodic orbit from its half-orbit
+    state-transition matrix ``phi_h`` (module docstring). Returns False when Phi_h is singular."""
+    rp = np.empty((8, 8))
+    for i in range(8):
+        for j in range(8):
+            rp[i, j] = SIGNS[i] * phi_h[i, j]
+    ok = solve_into(phi_h, rp, M)
+    for i in range(8):
+        for j in range(8):
+            M[i, j] *= SIGNS[i]
+    return ok
+
+
+@jit
+def _matmul(A, B, C):
+    """C = A B for square matrices (C distinct from A and B)."""
+    n = A.shape[0]
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += A[i, k] * B[k, j]
+            C[i, j] = acc
+
+
+@jit
+def expm_into(A, t, E):
+    """E = exp(t A) for a square A, by scaling and squaring: the Taylor series to degree 14 of
+    exp(t A / 2^s), with 2^s the power of two that brings ||t A||_inf below 1/2 (truncation error
+    below 1e-17 of the scaled matrix), then s squarings."""
+    n = A.shape[0]
+    norm = 0.0
+    for i in range(n):
+        r = 0.0
+        for j in range(n):
+            r += abs(t * A[i, j])
+        norm = max(norm, r)
+    s = 0
+    while norm > 0.5 and s < 60:
+        norm *= 0.5
+        s += 1
+    scale = t / 2.0 ** s
+    term = np.zeros((n, n))
+    nxt = np.empty((n, n))
+    for i in range(n):
+        term[i, i] = 1.0
+    for i in range(n):
+        for j in range(n):
+            E[i, j] = term[i, j]
+    B = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            B[i, j] = scale * A[i, j]
+    for k in range(1, 15):
+        _matmul(term, B, nxt)
+        for i in range(n):
+            for j in range(n):
+                term[i, j] = nxt[i, j] / k
+                E[i, j] += term[i, j]
+    for _ in range(s):
+        _matmul(E, E, nxt)
+        for i in range(n):
+            for j in range(n):
+                E[i, j] = nxt[i, j]
+
+
+#: the eccentricity step of the central difference for df/de in :func:`linear_start`
+DE = 1e-6
+
+
+@jit
+def linear_start(y_eq, p, X, phi0):
+    """The linear forced solution and the circular half-orbit matrix, for Newton's start.
+
+    ``y_eq`` (8,): the circular equilibrium state of ``p`` (14,). Writes into ``X`` (2, 8) the real
+    and imaginary parts of the complex amplitude X of y(nu) = y_eq + e Re[X exp(i nu)] + O(e^2),
+    solving (i I - A) X = b_c - i b_s with A the circular Jacobian and b(nu) = b_c cos nu +
+    b_s sin nu = df/de at (y_eq, e = 0) (a central difference of the exact orbit factors, which
+    are linear in e there), as the real system [[-A, -I], [I, -A]] [Xr; Xi] = [b_c; -b_s]; and
+    exp(pi A) into ``phi0`` (8, 8). Returns False when the system is singular (a circular frequency
+    at 1 per orbit: resonance)."""
+    p0 = p.copy()
+    p0[13] = 0.0
+    A = np.empty((8, 8))
+    jacobian(y_eq, p0, A)
+    fp = np.empty(8)
+    fm = np.empty(8)
+    rhs16 = np.empty((16, 1))
+    for c in range(2):
+        nu = 0.0 if c == 0 else 0.5 * math.pi
+        p0[13] = DE
+        rhs(nu, y_eq, p0, fp)
+        p0[13] = -DE
+        rhs(nu, y_eq, p0, fm)
+        for i in range(8):
+            d = (fp[i] - fm[i]) / (2.0 * DE)
+            rhs16[i + 8 * c, 0] = d if c == 0 else -d
+    K = np.zeros((16, 16))
+    for i in range(8):
+        for j in range(8):
+            K[i, j] = -A[i, j]
+            K[8 + i, 8 + j] = -A[i, j]
+        K[i, 8 + i] = -1.0
+        K[8 + i, i] = 1.0
+    sol = np.empty((16, 1))
+    ok = solve_into(K, rhs16, sol)
+    for i in range(8):
+        X[0, i] = sol[i, 0]
+        X[1, i] = sol[8 + i, 0]
+    expm_into(A, math.pi, phi0)
+    return ok
+
+
+@jit
+def _strain_and_amplitude(Y, p, info):
+    """Min strain over the sampled half orbit ``Y`` (k, 8) (by symmetry, the whole orbit's: the
+    mirrored half swaps the tethers of each pair) and max |alpha1|, |alpha2|, |beta| (deg) into
+    ``info[3:7]``."""
+    lij = np.empty(4)
+    eps = np.empty(4)
+    lam = np.empty(4)
+    ms = math.inf
+    amp = np.zeros(3)
+    for r in range(Y.shape[0]):
+        tether_geometry(Y[r], p, lij, eps, lam)
+        for j in range(4):
+            ms = min(ms, eps[j])
+        for j in range(3):
+            amp[j] = max(amp[j], abs(Y[r, j]))
+    info[3] = ms
+    for j in range(3):
+        info[4 + j] = math.degrees(amp[j])
+
+
+@jit
+def _half_orbit(z, p, variational, grid, itol, stop, Ys, floor):
+    """Integrate the state (``variational`` False: ``z`` (8,)) or the state with its transition
+    matrix (True: ``z`` (72,)) over ``grid`` (samples + 1 points over [0, pi]) in :data:`SEGMENTS`
+    pieces, in place; the states at the grid points go into ``Ys``. Returns an integrator status, or
+    :data:`SLACK` when a sampled strain falls below ``floor``."""
+    per = (grid.shape[0] - 1) // SEGMENTS
+    buf = np.empty((per + 1, z.shape[0]))
+    lij = np.empty(4)
+    eps = np.empty(4)
+    lam = np.empty(4)
+    for s in range(SEGMENTS):
+        t = grid[s * per:(s + 1) * per + 1]
+        r = dop853_variational(z, p, t, itol, stop, buf) if variational else dop853_grid(z, p, t, itol, stop, buf)
+        if r[1] != OK:
+            return r[1]
+        for k in range(per + 1):
+            for i in range(8):
+                Ys[s * per + k, i] = buf[k, i]
+            tether_geometry(buf[k, :8], p, lij, eps, lam)
+            for j in range(4):
+                if eps[j] < floor:
+                    return SLACK
+        for i in range(z.shape[0]):
+            z[i] = buf[per, i]
+    return OK
+
+
+@jit
+def shoot(start, p, opts, out):
+    """The symmetric forced periodic orbit by Newton shooting over half an orbit (module docstring).
+
+    ``start`` (2, 8): row 0 the circular equilibrium state of ``p``, row 1 the initial state at
+    perigee or NaN in its first entry for the linear forced solution (:func:`linear_start`; the
+    components in :data:`ODD` are set to zero). The first Newton step uses the circular system's
+    half-orbit matrix exp(pi A) (within O(e) of the elliptic one), so the first iterate needs the
+    state's flow alone.
+    ``p`` (14,): the parameters (symmetric geometry, :func:`symmetric`; e > 0).
+    ``opts`` = (rtol, tol, max_iter, max_steps, samples, slack_stop): DOP853's relative tolerance
+    (absolute 1e-3 rtol); Newton's stopping residual max |y_odd(pi)| (rad, L_ref, per rad); the
+    Newton steps and the DOP853 steps per piece of the half orbit at most; the points over the half
+    orbit (a multiple of :data:`SEGMENTS`) at which the orbit's strains and amplitudes are sampled;
+    and, if > 0, abandon an iterate (status :data:`SLACK`) once a strain falls below -slack_stop
+    times the guess's smallest strain (for maps, which want taut orbits only; 0: never).
+    ``out`` = (state0 (8,), phi_h (8, 8), M (8, 8), info (7,)): the orbit's state at perigee, the
+    half-orbit transition matrix, the monodromy and :data:`INFO_FIELDS` (status: :data:`OK` (0) when
+    converged, else an integrator status or :data:`NOT_CONVERGED` / :data:`SINGULAR` / :data:`SLACK`).
+
+    Each Newton iterate integrates the state alone where it can (the first one, and those within :data:`VARIATIONAL_BELOW` of the orbit once a transition matrix of an
+    iterate is known), else the state with the variational equations; the monodromy is that of the
+    last variational iterate, within :data:`VARIATIONAL_BELOW` of the orbit. Newton stops early
+    when a step does not lower the residual (no periodic orbit nearby). Returns the status.
+    """
+    rtol, tol, max_iter, max_steps, samples, slack_stop = opts
+    state0, phi_h, M, info = out
+    for i in range(7):
+        info[i] = math.nan
+    X = np.empty((2, 8))
+    phi0 = np.empty((8, 8))
+    if not linear_start(start[0], p, X, phi0):
+        info[0] = SINGULAR
+        info[1] = 0
+        return SINGULAR
+    y = np.empty(8)
+    for i in range(8):
+        y[i] = start[1, i] if math.isfinite(start[1, 0]) else start[0, i] + p[13] * X[0, i]
+    for i in ODD:
+        y[i] = 0.0
+    z = np.empty(72)
+    yh = np.empty(8)
+    Ys = np.empty((samples + 1, 8))
+    grid = np.linspace(0.0, math.pi, samples + 1)
+    stop = np.array([0.5 * math.pi, math.inf, 0.0])
+    itol = (rtol, 1e-3 * rtol, max_steps)
+    floor = -math.inf
+    if slack_stop > 0.0:
+        lij = np.empty(4)
+        eps = np.empty(4)
+        lam = np.empty(4)
+        tether_geometry(y, p, lij, eps, lam)
+        floor = -slack_stop * abs(eps.min())
+    J = np.empty((4, 4))
+    G = np.empty((4, 1))
+    dx = np.empty((4, 1))
+    have_phi = True  # a matrix for Newton's step ...
+    exact_phi = False  # ... that is an iterate's own, within VARIATIONAL_BELOW of the orbit
+    for i in range(8):
+        for j in range(8):
+            phi_h[i, j] = phi0[i, j]
+    res_prev = math.inf
+    res = math.inf
+    status = NOT_CONVERGED
+    for it in range(max_iter + 1):
+        info[1] = it
+        variational = (not have_phi) or (it > 0 and (not exact_phi or res_prev > VARIATIONAL_BELOW))
+        if variational:
+            for i in range(8):
+                z[i] = y[i]
+            for i in range(64):
+                z[8 + i] = 1.0 if i % 9 == 0 else 0.0
+            st = _half_orbit(z, p, True, grid, itol, stop, Ys, floor)
+        else:
+            for i in range(8):
+                yh[i] = y[i]
+            st = _half_orbit(yh, p, False, grid, itol, stop, Ys, floor)
+        if st != OK:
+            status = st
+            break
+        if variational:
+            for i in range(8):
+                for j in range(8):
+                    phi_h[i, j] = z[8 + 8 * i + j]
+            have_phi = True
+            exact_phi = True
+        res = 0.0
+        for k in range(4):
+            G[k, 0] = Ys[samples, ODD[k]]
+            res = max(res, abs(G[k, 0]))
+        info[2] = res
+        if res <= tol and exact_phi:
+            _strain_and_amplitude(Ys, p, info)
+            for i in range(8):
+                state0[i] = y[i]
+            status = OK if monodromy_into(phi_h, M) else SINGULAR
+            break
+        if it == max_iter or not math.isfinite(res) or res >= res_prev:
+            break  # out of steps, or Newton is not closing in (no periodic orbit nearby)
+        if res <= tol:  # converged on the approximate matrix: integrate this iterate's own next
+            res_prev = math.inf
+            continue
+        for a in range(4):
+            for b in range(4):
+                J[a, b] = phi_h[ODD[a], EVEN[b]]
+        if not solve_into(J, G, dx):
+            status = SINGULAR
+            break
+        big = 0.0
+        for k in range(1, 4):
+            big = max(big, abs(dx[k, 0]))
+        fac = 1.0 if big <= STEP_LIMIT else STEP_LIMIT / big
+        for k in range(4):
+            y[EVEN[k]] -= fac * dx[k, 0]
+        res_prev = res
+    info[0] = status
+    return status
+
+
+@jit(parallel=True)
+def shoot_batch(starts, P, opts, out):
+    """:func:`shoot` for many parameter sets at once over numba's threads: ``starts`` (n, 2, 8),
+    ``P`` (n, 14), ``opts`` as there, ``out`` = (states (n, 8), phi_h (n, 8, 8), M (n, 8, 8), info
+    (n, 7)). Each row is independent of the others (the same results as one :func:`shoot` each)."""
+    rtol, tol, max_iter, max_steps, samples, slack_stop = opts
+    S, PH, MM, INFO = out
+    for m in prange(starts.shape[0]):
+        shoot(starts[m], P[m], (rtol, tol, max_iter, max_steps, samples, slack_stop), (S[m], PH[m], MM[m], INFO[m]))
+
+
+__all__ = ["EVEN", "INFO_FIELDS", "NOT_CONVERGED", "ODD", "SIGNS", "DE", "SEGMENTS", "SINGULAR", "SLACK", "expm_into", "linear_start", "monodromy_into",
+           "shoot", "shoot_batch", "solve_into", "symmetric"]
