@@ -91,7 +91,7 @@ def test_multipliers_stay_on_the_unit_circle_at_any_tolerance():
         start = np.full((2, 8), np.nan)
         start[0] = equilibrium_state(SystemParams())
         out = (np.empty(8), np.empty((8, 8)), np.empty((8, 8)), np.empty(7))
-        assert shooting.shoot(start, params.as_array(), (rtol, 10 * rtol, 8, 10_000, 32, 1.0), out) == shooting.OK
+        assert shooting.shoot(start, params.as_array(), (rtol, 10 * rtol, 8, 10_000, 32, 1.0, 1e-4), out) == shooting.OK
         mu = np.linalg.eigvals(out[2])
         assert np.allclose(np.abs(mu), 1.0, atol=1e-10)
         assert np.max(np.abs(np.sort(np.angle(mu)) - np.sort(np.angle(ref)))) < 3e3 * rtol

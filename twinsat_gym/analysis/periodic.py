@@ -212,7 +212,8 @@ def _symmetric_orbit(params, start, tol, rtol, max_iter, samples, max_steps) -> 
     residual |y(2 pi) - y(0)|, the strains and the amplitudes."""
     p = params.as_array()
     out = (np.empty(8), np.empty((8, 8)), np.empty((8, 8)), np.empty(len(shooting.INFO_FIELDS)))
-    opts = (float(rtol), float(tol), int(max_iter), int(max_steps), 4 * max(1, -(-int(samples) // 8)), 0.0)
+    opts = (float(rtol), float(tol), int(max_iter), int(max_steps), 4 * max(1, -(-int(samples) // 8)), 0.0,
+            max(float(tol), shooting.VARIATIONAL_BELOW))
     status = int(shooting.shoot(start, p, opts, out))
     it = int(out[3][1])
     nan3 = (math.nan, math.nan, math.nan)
@@ -344,9 +345,16 @@ def floquet_batch(params, rtol: float = BATCH_DEFAULTS["rtol"], tol: float = BAT
     S, PH, MM = np.zeros((idx.size, 8)), np.zeros((idx.size, 8, 8)), np.zeros((idx.size, 8, 8))
     INFO = np.full((idx.size, len(shooting.INFO_FIELDS)), np.nan)
     if idx.size:
-        shooting.shoot_batch(starts, np.ascontiguousarray(P[idx]),
-                             (float(rtol), float(tol), int(max_iter), int(max_steps), int(samples), 1.0),
-                             (S, PH, MM, INFO))
+        # numba's threads take equal blocks of rows, and a chart's rows cost from 1 to 100 ms in
+        # runs along an axis: a fixed shuffle balances the blocks (rows are independent, so the
+        # results do not depend on the order)
+        order = np.random.default_rng(0).permutation(idx.size)
+        out = (S[order], PH[order], MM[order], INFO[order])
+        shooting.shoot_batch(starts[order], np.ascontiguousarray(P[idx][order]),
+                             (float(rtol), float(tol), int(max_iter), int(max_steps), int(samples), 1.0,
+                              max(float(tol), shooting.VARIATIONAL_BELOW_CHARTS)), out)
+        for a, b in zip((S, PH, MM, INFO), out, strict=True):
+            a[order] = b
     res = {k: np.full(n, np.nan) for k in ("max_modulus", "growth_rate", "min_strain", "amplitude_deg")}
     res.update(stable=np.zeros(n, bool), exists=np.zeros(n, bool), taut=np.zeros(n, bool),
                iterations=np.zeros(n, int), status=np.full(n, -1), message=np.empty(n, dtype=object))

@@ -18,6 +18,10 @@ Sections (``--sections``, default all):
    the smaller setup, 8 of one rollout with ``--quick``; ``--repeats`` does not apply), so the
    machine's drift is common to both sums.
 6. numba compile time cold (empty cache) and warm, and the import time (fresh subprocesses).
+7. Floquet charts: 1e4 points (1e3 with ``--quick``) in each of the planes (e, C), (e, l_t0) and
+   (e, a_hat) of the class 1 system through :func:`~twinsat_gym.analysis.floquet_batch` on all
+   cores, against :func:`~twinsat_gym.analysis.floquet` (the full API, tight tolerances) point by
+   point on a seeded sample of the same points; with the number of verdicts that differ.
 
 Writes ``benchmark.md`` (docs-ready tables), ``benchmark.csv`` (one row per measurement, plain CSV),
 ``benchmark.provenance.json`` (the CSV's provenance) and ``benchmark.json`` (rows, configuration,
@@ -52,7 +56,7 @@ FIG2_RATES = (0.01, 0.0, 0.0, 0.0)
 #: satellite 1 alone excites the relative-pitch modes, whose strain swing exceeds the tiny
 #: equilibrium pre-strain ~ 3 l_t0 / (4 k C) from C ~ 1e6 on: the tethers then go slack).
 TAUT_RATES = (0.01, 0.01, 0.01, 0.0)
-SECTIONS = (1, 2, 3, 4, 5, 6)
+SECTIONS = (1, 2, 3, 4, 5, 6, 7)
 
 
 @dataclass
@@ -694,6 +698,37 @@ def _subprocess_times(cache_dir: str) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def section7(b: Bench) -> None:
+    from twinsat_gym import SystemParams
+    from twinsat_gym.analysis import floquet, floquet_batch
+
+    side = 32 if b.quick else 100
+    base = SystemParams()
+    es = np.linspace(0.0, 0.08, side)
+    planes = {"C": np.geomspace(1e3, 1e5, side), "lt0": np.linspace(1.5, 10.0, side),
+              "a_hat": np.geomspace(0.02, 0.5, side)}
+    floquet_batch([base.replace(eccentricity=0.01)])  # compile
+    rng = np.random.default_rng(b.seed)
+    for name, vals in _tqdm(list(planes.items()), b, desc="section 7 (Floquet charts)"):
+        ps = [base.replace(**{name: float(v), "eccentricity": float(e)}) for v in vals for e in es]
+        t, r = _timed(lambda ps=ps: floquet_batch(ps))
+        sample = rng.choice(len(ps), 8 if b.quick else 24, replace=False)
+        t_ref = 0.0
+        differ = 0
+        for k in sample:
+            dt, f = _timed(lambda k=k: floquet(ps[k]))
+            t_ref += dt
+            differ += f.stable != bool(r["stable"][k])
+        per_ref = t_ref / sample.size
+        b.add(7, f"chart (e, {name}): {len(ps)} points", t, "s", baseline="floquet() per point, sampled",
+              ratio=per_ref * len(ps) / t,
+              note=f"{r['stable'].sum()} stable, {r['exists'].sum()} with a periodic orbit; floquet() "
+                   f"{per_ref * 1e3:.1f} ms/point on {sample.size} sampled points, {differ} verdicts differ")
+        b.add(7, f"TARGET chart (e, {name}): 1e4 points in <= 60 s", t * 1e4 / len(ps), "s",
+              target="<= 60 s", passed=t * 1e4 / len(ps) <= 60.0,
+              note="" if len(ps) == 10_000 else f"extrapolated from {len(ps)} points (--quick)")
+
+
 def section6(b: Bench, cold: bool = True) -> None:
     with tempfile.TemporaryDirectory(prefix="twinsat-numba-cache-") as d:
         if cold:
@@ -755,7 +790,8 @@ def _fmt(v, unit=""):
 def tables_markdown(rows, sections) -> str:
     titles = {1: "1. simulate vs SciPy solve_ivp (Fig. 2 case)", 2: "2. single environment vs Pendulum-v1",
               3: "3. batched environment", 4: "4. cost per orbit and pitch error against C",
-              5: "5. PPO training throughput", 6: "6. compile and import time"}
+              5: "5. PPO training throughput", 6: "6. compile and import time",
+              7: "7. Floquet charts (elliptic orbits)"}
     out = []
     for s in sections:
         rs = [r for r in rows if r.section == s]
@@ -891,7 +927,7 @@ def run(args) -> int:
     t0 = time.perf_counter()
     runners = {1: section1, 2: section2, 3: section3,
                4: lambda b: section4(b, c_values, args.orbits4),
-               5: section5, 6: lambda b: section6(b, cold=not args.no_cold)}
+               5: section5, 6: lambda b: section6(b, cold=not args.no_cold), 7: section7}
     for s in sections:
         ts = time.perf_counter()
         try:

@@ -285,17 +285,17 @@ def rhs_variational(theta, z, p, dz):
     sa1, ca1, sa2, ca2, sb, cb = trig
     tr = (sa1 * cb - ca1 * sb, ca1 * cb + sa1 * sb, sa2 * cb - ca2 * sb, ca2 * cb + sa2 * sb,
           ca1 * ca1 - sa1 * sa1, ca2 * ca2 - sa2 * sa2, cb * cb - sb * sb, sb, cb)
-    J = np.empty((8, 8))
-    _jacobian_trig(z[:8], p, J, orb, tr)
+    rows = _jacobian_rows(z, p, orb, tr)
     for i in range(4):
         for j in range(8):
             dz[8 + 8 * i + j] = z[8 + 8 * (i + 4) + j]
-    for i in range(4, 8):
+    for i in range(4):
+        row = rows[i]
         for j in range(8):
             acc = 0.0
             for m in range(8):
-                acc += J[i, m] * z[8 + 8 * m + j]
-            dz[8 + 8 * i + j] = acc
+                acc += row[m] * z[8 + 8 * m + j]
+            dz[40 + 8 * i + j] = acc
 
 
 @jit(inline=True)
@@ -378,39 +378,44 @@ def _tether_partials(y, p, out):
 
 
 @jit(inline=True)
-def _tether_partials_trig(y, p, out, sc):
-    """:func:`_tether_partials` with ``sc`` = (sin phi_1, cos phi_1, sin phi_2, cos phi_2) given."""
+def _tether_terms(a, l0, l, s, c, sg, C):
+    """One tether's terms of the partial sums (:func:`_tether_partials`): (M, dM/dl, dM/dphi, N,
+    dN/dl, dN/dphi, dM/da, dN/da, dM/dl0) of satellite i's sums from tether ij, zeros if it is slack."""
+    r = tether_length(a, l, s, sg)
+    e = r / l0 - 1.0
+    if e <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    T = C * (1.0 / l0 - 1.0 / r)  # lambda / l_ij
+    dT_dr = C / (r * r)
+    dT_dl0 = -C / (l0 * l0)
+    dr_dl = (l + sg * a * s) / r
+    dr_dphi = sg * a * l * c / r
+    dr_da = (a + sg * l * s) / r
+    w = l + sg * a * s  # N contribution factor
+    return (sg * a * T, sg * a * dT_dr * dr_dl, sg * a * dT_dr * dr_dphi, T * w, dT_dr * dr_dl * w + T,
+            dT_dr * dr_dphi * w + T * sg * a * c, sg * (a * dT_dr * dr_da + T), dT_dr * dr_da * w + T * sg * s,
+            sg * a * dT_dl0)
+
+
+@jit(inline=True)
+def _satellite_partials(i, y, p, s, c):
+    """Satellite i's row of :func:`_tether_partials` (13 values) from sin and cos of phi_i."""
     l = y[3]
     C = p[0]
-    for i in range(2):
-        for col in range(13):
-            out[i, col] = 0.0
-        s = sc[0] if i == 0 else sc[2]
-        c = sc[1] if i == 0 else sc[3]
-        for j in range(2):
-            sg = -1.0 if j == 0 else 1.0
-            a = p[5 + 2 * i + j]
-            l0 = p[9 + 2 * i + j]
-            r = tether_length(a, l, s, sg)
-            e = r / l0 - 1.0
-            if e <= 0.0:
-                continue
-            T = C * (1.0 / l0 - 1.0 / r)  # lambda / l_ij
-            dT_dr = C / (r * r)
-            dT_dl0 = -C / (l0 * l0)
-            dr_dl = (l + sg * a * s) / r
-            dr_dphi = sg * a * l * c / r
-            dr_da = (a + sg * l * s) / r
-            w = l + sg * a * s  # N contribution factor
-            out[i, 0] += sg * a * T
-            out[i, 1] += sg * a * dT_dr * dr_dl
-            out[i, 2] += sg * a * dT_dr * dr_dphi
-            out[i, 3] += T * w
-            out[i, 4] += dT_dr * dr_dl * w + T
-            out[i, 5] += dT_dr * dr_dphi * w + T * sg * a * c
-            out[i, 6 + j] = sg * (a * dT_dr * dr_da + T)
-            out[i, 8 + j] = dT_dr * dr_da * w + T * sg * s
-            out[i, 10 + j] = sg * a * dT_dl0
+    t1 = _tether_terms(p[5 + 2 * i], p[9 + 2 * i], l, s, c, -1.0, C)
+    t2 = _tether_terms(p[6 + 2 * i], p[10 + 2 * i], l, s, c, 1.0, C)
+    return ((0.0 + t1[0]) + t2[0], (0.0 + t1[1]) + t2[1], (0.0 + t1[2]) + t2[2], (0.0 + t1[3]) + t2[3],
+            (0.0 + t1[4]) + t2[4], (0.0 + t1[5]) + t2[5], t1[6], t2[6], t1[7], t2[7], t1[8], t2[8], 0.0)
+
+
+@jit(inline=True)
+def _tether_partials_trig(y, p, out, sc):
+    """:func:`_tether_partials` with ``sc`` = (sin phi_1, cos phi_1, sin phi_2, cos phi_2) given."""
+    r0 = _satellite_partials(0, y, p, sc[0], sc[1])
+    r1 = _satellite_partials(1, y, p, sc[2], sc[3])
+    for col in range(13):
+        out[0, col] = r0[col]
+        out[1, col] = r1[col]
 
 
 @jit
@@ -456,55 +461,53 @@ def _jacobian(y, p, J, orb):
 
 @jit(inline=True)
 def _jacobian_trig(y, p, J, orb, tr):
-    """The analytic Jacobian (:func:`jacobian_at`) with the trigonometry given: ``tr`` = (sin phi_1,
-    cos phi_1, sin phi_2, cos phi_2, cos 2 alpha1, cos 2 alpha2, cos 2 beta, sin beta, cos beta),
-    phi_i = alpha_i - beta."""
-    P = np.empty((2, 13))
-    _tether_partials_trig(y, p, P, (tr[0], tr[1], tr[2], tr[3]))
+    """The analytic Jacobian (:func:`jacobian_at`) into ``J`` with the trigonometry given: ``tr`` =
+    (sin phi_1, cos phi_1, sin phi_2, cos phi_2, cos 2 alpha1, cos 2 alpha2, cos 2 beta, sin beta,
+    cos beta), phi_i = alpha_i - beta."""
+    rows = _jacobian_rows(y, p, orb, tr)
+    for r_ in range(4):
+        for c_ in range(8):
+            J[r_, c_] = 1.0 if c_ == r_ + 4 else 0.0
+    for c_ in range(8):
+        J[4, c_] = rows[0][c_]
+        J[5, c_] = rows[1][c_]
+        J[6, c_] = rows[2][c_]
+        J[7, c_] = rows[3][c_]
+
+
+@jit(inline=True)
+def _jacobian_rows(y, p, orb, tr):
+    """Rows 4-7 of the analytic Jacobian (the accelerations'; rows 0-3 are [0 I]) as four 8-tuples,
+    with the trigonometry ``tr`` of :func:`_jacobian_trig`."""
+    P0 = _satellite_partials(0, y, p, tr[0], tr[1])
+    P1 = _satellite_partials(1, y, p, tr[2], tr[3])
     psi, ik, w = orb
     l = y[3]
     db = y[6]
     dl = y[7]
     k = p[1]
     g = p[2]
-    for r_ in range(8):
-        for c_ in range(8):
-            J[r_, c_] = 0.0
-    for r_ in range(4):
-        J[r_, r_ + 4] = 1.0
     s1, c1, s2, c2 = tr[0], tr[1], tr[2], tr[3]
-    M1, M1l, M1p = w * P[0, 0], w * P[0, 1], w * P[0, 2]
-    M2, M2l, M2p = w * P[1, 0], w * P[1, 1], w * P[1, 2]
-    N1l, N1p = w * P[0, 4], w * P[0, 5]
-    N2l, N2p = w * P[1, 4], w * P[1, 5]
+    M1, M1l, M1p = w * P0[0], w * P0[1], w * P0[2]
+    M2, M2l, M2p = w * P1[0], w * P1[1], w * P1[2]
+    N1l, N1p = w * P0[4], w * P0[5]
+    N2l, N2p = w * P1[4], w * P1[5]
     # alpha1'' = 3 Ir1 s c / kappa - w M1 l c1 - psi (1 + alpha1')
     d1 = l * (M1p * c1 - M1 * s1)  # d(w M1 l c1)/dphi1
-    J[4, 0] = 3.0 * p[3] * tr[4] * ik - d1
-    J[4, 2] = d1
-    J[4, 3] = -(M1l * l + M1) * c1
-    J[4, 4] = 0.0 - psi
+    row4 = (3.0 * p[3] * tr[4] * ik - d1, 0.0, d1, -(M1l * l + M1) * c1, 0.0 - psi, 0.0, 0.0, 0.0)
     d2 = g * l * (M2p * c2 - M2 * s2)
-    J[5, 1] = 3.0 * p[4] * tr[5] * ik - d2
-    J[5, 2] = d2
-    J[5, 3] = -g * (M2l * l + M2) * c2
-    J[5, 5] = 0.0 - psi
+    row5 = (0.0, 3.0 * p[4] * tr[5] * ik - d2, d2, -g * (M2l * l + M2) * c2, 0.0, 0.0 - psi, 0.0, 0.0)
     # beta''
     e1 = k * (M1p * c1 - M1 * s1) / l
     e2 = k * (M2p * c2 - M2 * s2) / l
-    J[6, 0] = e1
-    J[6, 1] = e2
-    J[6, 2] = -3.0 * tr[6] * ik - e1 - e2
-    J[6, 3] = 2.0 * (1.0 + db) * dl / (l * l) + k * (M1l * c1 + M2l * c2) / l - k * (M1 * c1 + M2 * c2) / (l * l)
-    J[6, 6] = -2.0 * dl / l - psi
-    J[6, 7] = -2.0 * (1.0 + db) / l
+    row6 = (e1, e2, -3.0 * tr[6] * ik - e1 - e2,
+            2.0 * (1.0 + db) * dl / (l * l) + k * (M1l * c1 + M2l * c2) / l - k * (M1 * c1 + M2 * c2) / (l * l),
+            0.0, 0.0, -2.0 * dl / l - psi, -2.0 * (1.0 + db) / l)
     # l''
     cb = tr[8]
-    J[7, 0] = -k * N1p
-    J[7, 1] = -k * N2p
-    J[7, 2] = -6.0 * cb * tr[7] * l * ik + k * (N1p + N2p)
-    J[7, 3] = (1.0 + db) ** 2 - (1.0 - 3.0 * cb * cb) * ik - k * (N1l + N2l)
-    J[7, 6] = 2.0 * (1.0 + db) * l
-    J[7, 7] = 0.0 - psi
+    row7 = (-k * N1p, -k * N2p, -6.0 * cb * tr[7] * l * ik + k * (N1p + N2p),
+            (1.0 + db) ** 2 - (1.0 - 3.0 * cb * cb) * ik - k * (N1l + N2l), 0.0, 0.0, 2.0 * (1.0 + db) * l, 0.0 - psi)
+    return row4, row5, row6, row7
 
 
 @jit

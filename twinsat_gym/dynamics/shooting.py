@@ -50,10 +50,13 @@ NOT_CONVERGED, SINGULAR, SLACK = 100, 101, 102
 #: the half orbit is integrated in this many pieces, with the strain tested between them (an iterate
 #: whose tethers go slack is abandoned there when asked to, before the costly slack-and-snap motion)
 SEGMENTS = 4
-#: Newton switches from the variational flow to the state's alone once the residual is below this:
-#: the next step then lands within ~residual^2 of the orbit, and the monodromy of the current
-#: iterate (1e-6 from the orbit) differs from the orbit's by that much
-VARIATIONAL_BELOW = 1e-5
+#: defaults of the residual below which Newton stops integrating the variational equations and
+#: keeps the last iterate's transition matrix (``opts[6]`` of :func:`shoot`): the next step lands
+#: within ~residual^2 of the orbit, and the kept monodromy is off by about the residual. Tight for
+#: :func:`~twinsat_gym.analysis.periodic_orbit` (whose integration error is ~1e-10); matched to the
+#: charts' integration error (the multipliers' phases to ~4e-4 at rtol 1e-6) for the batch.
+VARIATIONAL_BELOW = 1e-8
+VARIATIONAL_BELOW_CHARTS = 1e-4
 #: the largest Newton step in the angles' rates (rad per rad): larger steps are scaled down
 STEP_LIMIT = 0.2
 #: info fields of :func:`shoot`
@@ -276,22 +279,24 @@ def shoot(start, p, opts, out):
     half-orbit matrix exp(pi A) (within O(e) of the elliptic one), so the first iterate needs the
     state's flow alone.
     ``p`` (14,): the parameters (symmetric geometry, :func:`symmetric`; e > 0).
-    ``opts`` = (rtol, tol, max_iter, max_steps, samples, slack_stop): DOP853's relative tolerance
-    (absolute 1e-3 rtol); Newton's stopping residual max |y_odd(pi)| (rad, L_ref, per rad); the
-    Newton steps and the DOP853 steps per piece of the half orbit at most; the points over the half
-    orbit (a multiple of :data:`SEGMENTS`) at which the orbit's strains and amplitudes are sampled;
-    and, if > 0, abandon an iterate (status :data:`SLACK`) once a strain falls below -slack_stop
-    times the guess's smallest strain (for maps, which want taut orbits only; 0: never).
+    ``opts`` = (rtol, tol, max_iter, max_steps, samples, slack_stop, m_below): DOP853's relative
+    tolerance (absolute 1e-3 rtol); Newton's stopping residual max |y_odd(pi)| (rad, L_ref, per
+    rad); the Newton steps and the DOP853 steps per piece of the half orbit at most; the points over
+    the half orbit (a multiple of :data:`SEGMENTS`) at which the orbit's strains and amplitudes are
+    sampled; if > 0, abandon an iterate (status :data:`SLACK`) once a strain falls below
+    -slack_stop times the guess's smallest strain (for maps, which want taut orbits only; 0: never);
+    and the residual below which the last variational iterate's matrix is kept
+    (:data:`VARIATIONAL_BELOW`).
     ``out`` = (state0 (8,), phi_h (8, 8), M (8, 8), info (7,)): the orbit's state at perigee, the
     half-orbit transition matrix, the monodromy and :data:`INFO_FIELDS` (status: :data:`OK` (0) when
     converged, else an integrator status or :data:`NOT_CONVERGED` / :data:`SINGULAR` / :data:`SLACK`).
 
     Each Newton iterate integrates the state alone where it can (the first one, and those within :data:`VARIATIONAL_BELOW` of the orbit once a transition matrix of an
     iterate is known), else the state with the variational equations; the monodromy is that of the
-    last variational iterate, within :data:`VARIATIONAL_BELOW` of the orbit. Newton stops early
+    last variational iterate, within ``m_below`` of the orbit. Newton stops early
     when a step does not lower the residual (no periodic orbit nearby). Returns the status.
     """
-    rtol, tol, max_iter, max_steps, samples, slack_stop = opts
+    rtol, tol, max_iter, max_steps, samples, slack_stop, m_below = opts
     state0, phi_h, M, info = out
     for i in range(7):
         info[i] = math.nan
@@ -323,7 +328,7 @@ def shoot(start, p, opts, out):
     G = np.empty((4, 1))
     dx = np.empty((4, 1))
     have_phi = True  # a matrix for Newton's step ...
-    exact_phi = False  # ... that is an iterate's own, within VARIATIONAL_BELOW of the orbit
+    exact_phi = False  # ... that is an iterate's own, within m_below of the orbit
     for i in range(8):
         for j in range(8):
             phi_h[i, j] = phi0[i, j]
@@ -332,7 +337,7 @@ def shoot(start, p, opts, out):
     status = NOT_CONVERGED
     for it in range(max_iter + 1):
         info[1] = it
-        variational = (not have_phi) or (it > 0 and (not exact_phi or res_prev > VARIATIONAL_BELOW))
+        variational = (not have_phi) or (it > 0 and (not exact_phi or res_prev > m_below))
         if variational:
             for i in range(8):
                 z[i] = y[i]
@@ -390,11 +395,13 @@ def shoot_batch(starts, P, opts, out):
     """:func:`shoot` for many parameter sets at once over numba's threads: ``starts`` (n, 2, 8),
     ``P`` (n, 14), ``opts`` as there, ``out`` = (states (n, 8), phi_h (n, 8, 8), M (n, 8, 8), info
     (n, 7)). Each row is independent of the others (the same results as one :func:`shoot` each)."""
-    rtol, tol, max_iter, max_steps, samples, slack_stop = opts
+    rtol, tol, max_iter, max_steps, samples, slack_stop, m_below = opts
     S, PH, MM, INFO = out
     for m in prange(starts.shape[0]):
-        shoot(starts[m], P[m], (rtol, tol, max_iter, max_steps, samples, slack_stop), (S[m], PH[m], MM[m], INFO[m]))
+        shoot(starts[m], P[m], (rtol, tol, max_iter, max_steps, samples, slack_stop, m_below),
+              (S[m], PH[m], MM[m], INFO[m]))
 
 
-__all__ = ["EVEN", "INFO_FIELDS", "NOT_CONVERGED", "ODD", "SIGNS", "DE", "SEGMENTS", "SINGULAR", "SLACK", "expm_into", "linear_start", "monodromy_into",
+__all__ = ["EVEN", "INFO_FIELDS", "NOT_CONVERGED", "ODD", "SIGNS", "DE", "SEGMENTS", "SINGULAR", "SLACK", "VARIATIONAL_BELOW",
+           "VARIATIONAL_BELOW_CHARTS", "expm_into", "linear_start", "monodromy_into",
            "shoot", "shoot_batch", "solve_into", "symmetric"]
