@@ -105,11 +105,17 @@ def test_batch_agrees_with_floquet_on_stable_unstable_failing_and_asymmetric_row
     r = floquet_batch(rows)
     refs = [floquet(p) for p in rows]
     assert [bool(v) for v in r["stable"]] == [f.stable for f in refs] == [True, False, False, True]
-    assert r["max_modulus"][1] == pytest.approx(refs[1].max_modulus, rel=1e-6) and r["max_modulus"][1] > 1.05
+    # the charts keep the matrix of an iterate within 1e-4 of the orbit: moduli to ~1e-4
+    assert r["max_modulus"][1] == pytest.approx(refs[1].max_modulus, rel=1e-4) and r["max_modulus"][1] > 1.05
     assert r["exists"][1] and r["taut"][1] and not r["exists"][2]
     assert r["message"][2].startswith("no taut periodic orbit") and r["status"][2] == shooting.SLACK
     assert r["status"][3] == -1 and r["message"][3] == "converged"  # the full-orbit path
     assert r["min_strain"][0] == pytest.approx(refs[0].orbit.min_strain, rel=1e-3)
+    # near a resonance the first (circular-matrix) step can raise the residual: not a verdict (a
+    # point of the class 2 (e, C) chart that was once reported as "Newton did not converge")
+    near = SystemParams(f=2.0, g=5.0, eccentricity=0.006464646464646465, C=15556.761439304722)
+    rn = floquet_batch([near])
+    assert rn["stable"][0] and rn["exists"][0] and floquet(near).stable
     with pytest.raises(ValueError, match="samples=30"):
         floquet_batch(rows[:1], samples=30)
     with pytest.raises(ValueError, match="rtol"):

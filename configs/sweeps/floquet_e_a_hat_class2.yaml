@@ -1,8 +1,8 @@
 # Beyond the paper: Floquet stability of the forced periodic orbit on an elliptic orbit over
 # (eccentricity, a_hat) for the class 2 system (f: 2.0, g: 5.0, Ir = 1; others nominal: C = 1e4,
 # a_hat = 0.1, lt0 = 5). Stable (1): the taut periodic orbit exists and every multiplier is on the
-# unit circle (docs/elliptic.md). Resolution: e in steps of 0.004 over [0, 0.08], a_hat on 16 log-spaced values over [0.02, 0.5].
-# 336 Newton-shooting problems (two or three orbits of the 72 variational equations each).
+# unit circle (docs/elliptic.md). Resolution: 100 x 100 (e over [0, 0.08]), 1e4 points: one
+# half-orbit Newton shooting each (analysis.floquet_batch), about 50 s on this 2-core machine.
 name: floquet_e_a_hat_class2
 description: "Floquet-stable taut periodic orbit over (eccentricity, a_hat), class 2"
 task: floquet
@@ -12,6 +12,6 @@ base:
 design:
   kind: grid
   axes:
-    eccentricity: {linspace: [0.0, 0.08, 21]}
-    a_hat: {geomspace: [0.02, 0.5, 16]}
+    eccentricity: {linspace: [0.0, 0.08, 100]}
+    a_hat: {geomspace: [0.02, 0.5, 100]}
 plot: {kind: heatmap, x: eccentricity, y: a_hat, z: stable, zlabel: "Floquet-stable (1) / not (0)", logy: true}

@@ -379,6 +379,7 @@ def stability_map(params: SystemParams, x_name: str, x_values, y_name: str, y_va
 __all__ = [
     "FLOQUET_TOL", "INPUT_LABELS", "INPUT_MODES", "SCALAR_FIELDS", "STABILITY_TOL", "STATE_LABELS", "Condition",
     "Floquet", "PeriodicOrbit", "StabilityReport", "analyze_stability", "critical_eccentricity", "critical_value",
-    "eq12_conditions", "eq13_conditions", "floquet", "floquet_batch", "forced_response", "is_stable", "linearize", "linearize_at",
+    "eq12_conditions", "eq13_conditions", "floquet", "floquet_batch", "forced_response", "is_stable", "linearize",
+    "linearize_at",
     "paper_coefficients", "paper_matrix", "periodic_orbit", "stability_map", "strain_linearization", "with_value",
 ]

@@ -296,6 +296,11 @@ def floquet(params: SystemParams, tol: float = FLOQUET_TOL, orbit: PeriodicOrbit
 
 
 #: defaults of :func:`floquet_batch` (the charts): DOP853's tolerance, Newton's residual, steps
+#: the charts abandon a shooting iterate once a strain falls below -CHART_SLACK_STOP times the guess's
+#: smallest strain (:func:`~twinsat_gym.dynamics.shooting.shoot`): a nearly slack iterate's
+#: slack-and-snap motion is what costs most. Measured on class 2 over (e, C), 2000 points: 0.25 is a
+#: third faster than 1 with no verdict changed; 0.05 changes 10 of them.
+CHART_SLACK_STOP = 0.25
 BATCH_DEFAULTS = {"rtol": 1e-6, "tol": 1e-5, "max_iter": 8, "max_steps": 10_000, "samples": 32}
 
 
@@ -313,13 +318,16 @@ def floquet_batch(params, rtol: float = BATCH_DEFAULTS["rtol"], tol: float = BAT
         (measured against :func:`floquet` at its defaults: 4e-4 rad at 1e-6, 4e-5 at 1e-7, over C
         in [1e3, 1e5]) and so how precisely an instability tongue's edges are placed.
     tol : Newton's stopping residual (rad, L_ref, per rad; above the integration's noise, ~10 rtol).
+        The monodromy is that of an iterate within ``max(tol, 1e-4)`` of the orbit
+        (:data:`~twinsat_gym.dynamics.shooting.VARIATIONAL_BELOW_CHARTS`): the moduli of unstable
+        multipliers agree with :func:`floquet`'s to ~1e-4 relative (stable ones are 1 exactly).
     max_iter, max_steps : Newton steps; DOP853 steps per quarter orbit.
     samples : points per half orbit at which the strains are checked (a multiple of 4).
     unit_tol : the unit-circle tolerance of the verdict (:data:`FLOQUET_TOL`).
 
-    An iterate whose tethers go as slack as the guess was taut is abandoned (a chart wants taut
-    orbits), so points without a taut orbit cost little. Rows with asymmetric tether geometry go
-    through :func:`floquet` one by one.
+    An iterate whose tethers go slack by a quarter of the guess's strain is abandoned (a chart wants
+    taut orbits; :data:`CHART_SLACK_STOP`), so points without a taut orbit cost little. Rows with
+    asymmetric tether geometry go through :func:`floquet` one by one.
 
     Returns a dict of arrays, one entry per row: ``stable``, ``exists`` (converged), ``taut``,
     ``max_modulus``, ``growth_rate``, ``min_strain``, ``amplitude_deg`` (max pitch amplitude),
@@ -351,7 +359,7 @@ def floquet_batch(params, rtol: float = BATCH_DEFAULTS["rtol"], tol: float = BAT
         order = np.random.default_rng(0).permutation(idx.size)
         out = (S[order], PH[order], MM[order], INFO[order])
         shooting.shoot_batch(starts[order], np.ascontiguousarray(P[idx][order]),
-                             (float(rtol), float(tol), int(max_iter), int(max_steps), int(samples), 1.0,
+                             (float(rtol), float(tol), int(max_iter), int(max_steps), int(samples), CHART_SLACK_STOP,
                               max(float(tol), shooting.VARIATIONAL_BELOW_CHARTS)), out)
         for a, b in zip((S, PH, MM, INFO), out, strict=True):
             a[order] = b
@@ -425,5 +433,5 @@ def critical_eccentricity(params: SystemParams, bracket=(0.0, 0.1), step: float 
     return hi
 
 
-__all__ = ["BATCH_DEFAULTS", "FLOQUET_TOL", "Floquet", "PeriodicOrbit", "critical_eccentricity", "floquet",
-           "floquet_batch", "forced_response", "periodic_orbit"]
+__all__ = ["BATCH_DEFAULTS", "CHART_SLACK_STOP", "FLOQUET_TOL", "Floquet", "PeriodicOrbit", "critical_eccentricity",
+           "floquet", "floquet_batch", "forced_response", "periodic_orbit"]

@@ -716,7 +716,7 @@ def section7(b: Bench) -> None:
         t_ref = 0.0
         differ = 0
         for k in sample:
-            dt, f = _timed(lambda k=k: floquet(ps[k]))
+            dt, f = _timed(lambda q=ps[k]: floquet(q))
             t_ref += dt
             differ += f.stable != bool(r["stable"][k])
         per_ref = t_ref / sample.size

@@ -291,10 +291,11 @@ def shoot(start, p, opts, out):
     half-orbit transition matrix, the monodromy and :data:`INFO_FIELDS` (status: :data:`OK` (0) when
     converged, else an integrator status or :data:`NOT_CONVERGED` / :data:`SINGULAR` / :data:`SLACK`).
 
-    Each Newton iterate integrates the state alone where it can (the first one, and those within :data:`VARIATIONAL_BELOW` of the orbit once a transition matrix of an
-    iterate is known), else the state with the variational equations; the monodromy is that of the
-    last variational iterate, within ``m_below`` of the orbit. Newton stops early
-    when a step does not lower the residual (no periodic orbit nearby). Returns the status.
+    Each Newton iterate integrates the state alone where it can (the first one, and those within
+    ``m_below`` of the orbit once a transition matrix of an iterate is known), else the state with
+    the variational equations; the monodromy is that of the last variational iterate, within
+    ``m_below`` of the orbit. Newton stops early when a step on an iterate's own matrix does not
+    lower the residual (no periodic orbit nearby). Returns the status.
     """
     rtol, tol, max_iter, max_steps, samples, slack_stop, m_below = opts
     state0, phi_h, M, info = out
@@ -334,6 +335,7 @@ def shoot(start, p, opts, out):
             phi_h[i, j] = phi0[i, j]
     res_prev = math.inf
     res = math.inf
+    step_exact = False  # the last Newton step used an iterate's own matrix
     status = NOT_CONVERGED
     for it in range(max_iter + 1):
         info[1] = it
@@ -368,8 +370,11 @@ def shoot(start, p, opts, out):
                 state0[i] = y[i]
             status = OK if monodromy_into(phi_h, M) else SINGULAR
             break
-        if it == max_iter or not math.isfinite(res) or res >= res_prev:
-            break  # out of steps, or Newton is not closing in (no periodic orbit nearby)
+        if it == max_iter or not math.isfinite(res) or (res >= res_prev and step_exact):
+            break  # out of steps, or Newton is not closing in (no periodic orbit nearby); a step on
+            # the circular matrix that does not lower the residual is not a verdict (near resonances
+            # that matrix is a poor guide): the next step uses this iterate's own
+
         if res <= tol:  # converged on the approximate matrix: integrate this iterate's own next
             res_prev = math.inf
             continue
@@ -386,6 +391,7 @@ def shoot(start, p, opts, out):
         for k in range(4):
             y[EVEN[k]] -= fac * dx[k, 0]
         res_prev = res
+        step_exact = exact_phi
     info[0] = status
     return status
 
@@ -402,6 +408,6 @@ def shoot_batch(starts, P, opts, out):
               (S[m], PH[m], MM[m], INFO[m]))
 
 
-__all__ = ["EVEN", "INFO_FIELDS", "NOT_CONVERGED", "ODD", "SIGNS", "DE", "SEGMENTS", "SINGULAR", "SLACK", "VARIATIONAL_BELOW",
-           "VARIATIONAL_BELOW_CHARTS", "expm_into", "linear_start", "monodromy_into",
-           "shoot", "shoot_batch", "solve_into", "symmetric"]
+__all__ = ["DE", "EVEN", "INFO_FIELDS", "NOT_CONVERGED", "ODD", "SEGMENTS", "SIGNS", "SINGULAR", "SLACK",
+           "VARIATIONAL_BELOW", "VARIATIONAL_BELOW_CHARTS", "expm_into", "linear_start", "monodromy_into", "shoot",
+           "shoot_batch", "solve_into", "symmetric"]
