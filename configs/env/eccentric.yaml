@@ -1,6 +1,6 @@
 # TwinSat-v0 scenario 'eccentric' (the definition: SCENARIOS reads this file)
 name: eccentric
-description: 'nominal class 1 on an elliptic orbit, e = 0.04 above its critical 0.035 (beyond the paper): the passive system goes slack and tumbles, the periodic LQR holds it'
+description: 'nominal class 1 on an elliptic orbit, e = 0.04 above its critical 0.036 (beyond the paper): the passive system goes slack and tumbles, the periodic LQR holds it'
 params:
   C: 10000.0
   f: 1.0
