@@ -62,7 +62,7 @@ def test_missing_layers_give_not_available_rows(tmp_path, monkeypatch):
     assert all("not available" in r["note"] for r in rows)
 
 
-@pytest.mark.parametrize("bad", [["--sections", "7"], ["--sections", "x"], ["--repeats", "0"],
+@pytest.mark.parametrize("bad", [["--sections", "8"], ["--sections", "x"], ["--repeats", "0"],
                                  ["--c-values", "-5"], ["--orbits4", "0"]])
 def test_bad_arguments_raise_value_error(tmp_path, bad):
     with pytest.raises(ValueError):
@@ -83,3 +83,14 @@ def test_ppo_share_section_runs_on_the_shipped_config():
     assert 0.0 < share.value < 100.0 and "difference method" in share.note
     assert tgt.value >= share.value  # the verdict takes the worse of the two methods
 
+
+def test_floquet_chart_section_reports_its_target():
+    """Section 7 on a 6 x 6 chart per plane: a measured and a target row per plane, and the batch's
+    verdicts equal floquet()'s on the sampled points."""
+    b = benchmark.Bench(quick=True, repeats=1, seed=0, progress=False)
+    benchmark.section7(b, side=6)
+    names = [r.name for r in b.rows]
+    assert sum(n.startswith("TARGET chart") for n in names) == 3 and len(names) == 6
+    assert all(r.value > 0 for r in b.rows)
+    notes = [r.note for r in b.rows if not r.name.startswith("TARGET")]
+    assert all(" 0 verdicts differ" in n for n in notes), notes

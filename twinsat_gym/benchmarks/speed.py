@@ -698,11 +698,11 @@ def _subprocess_times(cache_dir: str) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def section7(b: Bench) -> None:
+def section7(b: Bench, side: int | None = None) -> None:
     from twinsat_gym import SystemParams
     from twinsat_gym.analysis import floquet, floquet_batch
 
-    side = 32 if b.quick else 100
+    side = (32 if b.quick else 100) if side is None else side
     base = SystemParams()
     es = np.linspace(0.0, 0.08, side)
     planes = {"C": np.geomspace(1e3, 1e5, side), "lt0": np.linspace(1.5, 10.0, side),
@@ -712,7 +712,7 @@ def section7(b: Bench) -> None:
     for name, vals in _tqdm(list(planes.items()), b, desc="section 7 (Floquet charts)"):
         ps = [base.replace(**{name: float(v), "eccentricity": float(e)}) for v in vals for e in es]
         t, r = _timed(lambda ps=ps: floquet_batch(ps))
-        sample = rng.choice(len(ps), 8 if b.quick else 24, replace=False)
+        sample = rng.choice(len(ps), min(len(ps), 8 if b.quick else 24), replace=False)
         t_ref = 0.0
         differ = 0
         for k in sample:
@@ -726,7 +726,7 @@ def section7(b: Bench) -> None:
                    f"{per_ref * 1e3:.1f} ms/point on {sample.size} sampled points, {differ} verdicts differ")
         b.add(7, f"TARGET chart (e, {name}): 1e4 points in <= 60 s", t * 1e4 / len(ps), "s",
               target="<= 60 s", passed=t * 1e4 / len(ps) <= 60.0,
-              note="" if len(ps) == 10_000 else f"extrapolated from {len(ps)} points (--quick)")
+              note="" if len(ps) == 10_000 else f"extrapolated from {len(ps)} points")
 
 
 def section6(b: Bench, cold: bool = True) -> None:
