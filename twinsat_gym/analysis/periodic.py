@@ -295,12 +295,12 @@ def floquet(params: SystemParams, tol: float = FLOQUET_TOL, orbit: PeriodicOrbit
     return Floquet(mu, mx, bool(o.taut and mx <= 1.0 + tol), o, tol)
 
 
-#: defaults of :func:`floquet_batch` (the charts): DOP853's tolerance, Newton's residual, steps
 #: the charts abandon a shooting iterate once a strain falls below -CHART_SLACK_STOP times the guess's
 #: smallest strain (:func:`~twinsat_gym.dynamics.shooting.shoot`): a nearly slack iterate's
 #: slack-and-snap motion is what costs most. Measured on class 2 over (e, C), 2000 points: 0.25 is a
 #: third faster than 1 with no verdict changed; 0.05 changes 10 of them.
 CHART_SLACK_STOP = 0.25
+#: defaults of :func:`floquet_batch` (the charts): DOP853's tolerance, Newton's residual, steps
 BATCH_DEFAULTS = {"rtol": 1e-6, "tol": 1e-5, "max_iter": 8, "max_steps": 10_000, "samples": 32}
 
 
