@@ -137,3 +137,16 @@ def test_sweep_engine_runs_a_chunk_of_floquet_tasks_as_one_batch_with_the_same_r
     assert [b["status"] for b in bad] == ["ok", "ok", "error"] and "eccentricity" in bad[2]["error"]
     with pytest.raises(ValueError, match="unknown argument"):
         floquet_tasks([{"params": {}, "bogus": 1}])
+
+
+def test_threaded_and_row_by_row_batches_agree_bit_for_bit(monkeypatch):
+    import twinsat_gym.analysis.periodic as per
+
+    rows = [SystemParams(eccentricity=e, C=c) for e in (0.004, 0.02, 0.05) for c in (1.2e3, 1e4)]
+    serial = floquet_batch(rows)
+    monkeypatch.setattr(per, "PARALLEL_FROM", 1)
+    threaded = floquet_batch(rows)
+    for k in ("stable", "status", "iterations"):
+        assert np.array_equal(serial[k], threaded[k])
+    for k in ("max_modulus", "min_strain", "amplitude_deg"):
+        assert np.array_equal(serial[k], threaded[k], equal_nan=True)

@@ -300,6 +300,9 @@ def floquet(params: SystemParams, tol: float = FLOQUET_TOL, orbit: PeriodicOrbit
 #: slack-and-snap motion is what costs most. Measured on class 2 over (e, C), 2000 points: 0.25 is a
 #: third faster than 1 with no verdict changed; 0.05 changes 10 of them.
 CHART_SLACK_STOP = 0.25
+#: batches of fewer rows run on the calling thread (:func:`~twinsat_gym.dynamics.shooting.shoot`
+#: row by row; the same results as the threaded :func:`~twinsat_gym.dynamics.shooting.shoot_batch`)
+PARALLEL_FROM = 64
 #: defaults of :func:`floquet_batch` (the charts): DOP853's tolerance, Newton's residual, steps
 BATCH_DEFAULTS = {"rtol": 1e-6, "tol": 1e-5, "max_iter": 8, "max_steps": 10_000, "samples": 32}
 
@@ -356,13 +359,18 @@ def floquet_batch(params, rtol: float = BATCH_DEFAULTS["rtol"], tol: float = BAT
         # numba's threads take equal blocks of rows, and a chart's rows cost from 1 to 100 ms in
         # runs along an axis: a fixed shuffle balances the blocks (rows are independent, so the
         # results do not depend on the order)
-        order = np.random.default_rng(0).permutation(idx.size)
-        out = (S[order], PH[order], MM[order], INFO[order])
-        shooting.shoot_batch(starts[order], np.ascontiguousarray(P[idx][order]),
-                             (float(rtol), float(tol), int(max_iter), int(max_steps), int(samples), CHART_SLACK_STOP,
-                              max(float(tol), shooting.VARIATIONAL_BELOW_CHARTS)), out)
-        for a, b in zip((S, PH, MM, INFO), out, strict=True):
-            a[order] = b
+        opts = (float(rtol), float(tol), int(max_iter), int(max_steps), int(samples), CHART_SLACK_STOP,
+                max(float(tol), shooting.VARIATIONAL_BELOW_CHARTS))
+        Pi = np.ascontiguousarray(P[idx])
+        if idx.size < PARALLEL_FROM:  # the same kernel row by row: no threads to start or compile
+            for k in range(idx.size):
+                shooting.shoot(starts[k], Pi[k], opts, (S[k], PH[k], MM[k], INFO[k]))
+        else:
+            order = np.random.default_rng(0).permutation(idx.size)
+            out = (S[order], PH[order], MM[order], INFO[order])
+            shooting.shoot_batch(starts[order], Pi[order], opts, out)
+            for a, b in zip((S, PH, MM, INFO), out, strict=True):
+                a[order] = b
     res = {k: np.full(n, np.nan) for k in ("max_modulus", "growth_rate", "min_strain", "amplitude_deg")}
     res.update(stable=np.zeros(n, bool), exists=np.zeros(n, bool), taut=np.zeros(n, bool),
                iterations=np.zeros(n, int), status=np.full(n, -1), message=np.empty(n, dtype=object))

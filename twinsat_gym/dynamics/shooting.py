@@ -242,11 +242,15 @@ def _strain_and_amplitude(Y, p, info):
 
 
 @jit
-def _half_orbit(z, p, variational, grid, itol, stop, Ys, floor):
+def _half_orbit(z, p, variational, itol, limits, Ys):
     """Integrate the state (``variational`` False: ``z`` (8,)) or the state with its transition
-    matrix (True: ``z`` (72,)) over ``grid`` (samples + 1 points over [0, pi]) in :data:`SEGMENTS`
-    pieces, in place; the states at the grid points go into ``Ys``. Returns an integrator status, or
-    :data:`SLACK` when a sampled strain falls below ``floor``."""
+    matrix (True: ``z`` (72,)) over [0, pi] in :data:`SEGMENTS` pieces, in place; the states at the
+    len(Ys) equally spaced points from 0 to pi go into ``Ys``. ``itol`` are DOP853's tolerances and
+    step budget, ``limits`` = (stop, floor): the integrator's stop limits and the strain below which
+    the flow is abandoned. Returns an integrator status, or :data:`SLACK` when a sampled strain falls
+    below ``floor``."""
+    stop, floor = limits
+    grid = np.linspace(0.0, math.pi, Ys.shape[0])
     per = (grid.shape[0] - 1) // SEGMENTS
     buf = np.empty((per + 1, z.shape[0]))
     lij = np.empty(4)
@@ -315,7 +319,6 @@ def shoot(start, p, opts, out):
     z = np.empty(72)
     yh = np.empty(8)
     Ys = np.empty((samples + 1, 8))
-    grid = np.linspace(0.0, math.pi, samples + 1)
     stop = np.array([0.5 * math.pi, math.inf, 0.0])
     itol = (rtol, 1e-3 * rtol, max_steps)
     floor = -math.inf
@@ -345,11 +348,11 @@ def shoot(start, p, opts, out):
                 z[i] = y[i]
             for i in range(64):
                 z[8 + i] = 1.0 if i % 9 == 0 else 0.0
-            st = _half_orbit(z, p, True, grid, itol, stop, Ys, floor)
+            st = _half_orbit(z, p, True, itol, (stop, floor), Ys)
         else:
             for i in range(8):
                 yh[i] = y[i]
-            st = _half_orbit(yh, p, False, grid, itol, stop, Ys, floor)
+            st = _half_orbit(yh, p, False, itol, (stop, floor), Ys)
         if st != OK:
             status = st
             break
