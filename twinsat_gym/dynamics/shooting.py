@@ -331,8 +331,7 @@ def shoot(start, p, opts, out):
     J = np.empty((4, 4))
     G = np.empty((4, 1))
     dx = np.empty((4, 1))
-    have_phi = True  # a matrix for Newton's step ...
-    exact_phi = False  # ... that is an iterate's own, within m_below of the orbit
+    exact_phi = False  # Newton's matrix is an iterate's own (else the circular exp(pi A))
     for i in range(8):
         for j in range(8):
             phi_h[i, j] = phi0[i, j]
@@ -342,7 +341,7 @@ def shoot(start, p, opts, out):
     status = NOT_CONVERGED
     for it in range(max_iter + 1):
         info[1] = it
-        variational = (not have_phi) or (it > 0 and (not exact_phi or res_prev > m_below))
+        variational = it > 0 and (not exact_phi or res_prev > m_below)
         if variational:
             for i in range(8):
                 z[i] = y[i]
@@ -360,7 +359,6 @@ def shoot(start, p, opts, out):
             for i in range(8):
                 for j in range(8):
                     phi_h[i, j] = z[8 + 8 * i + j]
-            have_phi = True
             exact_phi = True
         res = 0.0
         for k in range(4):
@@ -374,10 +372,10 @@ def shoot(start, p, opts, out):
             status = OK if monodromy_into(phi_h, M) else SINGULAR
             break
         if it == max_iter or not math.isfinite(res) or (res >= res_prev and step_exact):
-            break  # out of steps, or Newton is not closing in (no periodic orbit nearby); a step on
-            # the circular matrix that does not lower the residual is not a verdict (near resonances
+            # out of steps, or Newton is not closing in (no periodic orbit nearby); a step on the
+            # circular matrix that does not lower the residual is not a verdict (near resonances
             # that matrix is a poor guide): the next step uses this iterate's own
-
+            break
         if res <= tol:  # converged on the approximate matrix: integrate this iterate's own next
             res_prev = math.inf
             continue
