@@ -570,36 +570,56 @@ def _static_residual(q, p, res):
 
 
 @jit
-def _solve4(J, res):
-    """The Newton step dq = -A^-1 res of :func:`equilibrium`, A = J[4:8, 0:4] (the accelerations'
-    dependence on the coordinates), by Gaussian elimination with partial pivoting (LAPACK's
-    ``dgesv`` algorithm, written out: ``np.linalg.solve`` cost most of the cold compile of the
-    env's first reset). Returns dq as a tuple (4 floats); A singular gives inf/NaN, which
-    :func:`equilibrium` reports as not converged."""
-    a = np.empty((4, 5))
-    for i in range(4):
-        for j in range(4):
-            a[i, j] = J[4 + i, j]
-        a[i, 4] = -res[i]
-    for c in range(4):
+def solve_into(A, B, X):
+    """X = A^-1 B for A (n, n), B and X (n, m), by Gaussian elimination with partial pivoting (A and B
+    are not changed). Returns False when a pivot is zero or not finite (A singular)."""
+    n = A.shape[0]
+    m = B.shape[1]
+    a = np.empty((n, n + m))
+    for i in range(n):
+        for j in range(n):
+            a[i, j] = A[i, j]
+        for j in range(m):
+            a[i, n + j] = B[i, j]
+    for c in range(n):
         piv = c
-        for i in range(c + 1, 4):
+        for i in range(c + 1, n):
             if abs(a[i, c]) > abs(a[piv, c]):
                 piv = i
+        if not (abs(a[piv, c]) > 0.0 and math.isfinite(a[piv, c])):
+            return False
         if piv != c:
-            for j in range(5):
+            for j in range(n + m):
                 a[c, j], a[piv, j] = a[piv, j], a[c, j]
-        for i in range(c + 1, 4):
+        for i in range(c + 1, n):
             f = a[i, c] / a[c, c]
-            for j in range(c, 5):
+            for j in range(c, n + m):
                 a[i, j] -= f * a[c, j]
-    x = np.empty(4)
-    for i in range(3, -1, -1):
-        t = a[i, 4]
-        for j in range(i + 1, 4):
-            t -= a[i, j] * x[j]
-        x[i] = t / a[i, i]
-    return x[0], x[1], x[2], x[3]
+    for k in range(m):
+        for i in range(n - 1, -1, -1):
+            t = a[i, n + k]
+            for j in range(i + 1, n):
+                t -= a[i, j] * X[j, k]
+            X[i, k] = t / a[i, i]
+    return True
+
+
+@jit
+def _solve4(J, res):
+    """The Newton step dq = -A^-1 res of :func:`equilibrium`, A = J[4:8, 0:4] (the accelerations'
+    dependence on the coordinates), by :func:`solve_into` (``np.linalg.solve`` cost most of the
+    cold compile of the env's first reset). Returns dq as a tuple (4 floats); A singular gives NaN,
+    which :func:`equilibrium` reports as not converged."""
+    A = np.empty((4, 4))
+    b = np.empty((4, 1))
+    x = np.empty((4, 1))
+    for i in range(4):
+        for j in range(4):
+            A[i, j] = J[4 + i, j]
+        b[i, 0] = -res[i]
+    if not solve_into(A, b, x):
+        return math.nan, math.nan, math.nan, math.nan
+    return x[0, 0], x[1, 0], x[2, 0], x[3, 0]
 
 
 @jit

@@ -37,7 +37,7 @@ from numba import prange
 
 from ..jit import jit
 from .integrators import OK, dop853_grid, dop853_variational
-from .kernel import jacobian, rhs, tether_geometry
+from .kernel import jacobian, rhs, solve_into, tether_geometry
 
 #: the involution's signs: R = diag(SIGNS)
 SIGNS = np.array([-1.0, -1.0, -1.0, 1.0, 1.0, 1.0, 1.0, -1.0])
@@ -68,41 +68,6 @@ def symmetric(p):
     """Whether the tether geometry of ``p`` (14,) is symmetric (a_i1 = a_i2, l_i10 = l_i20), so that
     the model is reversible (module docstring)."""
     return p[5] == p[6] and p[7] == p[8] and p[9] == p[10] and p[11] == p[12]
-
-
-@jit
-def solve_into(A, B, X):
-    """X = A^-1 B for A (n, n), B and X (n, m), by Gaussian elimination with partial pivoting (A and B
-    are not changed). Returns False when a pivot is zero or not finite (A singular)."""
-    n = A.shape[0]
-    m = B.shape[1]
-    a = np.empty((n, n + m))
-    for i in range(n):
-        for j in range(n):
-            a[i, j] = A[i, j]
-        for j in range(m):
-            a[i, n + j] = B[i, j]
-    for c in range(n):
-        piv = c
-        for i in range(c + 1, n):
-            if abs(a[i, c]) > abs(a[piv, c]):
-                piv = i
-        if not (abs(a[piv, c]) > 0.0 and math.isfinite(a[piv, c])):
-            return False
-        if piv != c:
-            for j in range(n + m):
-                a[c, j], a[piv, j] = a[piv, j], a[c, j]
-        for i in range(c + 1, n):
-            f = a[i, c] / a[c, c]
-            for j in range(c, n + m):
-                a[i, j] -= f * a[c, j]
-    for k in range(m):
-        for i in range(n - 1, -1, -1):
-            t = a[i, n + k]
-            for j in range(i + 1, n):
-                t -= a[i, j] * X[j, k]
-            X[i, k] = t / a[i, i]
-    return True
 
 
 @jit
@@ -411,4 +376,4 @@ def shoot_batch(starts, P, opts, out):
 
 __all__ = ["DE", "EVEN", "INFO_FIELDS", "NOT_CONVERGED", "ODD", "SEGMENTS", "SIGNS", "SINGULAR", "SLACK",
            "VARIATIONAL_BELOW", "VARIATIONAL_BELOW_CHARTS", "expm_into", "linear_start", "monodromy_into", "shoot",
-           "shoot_batch", "solve_into", "symmetric"]
+           "shoot_batch", "symmetric"]

@@ -42,7 +42,7 @@ from ..dynamics.inputs import ramp_lanes
 from ..dynamics.integrators import NONFINITE, OK, TILE, new_lanes, rk4_ramp, rk4_ramp_orbit, stop_code, tiles
 from ..dynamics.kernel import energy, tether_geometry, tether_stretch
 from ..dynamics.vecmath import exp, sincos
-from ..jit import jit, kernel_name
+from ..jit import jit
 from ..params import N_PARAMS
 
 #: most actuated geometry entries (the action dimension of ``length+offset``)
@@ -358,10 +358,9 @@ def _integrate_for(elliptic: bool):
     return integrate
 
 
-def _step_kernels_for(integrate):
+def _step_kernels_for(integrate, tag: str):
     """``(step_tile, step_rows, step_rows_parallel)`` around the integration piece ``integrate``
-    (:func:`_integrate_for`)."""
-    tag = kernel_name(integrate).rsplit("_", 1)[-1]  # circular / orbit
+    (:func:`_integrate_for`), named with the variant ``tag``."""
 
     @jit(nrt=False, variant=tag)
     def step_tile(actions, systems, spec, out, sel, work):
@@ -410,8 +409,8 @@ def _step_kernels_for(integrate):
 
 
 # the step kernels of circular orbits (every row has e = 0) and of any orbit, as built by the factory
-step_tile, _rows, _rows_parallel = _step_kernels_for(_integrate_for(False))
-step_tile_orbit, _rows_orbit, _rows_parallel_orbit = _step_kernels_for(_integrate_for(True))
+step_tile, _rows, _rows_parallel = _step_kernels_for(_integrate_for(False), "circular")
+step_tile_orbit, _rows_orbit, _rows_parallel_orbit = _step_kernels_for(_integrate_for(True), "orbit")
 
 
 # The entry points are module-level functions that call the factory's kernels as globals: numba's
