@@ -3,10 +3,12 @@
     twinsat rl-benchmark --quick                         # the pipeline in a few minutes (2 cases, 2 seeds)
     twinsat rl-benchmark [--out rl-benchmark] [--algos ppo,sac] [--cases short-tether,...] [--seeds 0-9]
                          [--backend local|ray] [--workers N] [--resume] [--report-only]
+    twinsat rl-benchmark --design elliptic --out rl-benchmark-elliptic   # the eccentric orbit
 
-The design is fixed (:data:`FULL`: both algorithms, every case, seeds 0-9; ``--quick`` has its
-own); ``--algos``, ``--cases`` and ``--seeds`` choose the part of it that this invocation runs and
-reports, so a study can be run in parts into one store (the later parts with ``--resume``).
+The design is fixed (:data:`FULL`: both algorithms, every circular-orbit case, seeds 0-9;
+:data:`ELLIPTIC`: the same on the eccentric orbit; ``--quick`` has its own); ``--algos``,
+``--cases`` and ``--seeds`` choose the part of it that this invocation runs and reports, so a
+study can be run in parts into one store (the later parts with ``--resume``).
 
 Every (algorithm, case, seed) is one task of the sweep engine (:func:`twinsat_gym.sweep.run_tasks`:
 local process pool or Ray, results in ``<out>/results-<algo>.sqlite``, one store per algorithm, as
@@ -85,7 +87,12 @@ CASES = {c.name: c for c in (
          "soft-tether with randomized C, a_hat, l_t0", budget={"ppo": 2_000_000}, eval_every={"ppo": 200_000}),
     Case("small-offset-dr", {"scenario": "small-offset-dr", "action_mode": "offset"}, "randomized",
          "small-offset with randomized C, a_hat, l_t0", budget={"ppo": 2_000_000}, eval_every={"ppo": 200_000}),
+    Case("eccentric", {"scenario": "eccentric", "action_mode": "length"}, "unstable",
+         "e = 0.04 > e_cr = 0.036 (nominal class 1), length control; time-varying, the orbit phase is observed"),
 )}
+#: the cases of the circular-orbit study (:data:`FULL`); the eccentric orbit, beyond the paper, is its
+#: own design (:data:`ELLIPTIC`, ``--design elliptic``), so that the circular study's stores stay resumable
+CIRCULAR_CASES = tuple(c for c in CASES if c != "eccentric")
 DEFAULT_ALGOS = ("ppo", "sac")
 #: what --quick runs: two cases, two seeds, short budgets (a check of the pipeline, not of learning)
 QUICK = {"cases": ("short-tether", "small-offset"), "seeds": (0, 1), "budget": {"ppo": 16_384, "sac": 3_000},
@@ -641,8 +648,10 @@ def add_arguments(parser) -> None:
                         help=f"cases {','.join(QUICK['cases'])}, seeds 0-1, short budgets: the pipeline in minutes "
                         "(its own design, so its own --out)")
     parser.add_argument("--algos", default=None, help="run and report only these algorithms (default ppo,sac)")
-    parser.add_argument("--cases", default=None, help=f"run and report only these cases (default all: "
-                        f"{','.join(CASES)})")
+    parser.add_argument("--design", default="circular", choices=tuple(DESIGNS),
+                        help=f"the study: 'circular' (cases {','.join(CIRCULAR_CASES)}) or, beyond the paper, "
+                        "'elliptic' (case eccentric); each its own stores, so its own --out")
+    parser.add_argument("--cases", default=None, help="run and report only these cases of the design (default all)")
     parser.add_argument("--seeds", default=None, help="run and report only these seeds, e.g. 0-4 (default 0-9; "
                         "the rest of the design can follow later with --resume)")
     parser.add_argument("--eval-episodes", type=int, default=None, help="evaluation episodes per checkpoint "
@@ -664,7 +673,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-FULL = Design(DEFAULT_ALGOS, tuple(CASES), tuple(range(10)))
+FULL = Design(DEFAULT_ALGOS, CIRCULAR_CASES, tuple(range(10)))
+ELLIPTIC = Design(DEFAULT_ALGOS, ("eccentric",), tuple(range(10)))
+#: --design: the studies a run belongs to (each its own stores, so its own --out)
+DESIGNS = {"circular": FULL, "elliptic": ELLIPTIC}
 
 
 def quick_design(eval_episodes: int | None = None) -> Design:
@@ -700,7 +712,8 @@ def design_from_args(args):
     if args.quick:
         design = quick_design(args.eval_episodes)
     else:
-        design = Design(FULL.algos, FULL.cases, FULL.seeds, args.eval_episodes or FULL.eval_episodes)
+        full = DESIGNS[getattr(args, "design", "circular")]
+        design = Design(full.algos, full.cases, full.seeds, args.eval_episodes or full.eval_episodes)
     if over:
         design = Design(design.algos, design.cases, design.seeds, design.eval_episodes, design.budget,
                         design.eval_every, over)

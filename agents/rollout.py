@@ -83,7 +83,7 @@ def run_episodes(policy, venv, seed: int, progress=None) -> Episodes:
     for i in range(n):  # initial strains (the reset info does not carry them)
         strain[0, i] = initial_strain(state[0, i], venv.params[i])
         slack[0, i] = bool(np.any(strain[0, i] <= 0.0))
-    actuator[0] = np.asarray(obs[:, 8:], dtype=np.float64)
+    actuator[0] = np.asarray(obs[:, 8:8 + m], dtype=np.float64)  # an elliptic orbit's phase follows
     alive = np.ones(n, dtype=bool)
     for k in range(T):
         act, _ = policy.predict(obs, deterministic=True)
@@ -95,7 +95,7 @@ def run_episodes(policy, venv, seed: int, progress=None) -> Episodes:
         state[k + 1, rows] = info["state"][rows]
         strain[k + 1, rows] = info["strain"].reshape(n, 4)[rows]
         slack[k + 1, rows] = info["slack"].reshape(n, 4)[rows].any(axis=1)
-        actuator[k + 1, rows] = np.asarray(obs[rows, 8:], dtype=np.float64)
+        actuator[k + 1, rows] = np.asarray(obs[rows, 8:8 + m], dtype=np.float64)
         ended = alive & (term | trunc)
         if ended.any():
             length[ended] = k + 1

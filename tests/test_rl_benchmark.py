@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 
@@ -65,6 +66,27 @@ def test_baselines_on_an_unstable_case():
     assert b["passive"]["survival"] == 0.0 and b["lqr"]["survival"] == 1.0
     assert b["lqr"]["return"] > 400 > 100 > b["passive"]["return"]
     assert b["lqr"]["peak_pitch_deg"] < 2.0 < 45.0 < b["passive"]["peak_pitch_deg"]
+
+
+def test_baselines_on_the_eccentric_orbit():
+    """The recorder keeps the actuator entries apart from the orbit phase that ends an elliptic
+    observation (it used to take both and fail); passive tumbles, the periodic LQR holds."""
+    b = rb.baselines(rb.CASES["eccentric"].env_kwargs, episodes=3)
+    assert b["passive"]["survival"] == 0.0 and b["lqr"]["survival"] == 1.0
+    assert b["lqr"]["peak_pitch_deg"] < 5.0 < 45.0 < b["passive"]["peak_pitch_deg"]
+
+
+def test_the_eccentric_orbit_is_its_own_design():
+    """Adding it to the circular study would renumber that study's tasks (seed-major), so that its
+    stores could no longer be resumed."""
+    assert "eccentric" not in rb.FULL.cases and len(rb.FULL.runs()) == 150
+    assert rb.ELLIPTIC.cases == ("eccentric",) and len(rb.ELLIPTIC.runs()) == 20
+    parser = argparse.ArgumentParser()
+    rb.add_arguments(parser)
+    design, (algos, cases, seeds) = rb.design_from_args(parser.parse_args(["--design", "elliptic", "--algos", "ppo"]))
+    assert design.cases == ("eccentric",) and algos == ("ppo",) and cases == ("eccentric",)
+    with pytest.raises(ValueError, match="--cases"):
+        rb.design_from_args(parser.parse_args(["--design", "elliptic", "--cases", "short-tether"]))
 
 
 def _fake_run(algo, case, seed, score_like, base):

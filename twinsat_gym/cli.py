@@ -76,6 +76,12 @@ def _sweep():
     return sweep
 
 
+def _warmup():
+    from .commands import warmup
+
+    return warmup
+
+
 #: subcommand -> (loader of its module, one-line help)
 COMMANDS = {
     "compare": (_compare, "the main job: passive vs PD vs LQR vs shipped PPO on the shipped scenarios"),
@@ -88,6 +94,7 @@ COMMANDS = {
     "reproduce": (_reproduce, "reproduce the paper's Figs. 2-7, Table 1 and stability criteria"),
     "benchmark": (_benchmark, "measure simulator, environment and training speed"),
     "sweep": (_sweep, "parameter sweeps on a local process pool or Ray, resumable"),
+    "warmup": (_warmup, "compile the kernels a new installation runs first into numba's cache, on every core"),
 }
 
 

@@ -1,0 +1,196 @@
+"""``twinsat warmup``: compile the kernels a new installation runs first, into numba's disk cache.
+
+numba compiles a kernel the first time a process calls it and keeps the machine code on disk
+(``cache=True``, :mod:`twinsat_gym.jit`): from an empty cache the first ``env.step`` of a fresh
+installation pays tens of seconds of compilation, every later process about a tenth of a second.
+This command pays that once, as the last step of the installation (the README's install command
+runs it), on every core: the kernel groups below compile in parallel worker processes, each writing
+its machine code to the cache, and a final check pass in one fresh process records every kernel it
+still had to compile (none, unless two workers raced on one cache index; that pass compiles it).
+
+Each group runs the cheapest calls that go through the same compiled functions, with the same
+argument types, as a user's first calls: a group is complete when a fresh process that makes those
+calls after the warmup compiles nothing (``tests/test_warmup.py`` checks this for ``env``).
+
+The cache is machine-specific (numba keys it on the CPU and its own version) and lives beside the
+sources (``__pycache__``, or ``NUMBA_CACHE_DIR`` when set), so the warmup belongs to the
+installation, not to the package files: rerun it after upgrading numba or editing a kernel source.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
+
+DESCRIPTION = ("Compile the kernels that a new installation runs first (the environment's step, simulate's "
+               "integrators, the linear analysis, the classical controllers and, with the 'floquet' group, the "
+               "elliptic-orbit shooting) into numba's disk cache, on every core, so that a user's first env.step "
+               "takes a fraction of a second instead of tens of seconds. Run once after installing (the README's "
+               "install command does), and again after upgrading numba or editing a kernel source.")
+
+
+def _warm_env():
+    import gymnasium as gym
+    import numpy as np
+
+    import twinsat_gym  # noqa: F401  (registers TwinSat-v0)
+    from twinsat_gym.envs.vector_env import TwinSatVectorEnv
+
+    for kwargs in ({}, {"action_mode": "offset"}, {"scenario": "eccentric"}):
+        env = gym.make("TwinSat-v0", **kwargs)
+        env.reset(seed=0)
+        env.step(np.zeros(env.action_space.shape, np.float32))
+        env.close()
+    venv = TwinSatVectorEnv(num_envs=4)
+    venv.reset(seed=0)
+    venv.step(np.zeros(venv.action_space.shape, np.float32))
+    venv.close()
+
+
+def _warm_simulate():
+    from twinsat_gym import SystemParams, simulate
+
+    p = SystemParams()
+    for method in ("dop853", "rk4", "etd4", "auto"):
+        simulate(p, orbits=0.05, method=method)
+    simulate(p, orbits=0.05, angle_limit_deg=45.0, max_strain=0.03)
+    simulate(SystemParams(eccentricity=0.01), orbits=0.05)
+
+
+def _warm_analysis():
+    from twinsat_gym import SystemParams
+    from twinsat_gym.analysis import analyze_stability, linearize
+
+    p = SystemParams()
+    analyze_stability(p)
+    linearize(p)
+
+
+def _warm_agents():
+    import gymnasium as gym
+    import numpy as np
+
+    import agents
+    import twinsat_gym  # noqa: F401
+
+    env = gym.make("TwinSat-v0", scenario="short-tether")
+    obs, _ = env.reset(seed=0)
+    for name in ("pd", "lqr"):
+        policy = agents.make(name, env)
+        env.step(np.asarray(policy.predict(obs, deterministic=True)[0], np.float32))
+    env.close()
+
+
+def _warm_floquet():
+    import numpy as np
+
+    from twinsat_gym import SystemParams
+    from twinsat_gym.analysis import floquet, floquet_batch
+
+    p = SystemParams(eccentricity=0.005)
+    floquet(p)
+    floquet_batch([SystemParams(eccentricity=e) for e in np.linspace(0.001, 0.01, 64)])
+
+
+#: group name -> (the calls it makes, what they stand for); in the order the default runs them
+GROUPS = {
+    "env": (_warm_env, "gym.make('TwinSat-v0') in both action modes and on 'eccentric', reset, step; the vector env"),
+    "simulate": (_warm_simulate, "simulate() with DOP853, RK4 and ETDRK4, stop tests, an elliptic orbit"),
+    "analysis": (_warm_analysis, "the equilibrium, the Jacobian, eigenvalues (analyze_stability, linearize)"),
+    "agents": (_warm_agents, "the PD and LQR controllers on a step of the environment"),
+    "floquet": (_warm_floquet, "periodic orbits and Floquet multipliers, one orbit and a batch (elliptic science)"),
+}
+
+
+def parse_groups(text: str) -> list[str]:
+    """``"env,simulate"`` -> ``["env", "simulate"]``; ``"all"`` -> every group. Raises ValueError
+    naming an unknown group and the known ones."""
+    names = list(GROUPS) if text.strip() == "all" else [g.strip() for g in text.split(",") if g.strip()]
+    for g in names:
+        if g not in GROUPS:
+            raise ValueError(f"--groups: unknown group {g!r}; choose from {', '.join(GROUPS)} or 'all'")
+    if not names:
+        raise ValueError(f"--groups={text!r} names no group; choose from {', '.join(GROUPS)} or 'all'")
+    return names
+
+
+def run_group(name: str) -> tuple[str, float, list[str]]:
+    """Run one group's calls in this process; returns (name, seconds, qualified names of the
+    package's functions that numba compiled meanwhile, i.e. that were not in the disk cache)."""
+    from numba.core.event import install_recorder
+
+    t0 = time.perf_counter()
+    with install_recorder("numba:compile") as rec:
+        GROUPS[name][0]()
+    compiled = sorted({f"{ev.data['dispatcher'].py_func.__module__}.{ev.data['dispatcher'].py_func.__qualname__}"
+                       for _, ev in rec.buffer if ev.is_start and _ours(ev.data["dispatcher"].py_func.__module__)})
+    return name, time.perf_counter() - t0, compiled
+
+
+def _ours(module: str) -> bool:
+    return module.split(".")[0] in ("twinsat_gym", "agents")
+
+
+def _check(names: list[str]) -> list[str]:
+    """Every group once more, in this (fresh) process: the functions it still compiled."""
+    missed: list[str] = []
+    for name in names:
+        missed += run_group(name)[2]
+    return sorted(set(missed))
+
+
+def warmup(names: list[str], workers: int | None = None, check: bool = True, progress: bool = True) -> dict:
+    """Compile the groups ``names`` into numba's disk cache on ``workers`` processes (default: one
+    per core, at most one per group), then, with ``check``, run them all once more in one fresh
+    process. Returns ``{"groups": {name: {"seconds", "compiled"}}, "wall_s", "check_missed"}``."""
+    from tqdm import tqdm
+
+    if workers is not None and not (isinstance(workers, int) and workers >= 1):
+        raise ValueError(f"workers={workers!r} must be an integer >= 1")
+    n = min(len(names), workers or os.cpu_count() or 1)
+    t0 = time.perf_counter()
+    out: dict = {"groups": {}}
+    # fresh interpreters (spawn): each compiles from what is on disk, not from a forked parent's memory
+    with ProcessPoolExecutor(max_workers=n, mp_context=get_context("spawn")) as pool:
+        futures = [pool.submit(run_group, g) for g in names]
+        for fut in tqdm(as_completed(futures), total=len(futures), desc="warmup", disable=not progress,
+                        file=sys.stderr):
+            name, seconds, compiled = fut.result()
+            out["groups"][name] = {"seconds": seconds, "compiled": compiled}
+    if check:
+        with ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn")) as pool:
+            out["check_missed"] = pool.submit(_check, names).result()
+    out["wall_s"] = time.perf_counter() - t0
+    return out
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--groups", default="all",
+                        help="comma-separated kernel groups, or 'all': "
+                             + "; ".join(f"{k} ({v[1]})" for k, v in GROUPS.items()))
+    parser.add_argument("--workers", type=int, default=None,
+                        help="worker processes (default: one per core, at most one per group)")
+    parser.add_argument("--no-check", action="store_true",
+                        help="skip the final pass that verifies that nothing is left to compile")
+    parser.add_argument("--no-progress", action="store_true", help="disable the progress bar")
+
+
+def run(args) -> int:
+    names = parse_groups(args.groups)
+    res = warmup(names, workers=args.workers, check=not args.no_check, progress=not args.no_progress)
+    print("| group | compiled kernels | seconds |")
+    print("|---|---|---|")
+    for name in names:
+        g = res["groups"][name]
+        print(f"| {name} | {len(g['compiled'])} | {g['seconds']:.1f} |")
+    print(f"\nnumba's cache is warm: {res['wall_s']:.1f} s on {min(len(names), args.workers or os.cpu_count() or 1)} "
+          f"process(es).")
+    missed = res.get("check_missed")
+    if missed:
+        print(f"the check pass still compiled {len(missed)} function(s) (now cached): {', '.join(missed)}")
+    elif missed is not None:
+        print("check pass: a fresh process compiled nothing.")
+    return 0
