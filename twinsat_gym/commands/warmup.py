@@ -26,7 +26,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 
 DESCRIPTION = ("Compile the kernels that a new installation runs first (the environment's step, simulate's "
-               "integrators, the linear analysis, the classical controllers and, with the 'floquet' group, the "
+               "integrators, the linear analysis, the classical controllers and, with --groups all, the "
                "elliptic-orbit shooting) into numba's disk cache, on every core, so that a user's first env.step "
                "takes a fraction of a second instead of tens of seconds. Run once after installing (the README's "
                "install command does), and again after upgrading numba or editing a kernel source.")
@@ -105,6 +105,10 @@ GROUPS = {
 }
 
 
+#: what ``twinsat warmup`` compiles without ``--groups``: everything but the elliptic-orbit science
+DEFAULT_GROUPS = ("env", "simulate", "analysis", "agents")
+
+
 def parse_groups(text: str) -> list[str]:
     """``"env,simulate"`` -> ``["env", "simulate"]``; ``"all"`` -> every group. Raises ValueError
     naming an unknown group and the known ones."""
@@ -168,7 +172,7 @@ def warmup(names: list[str], workers: int | None = None, check: bool = True, pro
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--groups", default="all",
+    parser.add_argument("--groups", default=",".join(DEFAULT_GROUPS),
                         help="comma-separated kernel groups, or 'all': "
                              + "; ".join(f"{k} ({v[1]})" for k, v in GROUPS.items()))
     parser.add_argument("--workers", type=int, default=None,

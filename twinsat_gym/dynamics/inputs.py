@@ -42,8 +42,8 @@ def ramp_lanes(lanes, tau, nl):
     gcmd = lanes.gcmd
     rate = lanes.rate
     geom = lanes.geom
-    for i in range(8):
-        for e in range(nl):
+    for e in range(nl):  # lanes outside, rows inside (integrators.py, the lane operations)
+        for i in range(8):
             geom[i, e] = ramp(g0[i, e], gcmd[i, e], rate[i, e], tau)
 
 

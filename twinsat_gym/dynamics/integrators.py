@@ -335,19 +335,22 @@ def new_lanes():
     return np.empty(1, dtype=LANES)
 
 
+# The small lane operations loop over the lanes outside and the 8 rows inside: LLVM unrolls the
+# rows and vectorizes the lane loop all the same, and a tile of one lane (a lone system) sets up one
+# loop per operation instead of eight (docs/performance.md, "Design measurements").
 @jit(inline=True)
 def _axpy(dst, a, x, c, nl):
     """dst = a + c * x over 8 rows x nl lanes."""
-    for i in range(8):
-        for e in range(nl):
+    for e in range(nl):
+        for i in range(8):
             dst[i, e] = a[i, e] + c * x[i, e]
 
 
 @jit(inline=True)
 def _copy(dst, src, nl):
     """dst = src over 8 rows x nl lanes."""
-    for i in range(8):
-        for e in range(nl):
+    for e in range(nl):
+        for i in range(8):
             dst[i, e] = src[i, e]
 
 
@@ -392,8 +395,8 @@ def rk4_lanes_for(f, u):
                     if stage < 3:
                         _axpy(acc, acc, k, 2.0, nl)
                         _axpy(ys, y, k, h if stage == 2 else hh, nl)
-            for i in range(8):
-                for e in range(nl):
+            for e in range(nl):
+                for i in range(8):
                     y[i, e] = y[i, e] + h6 * (acc[i, e] + k[i, e])
             tau += h
 
