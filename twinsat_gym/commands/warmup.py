@@ -39,7 +39,7 @@ def _warm_env():
     import twinsat_gym  # noqa: F401  (registers TwinSat-v0)
     from twinsat_gym.envs.vector_env import TwinSatVectorEnv
 
-    for kwargs in ({}, {"action_mode": "offset"}, {"scenario": "eccentric"}):
+    for kwargs in ({}, {"action_mode": "offset"}):
         env = gym.make("TwinSat-v0", **kwargs)
         env.reset(seed=0)
         env.step(np.zeros(env.action_space.shape, np.float32))
@@ -50,6 +50,20 @@ def _warm_env():
     venv.close()
 
 
+def _warm_elliptic():
+    import gymnasium as gym
+    import numpy as np
+
+    import twinsat_gym  # noqa: F401
+    from twinsat_gym import SystemParams, simulate
+
+    env = gym.make("TwinSat-v0", scenario="eccentric")
+    env.reset(seed=0)
+    env.step(np.zeros(env.action_space.shape, np.float32))
+    env.close()
+    simulate(SystemParams(eccentricity=0.01), orbits=0.05)
+
+
 def _warm_simulate():
     from twinsat_gym import SystemParams, simulate
 
@@ -57,7 +71,6 @@ def _warm_simulate():
     for method in ("dop853", "rk4", "etd4", "auto"):
         simulate(p, orbits=0.05, method=method)
     simulate(p, orbits=0.05, angle_limit_deg=45.0, max_strain=0.03)
-    simulate(SystemParams(eccentricity=0.01), orbits=0.05)
 
 
 def _warm_analysis():
@@ -97,16 +110,17 @@ def _warm_floquet():
 
 #: group name -> (the calls it makes, what they stand for); in the order the default runs them
 GROUPS = {
-    "env": (_warm_env, "gym.make('TwinSat-v0') in both action modes and on 'eccentric', reset, step; the vector env"),
-    "simulate": (_warm_simulate, "simulate() with DOP853, RK4 and ETDRK4, stop tests, an elliptic orbit"),
+    "env": (_warm_env, "gym.make('TwinSat-v0') in both action modes, reset, step; the vector env"),
+    "simulate": (_warm_simulate, "simulate() with DOP853, RK4 and ETDRK4, with stop tests"),
+    "elliptic": (_warm_elliptic, "the env on scenario 'eccentric' and simulate() on an elliptic orbit"),
     "analysis": (_warm_analysis, "the equilibrium, the Jacobian, eigenvalues (analyze_stability, linearize)"),
     "agents": (_warm_agents, "the PD and LQR controllers on a step of the environment"),
     "floquet": (_warm_floquet, "periodic orbits and Floquet multipliers, one orbit and a batch (elliptic science)"),
 }
 
 
-#: what ``twinsat warmup`` compiles without ``--groups``: everything but the elliptic-orbit science
-DEFAULT_GROUPS = ("env", "simulate", "analysis", "agents")
+#: what ``twinsat warmup`` compiles without ``--groups``: everything but the Floquet shooting
+DEFAULT_GROUPS = ("env", "simulate", "elliptic", "analysis", "agents")
 
 
 def parse_groups(text: str) -> list[str]:
