@@ -46,6 +46,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from twinsat_gym.validation import check_choices
+
 DESCRIPTION = __doc__.split("\n\n")[0]
 #: first seed of the evaluation episodes (sub-env i starts from EVAL_SEED + i); training seeds are 0..
 EVAL_SEED = 10_000
@@ -229,14 +231,6 @@ class Design:
                     e = min((self.eval_every or c.eval_every)[algo], b)
                     out.append((algo, case, int(seed), int(b), int(e)))
         return out
-
-
-def parse_list(text: str, allowed, flag: str) -> tuple:
-    items = tuple(s.strip() for s in str(text).split(",") if s.strip())
-    bad = [s for s in items if s not in allowed]
-    if not items or bad:
-        raise ValueError(f"{flag}={text!r}: {bad or 'empty'} not in the allowed values {sorted(allowed)}")
-    return items
 
 
 def store_path(out: str, algo: str) -> str:
@@ -717,8 +711,8 @@ def design_from_args(args):
     if over:
         design = Design(design.algos, design.cases, design.seeds, design.eval_episodes, design.budget,
                         design.eval_every, over)
-    algos = parse_list(args.algos, design.algos, "--algos") if args.algos else design.algos
-    cases = parse_list(args.cases, design.cases, "--cases") if args.cases else design.cases
+    algos = check_choices("--algos", args.algos, design.algos) if args.algos else design.algos
+    cases = check_choices("--cases", args.cases, design.cases) if args.cases else design.cases
     seeds = tuple(parse_seeds(args.seeds)) if args.seeds else design.seeds
     bad = [s for s in seeds if s not in design.seeds]
     if bad:

@@ -47,6 +47,8 @@ import time
 
 import numpy as np
 
+from twinsat_gym.validation import check_choices
+
 DESCRIPTION = __doc__.split("\n\n")[0]
 
 #: perturbation -> (levels, quick levels, unit, what the level is)
@@ -85,16 +87,6 @@ def add_arguments(parser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed S0: episode i uses seed S0 + i")
     parser.add_argument("--out", default=None, help="output folder (default robustness, or robustness-quick)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-
-def _choose(text: str, allowed, what: str) -> list:
-    out = [t.strip() for t in str(text).split(",") if t.strip()]
-    for t in out:
-        if t not in allowed:
-            raise ValueError(f"--{what}: {t!r} is not one of {', '.join(allowed)}")
-    if not out:
-        raise ValueError(f"--{what}: give at least one")
-    return out
 
 
 def parse_cases(text):
@@ -414,8 +406,8 @@ def run(args) -> int:
     limit_threads(1, torch_threads=1)
     quick = bool(args.quick)
     cases = parse_cases(args.cases) if args.cases else (list(CASES[:1]) if quick else list(CASES))
-    agent_names = _choose(args.agents, AGENTS, "agents")
-    perts = _choose(args.perturbations, tuple(PERTURBATIONS), "perturbations")
+    agent_names = list(check_choices("--agents", args.agents, AGENTS))
+    perts = list(check_choices("--perturbations", args.perturbations, tuple(PERTURBATIONS)))
     episodes = args.episodes if args.episodes is not None else (6 if quick else 16)
     if not (isinstance(episodes, int) and 1 <= episodes <= 1000):
         raise ValueError(f"--episodes={episodes!r} is outside the allowed range [1, 1000]")

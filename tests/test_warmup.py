@@ -34,9 +34,9 @@ print(json.dumps([n for n in names if n.startswith("twinsat_gym")]))
 
 
 def test_unknown_group_is_named():
-    with pytest.raises(ValueError, match=r"unknown group 'envs'.*env, simulate"):
+    with pytest.raises(ValueError, match=r"--groups='env,envs': \['envs'\], choose from env, simulate"):
         warmup.parse_groups("env,envs")
-    with pytest.raises(ValueError, match="names no group"):
+    with pytest.raises(ValueError, match="--groups=' , ': empty"):
         warmup.parse_groups(" , ")
     assert warmup.parse_groups("all") == list(warmup.GROUPS)
     with pytest.raises(ValueError, match="workers=0"):

@@ -59,6 +59,17 @@ def check_choice(name: str, value, choices):
     return value
 
 
+def check_choices(name: str, text, choices) -> tuple:
+    """A comma-separated list ``text`` (e.g. a command-line flag ``--agents=lqr,pd``) -> the tuple of
+    its items, each one of ``choices``, at least one; else ``ValueError`` naming the flag, the bad
+    items and the allowed values."""
+    items = tuple(t.strip() for t in str(text).split(",") if t.strip())
+    bad = [t for t in items if t not in choices]
+    if not items or bad:
+        raise ValueError(f"{name}={text!r}: {bad or 'empty'}, choose from {', '.join(map(str, choices))}")
+    return items
+
+
 def check_vector(name: str, value, n: int, bound=None) -> np.ndarray:
     """``value`` as a float64 (n,) array of finite numbers (|x| <= bound if given), else ``ValueError``
     naming the entry, its value and the allowed range."""

@@ -25,6 +25,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 
+from ..validation import check_choices
+
 DESCRIPTION = ("Compile the kernels that a new installation runs first (the environment's step, simulate's "
                "integrators, the linear analysis, the classical controllers and, with --groups all, the "
                "elliptic-orbit shooting) into numba's disk cache, on every core, so that a user's first env.step "
@@ -125,14 +127,8 @@ DEFAULT_GROUPS = ("env", "simulate", "elliptic", "analysis", "agents")
 
 def parse_groups(text: str) -> list[str]:
     """``"env,simulate"`` -> ``["env", "simulate"]``; ``"all"`` -> every group. Raises ValueError
-    naming an unknown group and the known ones."""
-    names = list(GROUPS) if text.strip() == "all" else [g.strip() for g in text.split(",") if g.strip()]
-    for g in names:
-        if g not in GROUPS:
-            raise ValueError(f"--groups: unknown group {g!r}; choose from {', '.join(GROUPS)} or 'all'")
-    if not names:
-        raise ValueError(f"--groups={text!r} names no group; choose from {', '.join(GROUPS)} or 'all'")
-    return names
+    naming unknown groups and the known ones."""
+    return list(GROUPS) if text.strip() == "all" else list(check_choices("--groups", text, tuple(GROUPS)))
 
 
 def run_group(name: str) -> tuple[str, float, list[str]]:
