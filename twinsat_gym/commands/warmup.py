@@ -28,10 +28,11 @@ from multiprocessing import get_context
 from ..validation import check_choices
 
 DESCRIPTION = ("Compile the kernels that a new installation runs first (the environment's step, simulate's "
-               "integrators, the linear analysis, the classical controllers and, with --groups all, the "
-               "elliptic-orbit shooting) into numba's disk cache, on every core, so that a user's first env.step "
-               "takes a fraction of a second instead of tens of seconds. Run once after installing (the README's "
-               "install command does), and again after upgrading numba or editing a kernel source.")
+               "integrators on circular and elliptic orbits, the linear analysis, the classical controllers "
+               "and, with --groups all, the Floquet shooting) into numba's disk cache, on every core, so that "
+               "a user's first env.step takes a fraction of a second instead of tens of seconds. Run once after "
+               "installing (the README's install command does), and again after upgrading numba or editing a "
+               "kernel source.")
 
 
 def _warm_env():
@@ -159,14 +160,15 @@ def _check(names: list[str]) -> list[str]:
 def warmup(names: list[str], workers: int | None = None, check: bool = True, progress: bool = True) -> dict:
     """Compile the groups ``names`` into numba's disk cache on ``workers`` processes (default: one
     per core, at most one per group), then, with ``check``, run them all once more in one fresh
-    process. Returns ``{"groups": {name: {"seconds", "compiled"}}, "wall_s", "check_missed"}``."""
+    process. Returns ``{"groups": {name: {"seconds", "compiled"}}, "workers", "wall_s",
+    "check_missed"}``."""
     from tqdm import tqdm
 
-    if workers is not None and not (isinstance(workers, int) and workers >= 1):
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise ValueError(f"workers={workers!r} must be an integer >= 1")
     n = min(len(names), workers or os.cpu_count() or 1)
     t0 = time.perf_counter()
-    out: dict = {"groups": {}}
+    out: dict = {"groups": {}, "workers": n}
     # fresh interpreters (spawn): each compiles from what is on disk, not from a forked parent's memory
     with ProcessPoolExecutor(max_workers=n, mp_context=get_context("spawn")) as pool:
         futures = [pool.submit(run_group, g) for g in names]
@@ -200,8 +202,7 @@ def run(args) -> int:
     for name in names:
         g = res["groups"][name]
         print(f"| {name} | {len(g['compiled'])} | {g['seconds']:.1f} |")
-    print(f"\nnumba's cache is warm: {res['wall_s']:.1f} s on {min(len(names), args.workers or os.cpu_count() or 1)} "
-          f"process(es).")
+    print(f"\nnumba's cache is warm: {res['wall_s']:.1f} s on {res['workers']} process(es).")
     missed = res.get("check_missed")
     if missed:
         print(f"the check pass still compiled {len(missed)} function(s) (now cached): {', '.join(missed)}")
