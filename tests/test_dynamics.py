@@ -317,3 +317,14 @@ def test_rk4_control_step_flags_nonfinite():
     g = p[5:13].copy()
     # far beyond RK4's stability limit on purpose: the status says so, the values are not trusted
     assert integrators.rk4_control_step(y, p, Ramp(g, g, np.zeros(8)), 2 * np.pi, 60) == integrators.NONFINITE
+
+
+def test_equilibrium_is_memoized_but_returns_a_fresh_array():
+    from twinsat_gym.dynamics import _equilibrium, equilibrium
+
+    p = SystemParams(C=4321.0, lt0=4.5)
+    q = equilibrium(p)
+    q[3] = -1.0  # the caller's copy: the memo is untouched
+    again = equilibrium(p)
+    assert again[3] > 4.5 and again is not q
+    assert _equilibrium.cache_info().hits >= 1

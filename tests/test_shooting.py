@@ -90,7 +90,7 @@ def test_multipliers_stay_on_the_unit_circle_at_any_tolerance():
         assert r["stable"][0] and abs(r["max_modulus"][0] - 1.0) < 1e-10
         start = np.full((2, 8), np.nan)
         start[0] = equilibrium_state(SystemParams())
-        out = (np.empty(8), np.empty((8, 8)), np.empty((8, 8)), np.empty(7))
+        out = (np.empty(8), np.empty((8, 8)), np.empty((8, 8)), np.empty(len(shooting.INFO_FIELDS)))
         assert shooting.shoot(start, params.as_array(), (rtol, 10 * rtol, 8, 10_000, 32, 1.0, 1e-4), out) == shooting.OK
         mu = np.linalg.eigvals(out[2])
         assert np.allclose(np.abs(mu), 1.0, atol=1e-10)
@@ -150,3 +150,33 @@ def test_threaded_and_row_by_row_batches_agree_bit_for_bit(monkeypatch):
         assert np.array_equal(serial[k], threaded[k])
     for k in ("max_modulus", "min_strain", "amplitude_deg"):
         assert np.array_equal(serial[k], threaded[k], equal_nan=True)
+
+
+def test_newton_integrates_the_variational_equations_once_at_typical_points():
+    # the circular matrix with Broyden's update carries Newton until the next iterate is predicted within
+    # m_below of the orbit: one integration of the 72 variational equations per point (before: two or
+    # three: after the first step and again while the residual was above m_below)
+    b = floquet_batch([SystemParams(eccentricity=e, C=c) for e in (0.005, 0.02) for c in (3e3, 1e4, 1e5)])
+    assert b["stable"].all()
+    assert (b["variational"] == 1).all()
+    assert (b["iterations"] <= 3).all()
+    with pytest.raises(ValueError, match="info"):  # the kernel writes every field: a short array is refused
+        out = (np.empty(8), np.empty((8, 8)), np.empty((8, 8)), np.empty(7))
+        start = np.stack([equilibrium_state(SystemParams()), np.full(8, np.nan)])
+        shooting.shoot(start, SystemParams(eccentricity=0.01).as_array(), (1e-6, 1e-5, 8, 10_000, 32, 0.0, 1e-4), out)
+
+
+def test_batch_finds_the_taut_orbits_close_to_the_slack_boundary():
+    # class 2 chart points (grid cells of configs/sweeps/floquet_e_C_class2.yaml) whose orbit stays within
+    # 3e-6..1.4e-5 of slack. Newton with the variational equations after its first step went slack on
+    # the way there and called them "no taut periodic orbit"; floquet() at its tight defaults confirms them
+    es, cs = np.linspace(0.0, 0.08, 100), np.geomspace(1e3, 1e5, 100)
+    base = SystemParams(C=1e4, f=2.0, g=5.0, Ir1=1.0, Ir2=1.0, a_hat=0.1, lt0=5.0)
+    cells = ((73, 51), (78, 57), (77, 62), (77, 98))
+    rows = [base.replace(eccentricity=float(es[i]), C=float(cs[j])) for i, j in cells]
+    b = floquet_batch(rows)
+    assert b["stable"].all()
+    for k, q in enumerate(rows):
+        f = floquet(q)
+        assert f.stable and f.orbit.min_strain > 0.0
+        assert b["min_strain"][k] == pytest.approx(f.orbit.min_strain, rel=0.02)

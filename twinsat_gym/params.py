@@ -29,6 +29,7 @@ This module imports only numpy.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, fields, replace
 
@@ -72,9 +73,18 @@ def equilibrium_length_symmetric(C: float, k: float, a, l0) -> float:
     a handful of steps. The full (possibly tilted) equilibrium for asymmetric geometry is solved
     by the compiled kernel; this is its starting point and the validation check. Raises
     ``ValueError`` when no tension can balance the tidal force (C <= 3 l_t0 / (4 k), Eq. 13).
+
+    Results are memoized (a chart over eccentricity validates the same tethers many times; the
+    eccentricity does not enter).
     """
-    a = [float(v) for v in np.asarray(a, dtype=float).ravel()]
-    l0 = [float(v) for v in np.asarray(l0, dtype=float).ravel()]
+    a = tuple(float(v) for v in np.asarray(a, dtype=float).ravel())
+    l0 = tuple(float(v) for v in np.asarray(l0, dtype=float).ravel())
+    return _equilibrium_length(float(C), float(k), a, l0)
+
+
+@functools.lru_cache(maxsize=4096)
+def _equilibrium_length(C: float, k: float, a: tuple, l0: tuple) -> float:
+    """:func:`equilibrium_length_symmetric` of plain floats and tuples (memoized)."""
 
     def f_and_df(length):
         f = 3.0 * length

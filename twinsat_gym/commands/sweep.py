@@ -77,8 +77,8 @@ def run(args) -> int:
     config = load_config(args.config)
     out = args.out or os.path.join("runs", "sweeps", config.name)
     command = _reconstruct(args)
-    specs = expand(config)
     if args.dry_run:
+        specs = expand(config)
         print(f"{config.name}: task {config.task} ({TASKS.get(config.task, config.task)}), {len(specs)} tasks, "
               f"seed {config.seed}")
         for s in specs[:5]:

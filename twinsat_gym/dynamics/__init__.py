@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ..params import SystemParams, equilibrium_length_symmetric
@@ -18,14 +20,20 @@ __all__ = [
 def equilibrium(params: SystemParams) -> np.ndarray:
     """Exact equilibrium configuration ``(alpha1, alpha2, beta, l)`` (rad, rad, rad, -).
 
-    Raises ``ValueError`` when Newton's method fails or a tether is slack there.
+    Raises ``ValueError`` when Newton's method fails or a tether is slack there. Memoized per
+    parameter set (a new array each call).
     """
+    return np.array(_equilibrium(params))
+
+
+@functools.lru_cache(maxsize=4096)
+def _equilibrium(params: SystemParams) -> tuple:
     p = params.as_array()
     guess = equilibrium_length_symmetric(params.C, params.k, params.a.ravel(), params.l0.ravel())
     q, ok = kernel.equilibrium(p, guess)
     if not ok:
         raise ValueError(f"params: no equilibrium with all four tethers taut was found for {params}")
-    return q
+    return tuple(float(v) for v in q)
 
 
 def equilibrium_state(params: SystemParams) -> np.ndarray:

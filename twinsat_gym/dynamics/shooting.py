@@ -59,8 +59,18 @@ VARIATIONAL_BELOW = 1e-8
 VARIATIONAL_BELOW_CHARTS = 1e-4
 #: the largest Newton step in the angles' rates (rad per rad): larger steps are scaled down
 STEP_LIMIT = 0.2
+#: Steps on an approximate matrix (the circular exp(pi A), Broyden-updated) contract the residual
+#: linearly, by a factor rho: a priori RHO_START * e (the circular matrix is within O(e) of the
+#: elliptic one; measured 1.6-2.7 e on classes 1 and 2 away from resonances), afterwards the observed
+#: ratio of successive residuals. The variational equations (about three times the cost of the state
+#: alone) are integrated only once the next iterate is predicted to lie within ``m_below`` of the orbit
+#: (rho * residual <= m_below: its matrix is then kept for the monodromy, :func:`shoot`), or when such
+#: steps stop paying: rho > RHO_MAX or APPROX_STEPS of them taken.
+RHO_START = 3.0
+RHO_MAX = 0.3
+APPROX_STEPS = 4
 #: info fields of :func:`shoot`
-INFO_FIELDS = ("status", "iterations", "residual", "min_strain", "amp_alpha1", "amp_alpha2", "amp_beta")
+INFO_FIELDS = ("status", "iterations", "residual", "min_strain", "amp_alpha1", "amp_alpha2", "amp_beta", "variational")
 
 
 @jit
@@ -256,20 +266,28 @@ def shoot(start, p, opts, out):
     -slack_stop times the guess's smallest strain (for maps, which want taut orbits only; 0: never);
     and the residual below which the last variational iterate's matrix is kept
     (:data:`VARIATIONAL_BELOW`).
-    ``out`` = (state0 (8,), phi_h (8, 8), M (8, 8), info (7,)): the orbit's state at perigee, the
+    ``out`` = (state0 (8,), phi_h (8, 8), M (8, 8), info (8,)): the orbit's state at perigee, the
     half-orbit transition matrix, the monodromy and :data:`INFO_FIELDS` (status: :data:`OK` (0) when
-    converged, else an integrator status or :data:`NOT_CONVERGED` / :data:`SINGULAR` / :data:`SLACK`).
+    converged, else an integrator status or :data:`NOT_CONVERGED` / :data:`SINGULAR` / :data:`SLACK`;
+    the last field counts the integrations of the variational equations).
 
-    Each Newton iterate integrates the state alone where it can (the first one, and those within
-    ``m_below`` of the orbit once a transition matrix of an iterate is known), else the state with
-    the variational equations; the monodromy is that of the last variational iterate, within
-    ``m_below`` of the orbit. Newton stops early when a step on an iterate's own matrix does not
-    lower the residual (no periodic orbit nearby). Returns the status.
+    Each Newton iterate integrates the state alone where it can, else the state with the variational
+    equations. Before any transition matrix of an iterate is known, the steps use the circular
+    matrix, improved by Broyden's update after each step, for as long as they contract the residual
+    well (:data:`RHO_START`, :data:`RHO_MAX`, :data:`APPROX_STEPS`); the variational equations come
+    in at the iterate predicted to lie within ``m_below`` of the orbit. From then on the state is
+    integrated alone within ``m_below`` of the orbit, keeping that iterate's matrix. The monodromy
+    is that of the last variational iterate, within ``m_below`` of the orbit. Newton stops early
+    when a step on an iterate's own matrix does not lower the residual (no periodic orbit nearby).
+    Returns the status.
     """
     rtol, tol, max_iter, max_steps, samples, slack_stop, m_below = opts
     state0, phi_h, M, info = out
+    if info.shape[0] != 8 or state0.shape[0] != 8:
+        raise ValueError("shoot: out must be (state0 (8,), phi_h (8, 8), M (8, 8), info (8,)) (INFO_FIELDS)")
     for i in range(7):
         info[i] = math.nan
+    info[7] = 0
     X = np.empty((2, 8))
     phi0 = np.empty((8, 8))
     if not linear_start(start[0], p, X, phi0):
@@ -293,25 +311,34 @@ def shoot(start, p, opts, out):
         lam = np.empty(4)
         tether_geometry(y, p, lij, eps, lam)
         floor = -slack_stop * abs(eps.min())
-    J = np.empty((4, 4))
+    J = np.empty((4, 4))  # Newton's matrix: an iterate's own block of phi_h, or the approximate one
+    for a in range(4):
+        for b in range(4):
+            J[a, b] = phi0[ODD[a], EVEN[b]]
     G = np.empty((4, 1))
+    G_old = np.empty(4)  # the residual before the last step, and the step (for Broyden's update)
+    dy = np.empty(4)
     dx = np.empty((4, 1))
-    exact_phi = False  # Newton's matrix is an iterate's own (else the circular exp(pi A))
+    exact_phi = False  # Newton's matrix is an iterate's own (else the approximate one)
     for i in range(8):
         for j in range(8):
             phi_h[i, j] = phi0[i, j]
     res_prev = math.inf
     res = math.inf
     step_exact = False  # the last Newton step used an iterate's own matrix
+    approx_step = False  # the last Newton step used the approximate matrix
+    rho = RHO_START * p[13]
+    n_approx = 0
+    variational = False
     status = NOT_CONVERGED
     for it in range(max_iter + 1):
         info[1] = it
-        variational = it > 0 and (not exact_phi or res_prev > m_below)
         if variational:
             for i in range(8):
                 z[i] = y[i]
             for i in range(64):
                 z[8 + i] = 1.0 if i % 9 == 0 else 0.0
+            info[7] += 1
             st = _half_orbit(z, p, True, itol, (stop, floor), Ys)
         else:
             for i in range(8):
@@ -324,12 +351,29 @@ def shoot(start, p, opts, out):
             for i in range(8):
                 for j in range(8):
                     phi_h[i, j] = z[8 + 8 * i + j]
+            for a in range(4):
+                for b in range(4):
+                    J[a, b] = phi_h[ODD[a], EVEN[b]]
             exact_phi = True
         res = 0.0
         for k in range(4):
             G[k, 0] = Ys[samples, ODD[k]]
             res = max(res, abs(G[k, 0]))
         info[2] = res
+        if approx_step and not exact_phi:
+            # Broyden's update of the approximate matrix with the last step, J += (dG - J dy) dy^T / dy^T dy,
+            # and the contraction that step achieved
+            ss = 0.0
+            for b in range(4):
+                ss += dy[b] * dy[b]
+            if ss > 0.0:
+                for a in range(4):
+                    r = G[a, 0] - G_old[a]
+                    for b in range(4):
+                        r -= J[a, b] * dy[b]
+                    for b in range(4):
+                        J[a, b] += r * dy[b] / ss
+            rho = res / res_prev
         if res <= tol and exact_phi:
             _strain_and_amplitude(Ys, p, info)
             for i in range(8):
@@ -338,15 +382,14 @@ def shoot(start, p, opts, out):
             break
         if it == max_iter or not math.isfinite(res) or (res >= res_prev and step_exact):
             # out of steps, or Newton is not closing in (no periodic orbit nearby); a step on the
-            # circular matrix that does not lower the residual is not a verdict (near resonances
+            # approximate matrix that does not lower the residual is not a verdict (near resonances
             # that matrix is a poor guide): the next step uses this iterate's own
             break
         if res <= tol:  # converged on the approximate matrix: integrate this iterate's own next
             res_prev = math.inf
+            approx_step = False
+            variational = True
             continue
-        for a in range(4):
-            for b in range(4):
-                J[a, b] = phi_h[ODD[a], EVEN[b]]
         if not solve_into(J, G, dx):
             status = SINGULAR
             break
@@ -355,9 +398,17 @@ def shoot(start, p, opts, out):
             big = max(big, abs(dx[k, 0]))
         fac = 1.0 if big <= STEP_LIMIT else STEP_LIMIT / big
         for k in range(4):
-            y[EVEN[k]] -= fac * dx[k, 0]
+            dy[k] = -fac * dx[k, 0]
+            y[EVEN[k]] += dy[k]
+            G_old[k] = G[k, 0]
         res_prev = res
         step_exact = exact_phi
+        approx_step = not exact_phi
+        if exact_phi:
+            variational = res > m_below
+        else:
+            n_approx += 1
+            variational = rho * res <= m_below or rho > RHO_MAX or n_approx >= APPROX_STEPS
     info[0] = status
     return status
 
@@ -366,7 +417,7 @@ def shoot(start, p, opts, out):
 def shoot_batch(starts, P, opts, out):
     """:func:`shoot` for many parameter sets at once over numba's threads: ``starts`` (n, 2, 8),
     ``P`` (n, 14), ``opts`` as there, ``out`` = (states (n, 8), phi_h (n, 8, 8), M (n, 8, 8), info
-    (n, 7)). Each row is independent of the others (the same results as one :func:`shoot` each)."""
+    (n, 8)). Each row is independent of the others (the same results as one :func:`shoot` each)."""
     rtol, tol, max_iter, max_steps, samples, slack_stop, m_below = opts
     S, PH, MM, INFO = out
     for m in prange(starts.shape[0]):
@@ -374,6 +425,6 @@ def shoot_batch(starts, P, opts, out):
               (S[m], PH[m], MM[m], INFO[m]))
 
 
-__all__ = ["DE", "EVEN", "INFO_FIELDS", "NOT_CONVERGED", "ODD", "SEGMENTS", "SIGNS", "SINGULAR", "SLACK",
-           "VARIATIONAL_BELOW", "VARIATIONAL_BELOW_CHARTS", "expm_into", "linear_start", "monodromy_into", "shoot",
-           "shoot_batch", "symmetric"]
+__all__ = ["APPROX_STEPS", "DE", "EVEN", "INFO_FIELDS", "NOT_CONVERGED", "ODD", "RHO_MAX", "RHO_START", "SEGMENTS",
+           "SIGNS", "SINGULAR", "SLACK", "VARIATIONAL_BELOW", "VARIATIONAL_BELOW_CHARTS", "expm_into", "linear_start",
+           "monodromy_into", "shoot", "shoot_batch", "symmetric"]

@@ -15,6 +15,7 @@ Plot kinds (the config's ``plot`` mapping):
 
 from __future__ import annotations
 
+import importlib.metadata
 import math
 import os
 import platform
@@ -37,11 +38,9 @@ def versions() -> dict:
     import scipy
 
     out.update(numpy=np.__version__, scipy=scipy.__version__, numba=numba.__version__)
-    try:
-        import ray
-
-        out["ray"] = ray.__version__
-    except ImportError:  # pragma: no cover
+    try:  # the installed version, without importing Ray (about a second)
+        out["ray"] = importlib.metadata.version("ray")
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover
         pass
     return out
 

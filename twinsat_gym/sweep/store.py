@@ -63,6 +63,11 @@ def to_jsonable(obj):
     Raises ``ValueError`` naming the offending value for anything else (objects, sets, ...).
     Non-finite floats are kept (Python's json writes and reads NaN/Infinity).
     """
+    t = type(obj)
+    if t is float or t is str or t is bool or t is int or obj is None:  # the common cases, exact types first
+        return obj
+    if t is dict and all(type(k) is str for k in obj):
+        return {k: to_jsonable(v) for k, v in obj.items()}
     if obj is None or isinstance(obj, (bool, str)):
         return obj
     if isinstance(obj, (int, np.integer)) and not isinstance(obj, np.bool_):
