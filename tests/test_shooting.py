@@ -167,16 +167,43 @@ def test_newton_integrates_the_variational_equations_once_at_typical_points():
 
 
 def test_batch_finds_the_taut_orbits_close_to_the_slack_boundary():
-    # class 2 chart points (grid cells of configs/sweeps/floquet_e_C_class2.yaml) whose orbit stays within
-    # 3e-6..1.4e-5 of slack. Newton with the variational equations after its first step went slack on
-    # the way there and called them "no taut periodic orbit"; floquet() at its tight defaults confirms them
+    # class 2 chart cells (configs/sweeps/floquet_e_C_class2.yaml) whose orbit, continued from e = 0,
+    # stays taut by only 1e-6..1e-4 of strain. Newton with the variational equations after its first
+    # step went slack on the way there and called them "no taut periodic orbit"
     es, cs = np.linspace(0.0, 0.08, 100), np.geomspace(1e3, 1e5, 100)
     base = SystemParams(C=1e4, f=2.0, g=5.0, Ir1=1.0, Ir2=1.0, a_hat=0.1, lt0=5.0)
-    cells = ((73, 51), (78, 57), (77, 62), (77, 98))
+    cells = ((24, 10), (37, 21), (64, 33), (77, 98))
     rows = [base.replace(eccentricity=float(es[i]), C=float(cs[j])) for i, j in cells]
     b = floquet_batch(rows)
     assert b["stable"].all()
     for k, q in enumerate(rows):
-        f = floquet(q)
-        assert f.stable and f.orbit.min_strain > 0.0
-        assert b["min_strain"][k] == pytest.approx(f.orbit.min_strain, rel=0.02)
+        ref = _continued(q)
+        assert ref.stable and 0.0 < ref.orbit.min_strain < 2e-4
+        # the batch samples the strain at 33 points per half orbit: its minimum is within ~2e-6 of the orbit's
+        assert b["min_strain"][k] == pytest.approx(ref.orbit.min_strain, abs=3e-6)
+
+
+def _continued(q, steps=12):
+    """The periodic orbit of ``q`` continued from the circular equilibrium (e = 0) in ``steps`` steps,
+    each orbit the next one's Newton guess: the chart's orbit by definition."""
+    guess = None
+    for e in np.linspace(0.0, q.eccentricity, steps + 1)[1:]:
+        f = floquet(q.replace(eccentricity=float(e)), guess=guess)
+        assert f.orbit.state0 is not None, f"continuation lost the orbit at e = {e}"
+        guess = f.orbit.state0
+    return f
+
+
+def test_batch_keeps_the_continued_orbit_near_resonance():
+    # class 2 cells next to the C ~ 2e3-3e3 resonance bands (amplitude ~6 deg): a step on the approximate
+    # matrix raises the residual there; stepping on from it led Newton to a slack orbit, so the
+    # variational equations start from that iterate instead and Newton reaches the continued orbit
+    es, cs = np.linspace(0.0, 0.08, 100), np.geomspace(1e3, 1e5, 100)
+    base = SystemParams(C=1e4, f=2.0, g=5.0, Ir1=1.0, Ir2=1.0, a_hat=0.1, lt0=5.0)
+    rows = [base.replace(eccentricity=float(es[i]), C=float(cs[j])) for i, j in ((33, 14), (52, 25))]
+    b = floquet_batch(rows)
+    for k, q in enumerate(rows):
+        ref = _continued(q)
+        assert ref.stable and b["stable"][k]
+        assert b["min_strain"][k] == pytest.approx(ref.orbit.min_strain, rel=0.02)
+        assert b["amplitude_deg"][k] == pytest.approx(max(ref.orbit.amplitude_deg), rel=0.01)  # 33 samples

@@ -65,7 +65,9 @@ STEP_LIMIT = 0.2
 #: ratio of successive residuals. The variational equations (about three times the cost of the state
 #: alone) are integrated only once the next iterate is predicted to lie within ``m_below`` of the orbit
 #: (rho * residual <= m_below: its matrix is then kept for the monodromy, :func:`shoot`), or when such
-#: steps stop paying: rho > RHO_MAX or APPROX_STEPS of them taken.
+#: steps stop paying: after APPROX_STEPS of them, or at once when one contracted by less than RHO_MAX
+#: (then the variational equations start from that step's iterate, where the earlier scheme would
+#: have been, so that near resonances Newton follows the same path to the same orbit).
 RHO_START = 3.0
 RHO_MAX = 0.3
 APPROX_STEPS = 4
@@ -385,7 +387,10 @@ def shoot(start, p, opts, out):
             # approximate matrix that does not lower the residual is not a verdict (near resonances
             # that matrix is a poor guide): the next step uses this iterate's own
             break
-        if res <= tol:  # converged on the approximate matrix: integrate this iterate's own next
+        if res <= tol or (approx_step and not exact_phi and rho > RHO_MAX):
+            # converged on the approximate matrix, or its last step contracted poorly (near resonances it
+            # is a poor guide, and stepping on it again can lead to another orbit): this iterate's own
+            # matrix next, from the same point
             res_prev = math.inf
             approx_step = False
             variational = True
@@ -408,7 +413,7 @@ def shoot(start, p, opts, out):
             variational = res > m_below
         else:
             n_approx += 1
-            variational = rho * res <= m_below or rho > RHO_MAX or n_approx >= APPROX_STEPS
+            variational = rho * res <= m_below or n_approx >= APPROX_STEPS
     info[0] = status
     return status
 
