@@ -160,6 +160,11 @@ def test_newton_integrates_the_variational_equations_once_at_typical_points():
     assert b["stable"].all()
     assert (b["variational"] == 1).all()
     assert (b["iterations"] <= 3).all()
+    # the work counts: a 72-state evaluation per step of the one variational half orbit, and the state's
+    # half orbits take fewer steps (no stiff stretch motion to resolve), but there are more of them
+    assert (b["fevals_variational"] > 0).all() and (b["fevals"] > b["fevals_variational"] / 10).all()
+    slack = floquet_batch([SystemParams(eccentricity=0.07)])  # goes slack on the first iterate: no variational work
+    assert slack["variational"][0] == 0 and slack["fevals_variational"][0] == 0 and slack["fevals"][0] > 0
     with pytest.raises(ValueError, match="info"):  # the kernel writes every field: a short array is refused
         out = (np.empty(8), np.empty((8, 8)), np.empty((8, 8)), np.empty(7))
         start = np.stack([equilibrium_state(SystemParams()), np.full(8, np.nan)])

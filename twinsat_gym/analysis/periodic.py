@@ -334,9 +334,10 @@ def floquet_batch(params, rtol: float = BATCH_DEFAULTS["rtol"], tol: float = BAT
 
     Returns a dict of arrays, one entry per row: ``stable``, ``exists`` (converged), ``taut``,
     ``max_modulus``, ``growth_rate``, ``min_strain``, ``amplitude_deg`` (max pitch amplitude),
-    ``iterations``, ``variational`` (how many of those integrated the variational equations; 0 for
-    rows done by :func:`floquet`), ``status`` (:mod:`~twinsat_gym.dynamics.shooting` codes; -1 for
-    rows done by :func:`floquet`) and ``message``.
+    ``iterations``, ``variational`` (how many of those integrated the variational equations),
+    ``fevals`` and ``fevals_variational`` (right-hand-side evaluations of the state alone and with the
+    variational equations: the work; these three are 0 for rows done by :func:`floquet`), ``status``
+    (:mod:`~twinsat_gym.dynamics.shooting` codes; -1 for rows done by :func:`floquet`) and ``message``.
     """
     ps = [q if isinstance(q, SystemParams) else SystemParams.from_dict(q) for q in params]
     for name, v, lo in (("rtol", rtol, 1e-14), ("tol", tol, 1e-14), ("unit_tol", unit_tol, 0.0)):
@@ -374,8 +375,8 @@ def floquet_batch(params, rtol: float = BATCH_DEFAULTS["rtol"], tol: float = BAT
                 a[order] = b
     res = {k: np.full(n, np.nan) for k in ("max_modulus", "growth_rate", "min_strain", "amplitude_deg")}
     res.update(stable=np.zeros(n, bool), exists=np.zeros(n, bool), taut=np.zeros(n, bool),
-               iterations=np.zeros(n, int), variational=np.zeros(n, int), status=np.full(n, -1),
-               message=np.empty(n, dtype=object))
+               iterations=np.zeros(n, int), variational=np.zeros(n, int), fevals=np.zeros(n, int),
+               fevals_variational=np.zeros(n, int), status=np.full(n, -1), message=np.empty(n, dtype=object))
     ok = INFO[:, 0] == shooting.OK
     if ok.any():
         mods = np.abs(np.linalg.eigvals(MM[ok])).max(axis=1)
@@ -383,6 +384,7 @@ def floquet_batch(params, rtol: float = BATCH_DEFAULTS["rtol"], tol: float = BAT
     for k, i in enumerate(idx):
         st, it = int(INFO[k, 0]), int(INFO[k, 1])
         res["status"][i], res["iterations"][i], res["variational"][i] = st, it, int(INFO[k, 7])
+        res["fevals"][i], res["fevals_variational"][i] = int(INFO[k, 8]), int(INFO[k, 9])
         if st != shooting.OK:
             res["message"][i] = _shoot_message(st, it, float(INFO[k, 2]))
             continue

@@ -72,7 +72,8 @@ RHO_START = 3.0
 RHO_MAX = 0.3
 APPROX_STEPS = 4
 #: info fields of :func:`shoot`
-INFO_FIELDS = ("status", "iterations", "residual", "min_strain", "amp_alpha1", "amp_alpha2", "amp_beta", "variational")
+INFO_FIELDS = ("status", "iterations", "residual", "min_strain", "amp_alpha1", "amp_alpha2", "amp_beta", "variational",
+               "fevals", "fevals_variational")
 
 
 @jit
@@ -219,13 +220,14 @@ def _strain_and_amplitude(Y, p, info):
 
 
 @jit
-def _half_orbit(z, p, variational, itol, limits, Ys):
+def _half_orbit(z, p, variational, itol, limits, Ys, info):
     """Integrate the state (``variational`` False: ``z`` (8,)) or the state with its transition
     matrix (True: ``z`` (72,)) over [0, pi] in :data:`SEGMENTS` pieces, in place; the states at the
     len(Ys) equally spaced points from 0 to pi go into ``Ys``. ``itol`` are DOP853's tolerances and
     step budget, ``limits`` = (stop, floor): the integrator's stop limits and the strain below which
     the flow is abandoned. Returns an integrator status, or :data:`SLACK` when a sampled strain falls
-    below ``floor``."""
+    below ``floor``. Adds the right-hand-side evaluations to ``info[8]`` (state alone) or ``info[9]``
+    (with the variational equations)."""
     stop, floor = limits
     grid = np.linspace(0.0, math.pi, Ys.shape[0])
     per = (grid.shape[0] - 1) // SEGMENTS
@@ -236,6 +238,7 @@ def _half_orbit(z, p, variational, itol, limits, Ys):
     for s in range(SEGMENTS):
         t = grid[s * per:(s + 1) * per + 1]
         r = dop853_variational(z, p, t, itol, stop, buf) if variational else dop853_grid(z, p, t, itol, stop, buf)
+        info[9 if variational else 8] += r[2]
         if r[1] != OK:
             return r[1]
         for k in range(per + 1):
@@ -268,10 +271,12 @@ def shoot(start, p, opts, out):
     -slack_stop times the guess's smallest strain (for maps, which want taut orbits only; 0: never);
     and the residual below which the last variational iterate's matrix is kept
     (:data:`VARIATIONAL_BELOW`).
-    ``out`` = (state0 (8,), phi_h (8, 8), M (8, 8), info (8,)): the orbit's state at perigee, the
+    ``out`` = (state0 (8,), phi_h (8, 8), M (8, 8), info (10,)): the orbit's state at perigee, the
     half-orbit transition matrix, the monodromy and :data:`INFO_FIELDS` (status: :data:`OK` (0) when
     converged, else an integrator status or :data:`NOT_CONVERGED` / :data:`SINGULAR` / :data:`SLACK`;
-    the last field counts the integrations of the variational equations).
+    the last three fields count the integrations of the variational equations and the right-hand-side
+    evaluations of the state alone and of the state with the variational equations: the work, free
+    of the machine's timing noise).
 
     Each Newton iterate integrates the state alone where it can, else the state with the variational
     equations. Before any transition matrix of an iterate is known, the steps use the circular
@@ -285,11 +290,12 @@ def shoot(start, p, opts, out):
     """
     rtol, tol, max_iter, max_steps, samples, slack_stop, m_below = opts
     state0, phi_h, M, info = out
-    if info.shape[0] != 8 or state0.shape[0] != 8:
-        raise ValueError("shoot: out must be (state0 (8,), phi_h (8, 8), M (8, 8), info (8,)) (INFO_FIELDS)")
+    if info.shape[0] != 10 or state0.shape[0] != 8:
+        raise ValueError("shoot: out must be (state0 (8,), phi_h (8, 8), M (8, 8), info (10,)) (INFO_FIELDS)")
     for i in range(7):
         info[i] = math.nan
-    info[7] = 0
+    for i in range(7, 10):
+        info[i] = 0
     X = np.empty((2, 8))
     phi0 = np.empty((8, 8))
     if not linear_start(start[0], p, X, phi0):
@@ -341,11 +347,11 @@ def shoot(start, p, opts, out):
             for i in range(64):
                 z[8 + i] = 1.0 if i % 9 == 0 else 0.0
             info[7] += 1
-            st = _half_orbit(z, p, True, itol, (stop, floor), Ys)
+            st = _half_orbit(z, p, True, itol, (stop, floor), Ys, info)
         else:
             for i in range(8):
                 yh[i] = y[i]
-            st = _half_orbit(yh, p, False, itol, (stop, floor), Ys)
+            st = _half_orbit(yh, p, False, itol, (stop, floor), Ys, info)
         if st != OK:
             status = st
             break
@@ -422,7 +428,7 @@ def shoot(start, p, opts, out):
 def shoot_batch(starts, P, opts, out):
     """:func:`shoot` for many parameter sets at once over numba's threads: ``starts`` (n, 2, 8),
     ``P`` (n, 14), ``opts`` as there, ``out`` = (states (n, 8), phi_h (n, 8, 8), M (n, 8, 8), info
-    (n, 8)). Each row is independent of the others (the same results as one :func:`shoot` each)."""
+    (n, 10)). Each row is independent of the others (the same results as one :func:`shoot` each)."""
     rtol, tol, max_iter, max_steps, samples, slack_stop, m_below = opts
     S, PH, MM, INFO = out
     for m in prange(starts.shape[0]):
