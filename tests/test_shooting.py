@@ -11,7 +11,7 @@ import pytest
 import scipy.linalg
 
 from twinsat_gym import SystemParams
-from twinsat_gym.analysis import floquet, floquet_batch, forced_response
+from twinsat_gym.analysis import floquet, floquet_batch, forced_response, periodic_orbit
 from twinsat_gym.analysis.periodic import _flow
 from twinsat_gym.dynamics import equilibrium_state, kernel, shooting
 
@@ -65,6 +65,29 @@ def test_linear_start_and_expm_match_numpy_and_scipy():
     shooting.expm_into(B, 2.0, E)
     assert np.allclose(E, scipy.linalg.expm(2.0 * B), rtol=1e-11)
 
+
+
+@pytest.mark.parametrize("base", [SystemParams(), SystemParams(f=2.0, g=5.0, Ir1=1.0, Ir2=1.0)], ids=["class1", "class2"])
+def test_quadratic_start_is_the_second_order_term_of_the_periodic_orbit(base):
+    """Newton's start y_eq + e y1(0) + e^2 y2(0) against the converged orbit (tight tolerances): the
+    first-order start is off by O(e^2) (doubling e multiplies its error by 4), the second-order one
+    by O(e^3) (by 8), and it is ten or more times closer for e <= 0.02."""
+    err1, err2 = [], []
+    for e in (0.005, 0.01, 0.02):
+        params = base.replace(eccentricity=e)
+        y_eq, Xc = forced_response(params)
+        X = np.stack([Xc.real, Xc.imag])
+        d2 = np.empty(8)
+        assert shooting.quadratic_start(y_eq, params.as_array(), X, d2)
+        orbit = periodic_orbit(params)
+        assert orbit.ok
+        lin = y_eq + e * X[0]
+        err1.append(np.abs(orbit.state0 - lin)[shooting.EVEN].max())
+        err2.append(np.abs(orbit.state0 - lin - d2)[shooting.EVEN].max())
+    assert all(b < 0.1 * a for a, b in zip(err1, err2, strict=True))
+    for k in range(2):
+        assert 3.0 < err1[k + 1] / err1[k] < 5.0
+        assert 6.0 < err2[k + 1] / err2[k] < 10.0
 
 def test_half_orbit_monodromy_equals_the_full_orbit_one():
     """M = R Phi_h^-1 R Phi_h against the variational equations integrated over the whole orbit from
@@ -174,10 +197,12 @@ def test_newton_integrates_the_variational_equations_once_at_typical_points():
 def test_batch_finds_the_taut_orbits_close_to_the_slack_boundary():
     # class 2 chart cells (configs/sweeps/floquet_e_C_class2.yaml) whose orbit, continued from e = 0,
     # stays taut by only 1e-6..1e-4 of strain. Newton with the variational equations after its first
-    # step went slack on the way there and called them "no taut periodic orbit"
+    # step went slack on the way there and called them "no taut periodic orbit"; so did the first
+    # iterate from the first-order start in the last two (e = 0.064, 0.066), which the second-order
+    # start (shooting.quadratic_start) keeps taut
     es, cs = np.linspace(0.0, 0.08, 100), np.geomspace(1e3, 1e5, 100)
     base = SystemParams(C=1e4, f=2.0, g=5.0, Ir1=1.0, Ir2=1.0, a_hat=0.1, lt0=5.0)
-    cells = ((24, 10), (37, 21), (64, 33), (77, 98))
+    cells = ((24, 10), (37, 21), (64, 33), (77, 98), (79, 90), (81, 65))
     rows = [base.replace(eccentricity=float(es[i]), C=float(cs[j])) for i, j in cells]
     b = floquet_batch(rows)
     assert b["stable"].all()

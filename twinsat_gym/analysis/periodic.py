@@ -130,9 +130,10 @@ def periodic_orbit(params: SystemParams, guess=None, tol: float = 1e-10, rtol: f
     Parameters
     ----------
     params : SystemParams (any eccentricity; at e = 0 the periodic orbit is the equilibrium).
-    guess : (8,) initial state at perigee (default: the linear forced solution,
-        :func:`forced_response`; for large e a converged orbit at a smaller e, as
-        :func:`critical_eccentricity` continues).
+    guess : (8,) initial state at perigee (default: the forced solution to second order in e,
+        :func:`~twinsat_gym.dynamics.shooting.quadratic_start`, for the symmetric geometries; the
+        linear one, :func:`forced_response`, for the others; for large e a converged orbit at a
+        smaller e, as :func:`critical_eccentricity` continues).
     tol : Newton's stopping residual, max |y(2 pi) - y(0)| (rad, L_ref, per rad).
     samples : points per orbit at which the converged orbit is sampled (slack check, amplitudes).
     max_iter : Newton steps at most. max_steps : DOP853 step budget of one orbit's flow.

@@ -199,6 +199,68 @@ def linear_start(y_eq, p, X, phi0):
 
 
 @jit
+def quadratic_start(y_eq, p, X, d2):
+    """The second-order term of the forced solution at perigee, for Newton's start.
+
+    With y(nu) = y_eq + e y1(nu) + e^2 y2(nu) + O(e^3), y1 = Re[X exp(i nu)] (``X`` (2, 8), the real
+    and imaginary parts from :func:`linear_start`) and A the circular Jacobian, y2 solves
+    y2' = A y2 + q(nu), where e^2 q(nu) is the second-order part of f(nu, y_eq + e y1(nu); e). The
+    orbit factors are quadratic in e and y1 has one harmonic, so q = q_0 + q_c cos 2nu + q_s sin 2nu:
+    sampled at nu = 0, pi/4, pi/2 as the even part (f(+e) + f(-e)) / 2 of that expression (exactly
+    e^2 q up to O(e^4): f vanishes at the equilibrium), then y2 = -A^-1 q_0 + Re[Y exp(2 i nu)] with
+    (2 i I - A) Y = q_c - i q_s, as in :func:`linear_start` at twice the frequency. Writes e^2 y2(0)
+    into ``d2`` (8,) and returns False when a system is singular (a circular frequency at 0 or 2 per
+    orbit). Starting from y_eq + e y1(0) + e^2 y2(0) lowers the first residual from O(e^2) to O(e^3)
+    (measured about ten times at e = 0.01-0.07, ``docs/elliptic.md``)."""
+    e = p[13]
+    p0 = p.copy()
+    p0[13] = 0.0
+    A = np.empty((8, 8))
+    jacobian(y_eq, p0, A)
+    q = np.empty((3, 8))
+    f = np.empty(8)
+    yy = np.empty(8)
+    for c in range(3):
+        nu = 0.25 * math.pi * c
+        cn = math.cos(nu)
+        sn = math.sin(nu)
+        for i in range(8):
+            q[c, i] = 0.0
+        for sg in (1.0, -1.0):
+            p0[13] = sg * e
+            for i in range(8):
+                yy[i] = y_eq[i] + sg * e * (X[0, i] * cn - X[1, i] * sn)
+            rhs(nu, yy, p0, f)
+            for i in range(8):
+                q[c, i] += 0.5 * f[i]
+    # q(0) = q0 + qc, q(pi/4) = q0 + qs, q(pi/2) = q0 - qc
+    b0 = np.empty((8, 1))
+    b2 = np.empty((16, 1))
+    for i in range(8):
+        q0 = 0.5 * (q[0, i] + q[2, i])
+        b0[i, 0] = q0
+        b2[i, 0] = 0.5 * (q[0, i] - q[2, i])
+        b2[8 + i, 0] = -(q[1, i] - q0)
+    K = np.zeros((16, 16))
+    for i in range(8):
+        for j in range(8):
+            K[i, j] = -A[i, j]
+            K[8 + i, 8 + j] = -A[i, j]
+        K[i, 8 + i] = -2.0
+        K[8 + i, i] = 2.0
+    mA = np.empty((8, 8))
+    for i in range(8):
+        for j in range(8):
+            mA[i, j] = -A[i, j]
+    s0 = np.empty((8, 1))
+    s2 = np.empty((16, 1))
+    ok = solve_into(mA, b0, s0) and solve_into(K, b2, s2)
+    for i in range(8):
+        d2[i] = s0[i, 0] + s2[i, 0]
+    return ok
+
+
+@jit
 def _strain_and_amplitude(Y, p, info):
     """Min strain over the sampled half orbit ``Y`` (k, 8) (by symmetry, the whole orbit's: the
     mirrored half swaps the tethers of each pair) and max |alpha1|, |alpha2|, |beta| (deg) into
@@ -258,8 +320,10 @@ def shoot(start, p, opts, out):
     """The symmetric forced periodic orbit by Newton shooting over half an orbit (module docstring).
 
     ``start`` (2, 8): row 0 the circular equilibrium state of ``p``, row 1 the initial state at
-    perigee or NaN in its first entry for the linear forced solution (:func:`linear_start`; the
-    components in :data:`ODD` are set to zero). The first Newton step uses the circular system's
+    perigee or NaN in its first entry for the forced solution to second order in e
+    (:func:`linear_start` plus :func:`quadratic_start`, the second-order term left out where it is
+    not smaller than the first-order one: near a 2:1 resonance; the components in :data:`ODD` are
+    set to zero). The first Newton step uses the circular system's
     half-orbit matrix exp(pi A) (within O(e) of the elliptic one), so the first iterate needs the
     state's flow alone.
     ``p`` (14,): the parameters (symmetric geometry, :func:`symmetric`; e > 0).
@@ -305,6 +369,19 @@ def shoot(start, p, opts, out):
     y = np.empty(8)
     for i in range(8):
         y[i] = start[1, i] if math.isfinite(start[1, 0]) else start[0, i] + p[13] * X[0, i]
+    if not math.isfinite(start[1, 0]):
+        # the second-order term too, unless the expansion fails (near a 2:1 resonance it is not smaller
+        # than the first-order one)
+        d2 = np.empty(8)
+        ok2 = quadratic_start(start[0], p, X, d2)
+        big1 = 0.0
+        big2 = 0.0
+        for i in EVEN:
+            big1 = max(big1, abs(p[13] * X[0, i]))
+            big2 = max(big2, abs(d2[i]))
+        if ok2 and big2 < big1:
+            for i in range(8):
+                y[i] += d2[i]
     for i in ODD:
         y[i] = 0.0
     z = np.empty(72)
@@ -438,4 +515,4 @@ def shoot_batch(starts, P, opts, out):
 
 __all__ = ["APPROX_STEPS", "DE", "EVEN", "INFO_FIELDS", "NOT_CONVERGED", "ODD", "RHO_MAX", "RHO_START", "SEGMENTS",
            "SIGNS", "SINGULAR", "SLACK", "VARIATIONAL_BELOW", "VARIATIONAL_BELOW_CHARTS", "expm_into", "linear_start",
-           "monodromy_into", "shoot", "shoot_batch", "symmetric"]
+           "monodromy_into", "quadratic_start", "shoot", "shoot_batch", "symmetric"]
