@@ -67,7 +67,8 @@ def test_linear_start_and_expm_match_numpy_and_scipy():
 
 
 
-@pytest.mark.parametrize("base", [SystemParams(), SystemParams(f=2.0, g=5.0, Ir1=1.0, Ir2=1.0)], ids=["class1", "class2"])
+@pytest.mark.parametrize("base", [SystemParams(), SystemParams(f=2.0, g=5.0, Ir1=1.0, Ir2=1.0)],
+                         ids=["class1", "class2"])
 def test_quadratic_start_is_the_second_order_term_of_the_periodic_orbit(base):
     """Newton's start y_eq + e y1(0) + e^2 y2(0) against the converged orbit (tight tolerances): the
     first-order start is off by O(e^2) (doubling e multiplies its error by 4), the second-order one
