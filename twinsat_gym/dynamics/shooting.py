@@ -151,6 +151,22 @@ def expm_into(A, t, E):
                 E[i, j] = nxt[i, j]
 
 
+@jit
+def _harmonic_solve(A, k, b, sol):
+    """The response Re[Y exp(i k nu)] of y' = A y + b_c cos(k nu) + b_s sin(k nu): solves
+    (i k I - A) Y = b_c - i b_s as the real system [[-A, -k I], [k I, -A]] [Yr; Yi] = [b_c; -b_s],
+    ``b`` (16, 1) holding [b_c; -b_s], into ``sol`` (16, 1) = [Yr; Yi] (k = 0: the constant forcing's
+    response -A^-1 b_c). Returns False when k is a circular frequency (resonance: singular)."""
+    K = np.zeros((16, 16))
+    for i in range(8):
+        for j in range(8):
+            K[i, j] = -A[i, j]
+            K[8 + i, 8 + j] = -A[i, j]
+        K[i, 8 + i] = -k
+        K[8 + i, i] = k
+    return solve_into(K, b, sol)
+
+
 #: the eccentricity step of the central difference for df/de in :func:`linear_start`
 DE = 1e-6
 
@@ -182,15 +198,8 @@ def linear_start(y_eq, p, X, phi0):
         for i in range(8):
             d = (fp[i] - fm[i]) / (2.0 * DE)
             rhs16[i + 8 * c, 0] = d if c == 0 else -d
-    K = np.zeros((16, 16))
-    for i in range(8):
-        for j in range(8):
-            K[i, j] = -A[i, j]
-            K[8 + i, 8 + j] = -A[i, j]
-        K[i, 8 + i] = -1.0
-        K[8 + i, i] = 1.0
     sol = np.empty((16, 1))
-    ok = solve_into(K, rhs16, sol)
+    ok = _harmonic_solve(A, 1.0, rhs16, sol)
     for i in range(8):
         X[0, i] = sol[i, 0]
         X[1, i] = sol[8 + i, 0]
@@ -234,27 +243,16 @@ def quadratic_start(y_eq, p, X, d2):
             for i in range(8):
                 q[c, i] += 0.5 * f[i]
     # q(0) = q0 + qc, q(pi/4) = q0 + qs, q(pi/2) = q0 - qc
-    b0 = np.empty((8, 1))
+    b0 = np.zeros((16, 1))
     b2 = np.empty((16, 1))
     for i in range(8):
         q0 = 0.5 * (q[0, i] + q[2, i])
         b0[i, 0] = q0
         b2[i, 0] = 0.5 * (q[0, i] - q[2, i])
         b2[8 + i, 0] = -(q[1, i] - q0)
-    K = np.zeros((16, 16))
-    for i in range(8):
-        for j in range(8):
-            K[i, j] = -A[i, j]
-            K[8 + i, 8 + j] = -A[i, j]
-        K[i, 8 + i] = -2.0
-        K[8 + i, i] = 2.0
-    mA = np.empty((8, 8))
-    for i in range(8):
-        for j in range(8):
-            mA[i, j] = -A[i, j]
-    s0 = np.empty((8, 1))
+    s0 = np.empty((16, 1))
     s2 = np.empty((16, 1))
-    ok = solve_into(mA, b0, s0) and solve_into(K, b2, s2)
+    ok = _harmonic_solve(A, 0.0, b0, s0) and _harmonic_solve(A, 2.0, b2, s2)
     for i in range(8):
         d2[i] = s0[i, 0] + s2[i, 0]
     return ok
