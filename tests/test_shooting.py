@@ -66,7 +66,6 @@ def test_linear_start_and_expm_match_numpy_and_scipy():
     assert np.allclose(E, scipy.linalg.expm(2.0 * B), rtol=1e-11)
 
 
-
 @pytest.mark.parametrize("base", [SystemParams(), SystemParams(f=2.0, g=5.0, Ir1=1.0, Ir2=1.0)],
                          ids=["class1", "class2"])
 def test_quadratic_start_is_the_second_order_term_of_the_periodic_orbit(base):
@@ -89,6 +88,7 @@ def test_quadratic_start_is_the_second_order_term_of_the_periodic_orbit(base):
     for k in range(2):
         assert 3.0 < err1[k + 1] / err1[k] < 5.0
         assert 6.0 < err2[k + 1] / err2[k] < 10.0
+
 
 def test_half_orbit_monodromy_equals_the_full_orbit_one():
     """M = R Phi_h^-1 R Phi_h against the variational equations integrated over the whole orbit from
