@@ -314,11 +314,21 @@ def stored_results(out: str) -> tuple[list, list]:
 
 # ------------------------------------------------------------------------------------ the report
 @contextlib.contextmanager
-def _quiet_rliable():
-    """rliable hands arch a RandomState, which arch >= 7 deprecates (a FutureWarning; results unchanged)."""
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", category=FutureWarning, module="arch.bootstrap")
-        yield
+def _seeded_rliable(seed: int):
+    """Around rliable's bootstrap calls, reproducibly. rliable's ``StratifiedBootstrap`` draws its
+    resamples from numpy's global generator (``np.random.choice`` in ``update_indices``) whatever
+    ``random_state`` it is handed, so two reports from the same runs had different intervals in
+    their last digit. The global generator is seeded with ``seed`` here and restored afterwards
+    (the caller's stream is untouched). Also silences arch's FutureWarning about the RandomState
+    that rliable hands it (deprecated in arch >= 7; results unchanged)."""
+    state = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", category=FutureWarning, module="arch.bootstrap")
+            yield
+    finally:
+        np.random.set_state(state)
 
 
 def _aggregates(mat: np.ndarray, reps: int, poi_reps: int, seed: int = 0) -> dict:
@@ -337,7 +347,7 @@ def _aggregates(mat: np.ndarray, reps: int, poi_reps: int, seed: int = 0) -> dic
         return out
     rs = np.random.RandomState(seed)
     agg = lambda x: np.array([metrics.aggregate_iqm(x), metrics.aggregate_optimality_gap(x, 1.0)])  # noqa: E731
-    with _quiet_rliable():
+    with _seeded_rliable(seed):
         _, ci = rly.get_interval_estimates({"a": mat}, agg, reps=reps, random_state=rs)
         out["iqm_ci"] = [float(ci["a"][0, 0]), float(ci["a"][1, 0])]
         out["optimality_gap_ci"] = [float(ci["a"][0, 1]), float(ci["a"][1, 1])]
@@ -383,7 +393,7 @@ def _rliable_table(per_algo: dict, reps: int = 5000, poi_reps: int = 500, seed: 
 
             mx, my = sub(vx), sub(vy)
             p = float(metrics.probability_of_improvement(mx, my))
-            with _quiet_rliable():
+            with _seeded_rliable(seed):
                 lo, hi = _poi_ci(mx, my, poi_reps, rs)
             pairs[f"{x}>{y}"] = {"p": p, "ci": [lo, hi], "cases": cases, "seeds": seeds}
             pairs[f"{y}>{x}"] = {"p": 1.0 - p, "ci": [1.0 - hi, 1.0 - lo], "cases": cases, "seeds": seeds}
@@ -397,7 +407,7 @@ def _band(values: np.ndarray, seed: int = 0) -> tuple:
     if values.shape[0] < 2:
         m = values.mean(axis=0)
         return m, m, m
-    with _quiet_rliable():
+    with _seeded_rliable(seed):
         point, ci = rly.get_interval_estimates({"x": values}, lambda x: np.mean(x, axis=0), reps=2000,
                                                random_state=np.random.RandomState(seed))
     return point["x"], ci["x"][0], ci["x"][1]

@@ -133,6 +133,27 @@ def test_report_aggregates_with_rliable(tmp_path):
     assert json.loads((tmp_path / "rl_benchmark.json").read_text())["rows"][0]["algo"] == "ppo"
 
 
+
+def test_report_intervals_are_reproducible_and_leave_the_global_generator_alone():
+    """rliable resamples from numpy's global generator whatever random_state it is given: the same
+    runs gave intervals that differed in the last digit from one report to the next. The report
+    seeds it (and restores it), so two reports agree bit for bit, in any order and any global state."""
+    base = {"passive": {"return": 50.0, "survival": 0.0, "peak_pitch_deg": 47.0},
+            "lqr": {"return": 500.0, "survival": 1.0, "peak_pitch_deg": 0.4}}
+    bases = {"short-tether": base, "small-offset": base}
+    rng = np.random.default_rng(1)
+    res = [_fake_run(a, c, s, m + 0.05 * rng.standard_normal(), base)
+           for a, m in (("ppo", 0.9), ("sac", 0.8)) for c in bases for s in range(5)]
+    prov = {"command": "test", "git_commit": None, "created_utc": "now", "machine": "m"}
+    np.random.seed(123)
+    before = np.random.get_state()[1].copy()
+    a = rb.build_report(res, [], bases, prov, reps=300, poi_reps=60)["rliable"]
+    assert np.array_equal(np.random.get_state()[1], before)
+    np.random.seed(7)
+    np.random.uniform(size=11)
+    b = rb.build_report(res, [], bases, prov, reps=300, poi_reps=60)["rliable"]
+    assert a == b
+
 # --------------------------------------------------------------------------- runs through the sweep engine
 def test_train_eval_task_writes_a_run_folder(tmp_path):
     out = rb.train_eval_task("ppo", "small-offset", 0, budget=8192, eval_every=4096, eval_episodes=2,
