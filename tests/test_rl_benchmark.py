@@ -133,7 +133,6 @@ def test_report_aggregates_with_rliable(tmp_path):
     assert json.loads((tmp_path / "rl_benchmark.json").read_text())["rows"][0]["algo"] == "ppo"
 
 
-
 def test_report_intervals_are_reproducible_and_leave_the_global_generator_alone():
     """rliable resamples from numpy's global generator whatever random_state it is given: the same
     runs gave intervals that differed in the last digit from one report to the next. The report
