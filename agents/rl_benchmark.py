@@ -46,6 +46,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from twinsat_gym.sweep import Execution, add_execution_arguments
 from twinsat_gym.validation import check_choices
 
 DESCRIPTION = __doc__.split("\n\n")[0]
@@ -238,17 +239,19 @@ def store_path(out: str, algo: str) -> str:
     return os.path.join(os.path.abspath(out), STORE_FILE.format(algo=algo))
 
 
-def run_benchmark(design: Design, out: str, *, select=None, backend: str = "local", address: str | None = None,
-                  workers: int | None = None, resume: bool = False, retry_errors: bool = False,
-                  progress: bool = True, command: str | None = None, numba_threads: int = 1) -> list:
+def run_benchmark(design: Design, out: str, *, select=None, execution=None, command: str | None = None,
+                  numba_threads: int = 1) -> list:
     """Run the tasks of ``design`` (those ``select(algo, case, seed)`` accepts; default all) through
-    the sweep engine, one store per algorithm (:func:`store_path`). A store belongs to the whole
-    design of its algorithm, so the rest can run later into it (``resume=True``). Returns the
-    :class:`~twinsat_gym.sweep.SweepOutcome` of each algorithm that had something selected."""
+    the sweep engine, one store per algorithm (:func:`store_path`), one run per worker call.
+    ``execution``: a :class:`~twinsat_gym.sweep.Execution` (default all local cores). A store
+    belongs to the whole design of its algorithm, so the rest can run later into it
+    (``Execution(resume=True)``). Returns the :class:`~twinsat_gym.sweep.SweepOutcome` of each
+    algorithm that had something selected."""
     from twinsat_gym.sweep import run_tasks
 
     from .zoo import load_zoo_hyperparams
 
+    ex = (execution or Execution()).replace(chunk_size=1)  # one run per call: stored as soon as it ends
     out = os.path.abspath(out)
     os.makedirs(out, exist_ok=True)
     outcomes = []
@@ -271,8 +274,7 @@ def run_benchmark(design: Design, out: str, *, select=None, backend: str = "loca
         if not chosen:
             continue
         outcomes.append(run_tasks(
-            TASK_PATH, tasks, backend=backend, address=address, out_store=store_path(out, algo), workers=workers,
-            chunk_size=1, resume=resume, retry_errors=retry_errors, progress=progress, labels=labels,
+            TASK_PATH, tasks, out_store=store_path(out, algo), execution=ex, labels=labels,
             points=[{"algo": t["algo"], "case": t["case"], "seed": t["seed"]} for t in tasks],
             config={"task": TASK_PATH, "design": asdict(design), "algo": algo, "hyperparameters": hp},
             command=command, desc=f"rl-benchmark {algo}", select=chosen))
@@ -660,11 +662,7 @@ def add_arguments(parser) -> None:
                         "the rest of the design can follow later with --resume)")
     parser.add_argument("--eval-episodes", type=int, default=None, help="evaluation episodes per checkpoint "
                         "(default 32; --quick 8)")
-    parser.add_argument("--backend", default="local", choices=("local", "ray"), help="sweep-engine backend")
-    parser.add_argument("--address", default=None, help="with --backend ray: an existing cluster's address")
-    parser.add_argument("--workers", type=int, default=None, help="parallel runs (default: all cores)")
-    parser.add_argument("--resume", action="store_true", help="run only what is missing from the stores in OUT")
-    parser.add_argument("--retry-errors", action="store_true", help="with --resume: rerun failed runs too")
+    add_execution_arguments(parser, what="runs", resume_help="run only what is missing from the stores in OUT")
     parser.add_argument("--report-only", action="store_true",
                         help="no training: write the report from what the stores in OUT hold (e.g. mid-run)")
     parser.add_argument("--env-override", action="append", default=[], metavar="KEY=VALUE",
@@ -738,8 +736,7 @@ def run(args) -> int:
 
     if args.eval_episodes is not None and not 1 <= args.eval_episodes <= 10_000:
         raise ValueError(f"--eval-episodes={args.eval_episodes!r} is outside the allowed range [1, 10000]")
-    if args.retry_errors and not args.resume:
-        raise ValueError("--retry-errors applies only with --resume")
+    execution = Execution.from_args(args)
     design, (algos, cases, seeds) = design_from_args(args)
     limit_threads(args.numba_threads)
     if args.out is None:
@@ -755,10 +752,8 @@ def run(args) -> int:
     interrupted = False
     if not args.report_only:
         print(f"rl-benchmark: {len(wanted)} of the design's {len(design.runs())} runs ({', '.join(algos)} x "
-              f"{len(cases)} cases x {len(seeds)} seeds) on backend {args.backend} -> {out}")
-        outcomes = run_benchmark(design, out, select=select, backend=args.backend, address=args.address,
-                                 workers=args.workers, resume=args.resume, retry_errors=args.retry_errors,
-                                 progress=not args.no_progress, command=prov["command"],
+              f"{len(cases)} cases x {len(seeds)} seeds) on backend {execution.backend} -> {out}")
+        outcomes = run_benchmark(design, out, select=select, execution=execution, command=prov["command"],
                                  numba_threads=args.numba_threads)
         interrupted = any(o.interrupted for o in outcomes)
         for o in outcomes:

@@ -40,6 +40,8 @@ import time
 
 import numpy as np
 
+from twinsat_gym.sweep import Execution, add_execution_arguments
+
 DESCRIPTION = __doc__.split("\n\n")[0]
 #: seed offset of the fixed evaluation episodes (kept away from the training seeds)
 EVAL_SEED = 10_000
@@ -52,17 +54,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--seeds", default=None,
                         help="multi-seed training: one run per seed, e.g. 0-9, 0,3,5 or 0-3,7 (run folders "
                         "OUT/seed<N>, store OUT/seeds.sqlite)")
-    parser.add_argument("--backend", default=None, choices=("local", "ray"),
-                        help="with --seeds: local process pool (the default) or Ray")
-    parser.add_argument("--address", default=None,
-                        help="with --seeds --backend ray: an existing Ray cluster (auto, HOST:6379, ray://HOST:10001); "
-                        "default a private local instance. OUT must be on a filesystem every node shares")
-    parser.add_argument("--workers", type=int, default=None,
-                        help="with --seeds: parallel training runs (local processes / Ray CPUs of a local instance; "
-                        "default all cores)")
-    parser.add_argument("--resume", action="store_true", help="with --seeds: train only the seeds missing from "
-                        "OUT/seeds.sqlite")
-    parser.add_argument("--retry-errors", action="store_true", help="with --seeds --resume: also rerun failed seeds")
+    add_execution_arguments(parser, what="training runs", scope="with --seeds: ",
+                            resume_help="train only the seeds missing from OUT/seeds.sqlite")
     parser.add_argument("--timesteps", type=int, default=None,
                         help="total env steps (default: n_timesteps in the config)")
     parser.add_argument("--out", default=None, help="run folder (default: runs/<config name>-s<seed>; with --seeds "
@@ -445,17 +438,15 @@ def train_seed_task(config: dict, seed: int, run_dir: str, config_path: str | No
     }
 
 
-def train_seeds(cfg: dict, seeds, out: str, *, backend: str = "local", address: str | None = None,
-                workers: int | None = None, num_cpus: int | None = None, task_cpus: float = 1.0,
-                resume: bool = False, retry_errors: bool = False, progress: bool = True,
-                config_path: str | None = None, equivalent_for=None, numba_threads: int = 1,
-                command: str | None = None):
+def train_seeds(cfg: dict, seeds, out: str, *, execution: Execution | None = None, config_path: str | None = None,
+                equivalent_for=None, numba_threads: int = 1, command: str | None = None):
     """Train one PPO run per seed through :func:`twinsat_gym.sweep.run_tasks`; returns the SweepOutcome.
 
     ``cfg``: validated hyperparameters; ``seeds``: list of ints (see :func:`agents.multiseed.parse_seeds`); ``out``:
     output folder (made absolute; ``<out>/seed<N>`` run folders and the store ``<out>/seeds.sqlite``).
     ``equivalent_for(seed, run_dir) -> str`` gives each run's single-seed command for its record.
-    The other arguments are those of :func:`~twinsat_gym.sweep.run_tasks` (one seed per chunk).
+    ``execution``: how the seeds run (:class:`~twinsat_gym.sweep.Execution`, default all local
+    cores; one seed per worker call); ``command`` is recorded in the store.
     """
     from twinsat_gym.sweep import run_tasks
 
@@ -475,12 +466,11 @@ def train_seeds(cfg: dict, seeds, out: str, *, backend: str = "local", address: 
                       "numba_threads": int(numba_threads)})
     record_cfg = {"task": TASK_PATH, "config_file": cpath, "seeds": seeds, "hyperparameters": cfg,
                   "numba_threads": int(numba_threads), "torch_threads": 1}
-    _check_stored_design(os.path.join(out, STORE_FILE), record_cfg, resume)
-    return run_tasks(TASK_PATH, tasks, backend=backend, address=address, out_store=os.path.join(out, STORE_FILE),
-                     workers=workers, num_cpus=num_cpus, task_cpus=task_cpus, chunk_size=1, resume=resume,
-                     retry_errors=retry_errors, progress=progress, labels=[f"seed{s}" for s in seeds],
-                     points=[{"seed": int(s)} for s in seeds], config=record_cfg, command=command,
-                     desc="train seeds")
+    ex = (execution or Execution()).replace(chunk_size=1)
+    _check_stored_design(os.path.join(out, STORE_FILE), record_cfg, ex.resume)
+    return run_tasks(TASK_PATH, tasks, out_store=os.path.join(out, STORE_FILE), execution=ex,
+                     labels=[f"seed{s}" for s in seeds], points=[{"seed": int(s)} for s in seeds], config=record_cfg,
+                     command=command, desc="train seeds")
 
 
 def ship(run_dir: str, dest: str, rec: dict) -> str:
@@ -557,15 +547,7 @@ def run_seeds(args, cfg: dict, name: str) -> int:
     if args.ship_as:
         raise ValueError(f"--ship-as={args.ship_as!r} applies to a single run (--seed); ship one seed's run "
                          "folder with a single-seed command")
-    if args.address is not None and args.backend != "ray":
-        raise ValueError(f"--address={args.address!r} applies only to --backend ray")
-    if args.retry_errors and not args.resume:
-        raise ValueError("--retry-errors applies only with --resume")
-    if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers={args.workers!r} is outside the allowed range [1, inf)")
-    if args.workers is not None and args.address is not None:
-        raise ValueError("--workers applies to the local backend or a local Ray instance, not with --address")
-    backend = args.backend or "local"
+    execution = Execution.from_args(args)
     out = os.path.abspath(args.out or os.path.join("runs", f"{name}-seeds"))
     config_file = os.path.abspath(args.config)
 
@@ -580,14 +562,12 @@ def run_seeds(args, cfg: dict, name: str) -> int:
 
     equivalent = equivalent_command("train", args)
     prov0 = record({"equivalent_command": equivalent})
-    print(f"training {len(seeds)} seed(s) {args.seeds} of {args.config} on backend {backend} -> {out}")
-    outcome = train_seeds(cfg, seeds, out, backend=backend, address=args.address, workers=args.workers,
-                          resume=args.resume, retry_errors=args.retry_errors, progress=not args.no_progress,
-                          config_path=config_file, equivalent_for=equivalent_for, numba_threads=args.numba_threads,
-                          command=prov0["command"])
+    print(f"training {len(seeds)} seed(s) {args.seeds} of {args.config} on backend {execution.backend} -> {out}")
+    outcome = train_seeds(cfg, seeds, out, execution=execution, config_path=config_file, equivalent_for=equivalent_for,
+                          numba_threads=args.numba_threads, command=prov0["command"])
     summary = training_summary(outcome, seeds)
     prov = record({"equivalent_command": equivalent, "config_file": config_file, "seeds": seeds,
-                   "backend": backend, "address": args.address, "out": out})
+                   "backend": execution.backend, "address": execution.address, "out": out})
     write_training_report(out, outcome, summary, prov)
     print(summary_table(summary))
     print(f"\n{outcome.n_computed} seed(s) trained in {outcome.wall_time:.1f} s on {outcome.backend} "

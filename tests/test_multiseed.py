@@ -183,7 +183,9 @@ def test_seeds_resume_and_flag_errors(seeds_run, capsys):
     for extra, msg in ((["--seeds", "0-1", "--seed", "3"], "exclude each other"),
                        (["--seed", "0", "--backend", "ray"], "--backend='ray' applies only"),
                        (["--seeds", "3-1"], "--seeds='3-1'"),
-                       (["--seeds", "0-1", "--address", "auto"], "--address='auto' applies only to --backend ray"),
+                       (["--seeds", "0-1", "--address", "auto"], "address='auto' applies only to backend='ray'"),
+                       (["--seeds", "0-1", "--retry-errors"], "retry_errors=True applies only with resume=True"),
+                       (["--seeds", "0-1", "--workers", "0"], "workers=0 is outside the allowed range"),
                        (["--seeds", "0", "--ship-as", "x"], "--ship-as")):
         assert main(base + extra) == 2, extra
         assert msg in capsys.readouterr().err, extra
@@ -232,10 +234,11 @@ def test_evaluate_rejects_bad_seed_folders(tmp_path, capsys):
 def test_seeds_on_ray_match_local(ray_local, seeds_run, tmp_path):
     from agents.config import load_config
     from agents.train import train_seeds
+    from twinsat_gym.sweep import Execution
 
     _, cfg, out = seeds_run
-    o = train_seeds(load_config(cfg), [0, 1], str(tmp_path / "ray"), backend="ray", progress=False,
-                    config_path=str(cfg))
+    o = train_seeds(load_config(cfg), [0, 1], str(tmp_path / "ray"), config_path=str(cfg),
+                    execution=Execution(backend="ray", progress=False))
     assert o.backend == "ray" and o.n_computed == 2 and o.n_errors == 0
     con = sqlite3.connect(out / "seeds.sqlite")
     local = {s: json.loads(m)["policy_sha256"] for s, m in con.execute("SELECT seed, metrics FROM tasks")}

@@ -176,23 +176,26 @@ def test_train_eval_task_writes_a_run_folder(tmp_path):
 
 @pytest.mark.slow
 def test_crashed_run_is_recorded_and_resume_reruns_only_what_is_missing(tmp_path):
-    from twinsat_gym.sweep import run_tasks
+    from twinsat_gym.sweep import Execution, run_tasks
 
     ok = {"algo": "ppo", "case": "small-offset", "seed": 0, "budget": 512, "eval_every": 512, "eval_episodes": 1,
           "run_dir": str(tmp_path / "a")}
     bad = dict(ok, seed=1, budget=-5, run_dir=str(tmp_path / "b"))
     store = rb.store_path(str(tmp_path), "ppo")
-    o1 = run_tasks(rb.TASK_PATH, [ok, bad], out_store=store, workers=1, chunk_size=1, progress=False)
+    o1 = run_tasks(rb.TASK_PATH, [ok, bad], out_store=store,
+                   execution=Execution(workers=1, chunk_size=1, progress=False))
     assert o1.n_computed == 2 and o1.n_errors_run == 1
     res, failed = rb.stored_results(str(tmp_path))
     assert len(res) == 1 and len(failed) == 1 and "budget=-5" in failed[0][1]
-    o2 = run_tasks(rb.TASK_PATH, [ok, bad], out_store=store, workers=1, chunk_size=1, progress=False, resume=True)
+    o2 = run_tasks(rb.TASK_PATH, [ok, bad], out_store=store,
+                   execution=Execution(workers=1, chunk_size=1, progress=False, resume=True))
     assert o2.n_computed == 0 and o2.n_skipped == 2  # failed ones wait for --retry-errors
-    o3 = run_tasks(rb.TASK_PATH, [ok, bad], out_store=store, workers=1, chunk_size=1, progress=False, resume=True,
-                   retry_errors=True)
+    o3 = run_tasks(rb.TASK_PATH, [ok, bad], out_store=store,
+                   execution=Execution(workers=1, chunk_size=1, progress=False, resume=True, retry_errors=True))
     assert o3.n_computed == 1 and o3.n_skipped == 1  # only the failed run is tried again
     with pytest.raises(ValueError, match="configuration changed"):  # a changed design needs its own store
-        run_tasks(rb.TASK_PATH, [ok, dict(bad, budget=512)], out_store=store, workers=1, progress=False, resume=True)
+        run_tasks(rb.TASK_PATH, [ok, dict(bad, budget=512)], out_store=store,
+                  execution=Execution(workers=1, progress=False, resume=True))
 
 
 @pytest.mark.slow

@@ -17,7 +17,7 @@ import pytest
 
 import twinsat_gym
 from twinsat_gym.resources import config_dir
-from twinsat_gym.sweep import ResultStore, SweepConfig, expand, load_config, run_sweep, run_tasks, task_seed
+from twinsat_gym.sweep import Execution, ResultStore, SweepConfig, expand, load_config, run_sweep, run_tasks, task_seed
 from twinsat_gym.sweep.design import apply_axis, grid_values
 from twinsat_gym.sweep.tasks import echo_task, simulate_task, stability_task
 
@@ -103,17 +103,72 @@ def test_bad_configs_raise(bad, match):
 
 def test_bad_run_tasks_arguments():
     with pytest.raises(ValueError, match="unknown argument"):
-        run_tasks("echo", [{"y": 1.0}], progress=False)
+        run_tasks("echo", [{"y": 1.0}], execution=Execution(progress=False))
     with pytest.raises(ValueError, match="not a registered task"):
-        run_tasks("no_such_task", [{}], progress=False)
+        run_tasks("no_such_task", [{}], execution=Execution(progress=False))
     with pytest.raises(ValueError, match="backend"):
-        run_tasks("echo", [{}], backend="slurm", progress=False)
+        run_tasks("echo", [{}], execution=Execution(backend="slurm", progress=False))
     with pytest.raises(ValueError, match="workers"):
-        run_tasks("echo", [{}], workers=0, progress=False)
+        run_tasks("echo", [{}], execution=Execution(workers=0, progress=False))
     with pytest.raises(ValueError, match="JSON"):
-        run_tasks("echo", [{"x": {1, 2}}], progress=False)
+        run_tasks("echo", [{"x": {1, 2}}], execution=Execution(progress=False))
     with pytest.raises(ValueError, match="module-level"):
-        run_tasks(lambda: {}, [{}], progress=False)
+        run_tasks(lambda: {}, [{}], execution=Execution(progress=False))
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"backend": "slurm"}, "backend='slurm' is not one of"),
+    ({"address": "auto"}, "address='auto' applies only to backend='ray'"),
+    ({"backend": "ray", "address": ""}, "address='' must be a non-empty string"),
+    ({"workers": 0}, r"workers=0 is outside the allowed range: an integer in \[1, inf\)"),
+    ({"workers": 2.0}, "workers=2.0 is outside"),
+    ({"chunk_size": True}, "chunk_size=True is outside"),
+    ({"num_cpus": 2}, "num_cpus=2 applies only to backend='ray'"),
+    ({"backend": "ray", "address": "auto", "workers": 2}, "workers=2 applies to the local backend"),
+    ({"task_cpus": 0.0}, r"task_cpus=0.0 is outside the allowed range \(0, 1024\]"),
+    ({"task_cpus": float("nan")}, "task_cpus=nan"),
+    ({"resume": 1}, "resume=1 must be True or False"),
+    ({"retry_errors": True}, "retry_errors=True applies only with resume=True"),
+])
+def test_execution_rejects_bad_fields_naming_them(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        Execution(**kwargs)
+    with pytest.raises(ValueError, match=match):  # a copy is checked like a new one
+        Execution().replace(**kwargs)
+
+
+def test_execution_from_command_line_flags():
+    import argparse
+
+    from twinsat_gym.sweep import add_execution_arguments
+
+    parser = argparse.ArgumentParser()
+    add_execution_arguments(parser, ray_cpus=True, chunk_size=True)
+    parser.add_argument("--no-progress", action="store_true")
+    assert Execution.from_args(parser.parse_args([])) == Execution()
+    got = Execution.from_args(parser.parse_args(["--backend", "ray", "--num-cpus", "3", "--task-cpus", "0.5",
+                                                 "--chunk-size", "4", "--resume", "--retry-errors",
+                                                 "--no-progress"]))
+    assert got == Execution(backend="ray", num_cpus=3, task_cpus=0.5, chunk_size=4, resume=True, retry_errors=True,
+                            progress=False)
+    assert Execution.from_args(argparse.Namespace(workers=2), chunk_size=1) == Execution(workers=2, chunk_size=1)
+    with pytest.raises(ValueError, match="workers=0"):
+        Execution.from_args(parser.parse_args(["--workers", "0"]))
+
+
+def test_run_tasks_old_keyword_arguments_warn_and_still_work(tmp_path):
+    kws = [{"x": float(i)} for i in range(3)]
+    new = run_tasks("echo", kws, execution=Execution(workers=1, chunk_size=2, progress=False))
+    with pytest.warns(DeprecationWarning, match=r"execution=Execution\(chunk_size, progress, workers\)"):
+        old = run_tasks("echo", kws, workers=1, chunk_size=2, progress=False)
+    assert [r.metrics for r in old.results] == [r.metrics for r in new.results] and old.chunk_size == 2
+    with pytest.warns(DeprecationWarning):  # folded into a given execution, the keyword wins
+        o = run_sweep(echo_config(n=2), out=tmp_path, execution=Execution(workers=1, progress=False), resume=True)
+    assert o.n_computed == 2 and o.workers == 1
+    with pytest.raises(TypeError, match=r"unexpected keyword argument\(s\) \['wrkers'\]"):
+        run_tasks("echo", kws, wrkers=1)
+    with pytest.raises(ValueError, match="must be an Execution"):
+        run_tasks("echo", kws, execution={"workers": 1})
 
 
 def test_builtin_tasks_in_process():
@@ -154,25 +209,27 @@ def test_local_sweep_cli_writes_outputs_and_matches_in_process(tmp_path):
 def test_failing_tasks_are_recorded_and_the_rest_completes(tmp_path):
     kws = [{"params": {"lt0": 5.0}, "orbits": 0.5}, {"params": {"lt0": 0.05}, "orbits": 0.5},
            {"params": {"lt0": 3.0}, "orbits": 0.5}]
-    o = run_tasks("simulate", kws, backend="local", workers=2, out_store=tmp_path, chunk_size=1, progress=False)
+    o = run_tasks("simulate", kws, out_store=tmp_path,
+                  execution=Execution(backend="local", workers=2, chunk_size=1, progress=False))
     assert [r.status for r in o.results] == ["ok", "error", "ok"]
     bad = o.results[1]
     assert bad.error.startswith("ValueError: lt0") and "allowed range" in bad.error
     assert bad.params == kws[1] and bad.metrics is None
     assert o.n_errors == 1 and o.n_computed == 3
     # the echo task's own failure, mixed into a chunk with successes (the chunk goes on)
-    o2 = run_sweep(echo_config(n=3, fail_at=(9,)), workers=1, chunk_size=4, progress=False)
+    o2 = run_sweep(echo_config(n=3, fail_at=(9,)), execution=Execution(workers=1, chunk_size=4, progress=False))
     assert [r.status for r in o2.results] == ["ok", "ok", "ok", "error"]
     assert "RuntimeError: echo_task asked to fail (x=9.0)" in o2.results[3].error
     # retry_errors reruns exactly the failed task
-    o3 = run_tasks("simulate", kws, out_store=tmp_path, workers=1, resume=True, retry_errors=True, progress=False)
+    o3 = run_tasks("simulate", kws, out_store=tmp_path,
+                   execution=Execution(workers=1, resume=True, retry_errors=True, progress=False))
     assert o3.n_computed == 1 and o3.n_skipped == 2 and o3.results[1].run_id == o3.run_id
 
 
 def test_a_dead_worker_loses_only_its_own_task():
     kws = [{"x": float(i), "sleep": 0.05} for i in range(8)]
     kws[3] = {"x": 3.0, "crash": True}  # os._exit in the worker: the pool breaks under every chunk in flight
-    o = run_tasks("echo", kws, workers=2, chunk_size=1, progress=False)
+    o = run_tasks("echo", kws, execution=Execution(workers=2, chunk_size=1, progress=False))
     assert [r.idx for r in o.results] == list(range(8))
     assert [r.status for r in o.results] == ["ok"] * 3 + ["error"] + ["ok"] * 4
     assert o.results[3].error.startswith("BrokenProcessPool")
@@ -182,8 +239,8 @@ def test_a_dead_worker_loses_only_its_own_task():
 def test_multi_seed_tasks_keep_their_own_seeds(tmp_path):
     # the pattern of `twinsat train --seeds 0-9`: one task per seed, each with its own run folder
     kws = [{"x": float(s), "seed": s} for s in range(4)]
-    o = run_tasks("twinsat_gym.sweep.tasks:echo_task", kws, workers=1, out_store=tmp_path / "seeds.sqlite",
-                  progress=False)
+    o = run_tasks("twinsat_gym.sweep.tasks:echo_task", kws, out_store=tmp_path / "seeds.sqlite",
+                  execution=Execution(workers=1, progress=False))
     assert [r.seed for r in o.results] == [0, 1, 2, 3]
     assert [r.metrics["seed"] for r in o.results] == [0, 1, 2, 3]
     assert o.results[2].metrics["draw"] == float(np.random.default_rng(2).random())
@@ -192,13 +249,13 @@ def test_multi_seed_tasks_keep_their_own_seeds(tmp_path):
 
 def test_existing_store_needs_resume_and_same_config(tmp_path):
     cfg = echo_config(n=4)
-    run_sweep(cfg, out=tmp_path, workers=1, progress=False)
+    run_sweep(cfg, out=tmp_path, execution=Execution(workers=1, progress=False))
     with pytest.raises(ValueError, match="resume"):
-        run_sweep(cfg, out=tmp_path, workers=1, progress=False)
-    again = run_sweep(cfg, out=tmp_path, workers=1, resume=True, progress=False)
+        run_sweep(cfg, out=tmp_path, execution=Execution(workers=1, progress=False))
+    again = run_sweep(cfg, out=tmp_path, execution=Execution(workers=1, resume=True, progress=False))
     assert again.n_computed == 0 and again.n_skipped == 4 and again.complete
     with pytest.raises(ValueError, match="config"):
-        run_sweep(echo_config(n=5), out=tmp_path, workers=1, resume=True, progress=False)
+        run_sweep(echo_config(n=5), out=tmp_path, execution=Execution(workers=1, resume=True, progress=False))
 
 
 def test_resume_after_kill_loses_and_recomputes_nothing(tmp_path):
@@ -233,7 +290,8 @@ def test_resume_after_kill_loses_and_recomputes_nothing(tmp_path):
         before = st.rows()
         assert st.runs()[0]["state"] == "running"  # the killed run never finished
     assert 8 <= len(before) < n
-    o = run_sweep(load_config(cfg_path), out=out, workers=2, chunk_size=1, resume=True, progress=False)
+    o = run_sweep(load_config(cfg_path), out=out,
+                  execution=Execution(workers=2, chunk_size=1, resume=True, progress=False))
     assert o.complete and o.n_computed == n - len(before) and o.n_skipped == len(before)
     with ResultStore(db) as st:
         after = st.rows()
@@ -250,16 +308,18 @@ def test_resume_after_kill_loses_and_recomputes_nothing(tmp_path):
 @pytest.mark.ray
 def test_ray_and_local_give_identical_results(ray_local, tmp_path):
     cfg = load_config(TINY)
-    local = run_sweep(cfg, backend="local", workers=2, out=tmp_path / "local", progress=False)
-    on_ray = run_sweep(cfg, backend="ray", out=tmp_path / "ray", progress=False)
+    local = run_sweep(cfg, out=tmp_path / "local", execution=Execution(backend="local", workers=2, progress=False))
+    on_ray = run_sweep(cfg, out=tmp_path / "ray", execution=Execution(backend="ray", progress=False))
     assert on_ray.backend == "ray" and on_ray.n_computed == 6 and on_ray.n_errors == 0
     assert [r.metrics for r in on_ray.results] == [r.metrics for r in local.results]
     assert [r.key for r in on_ray.results] == [r.key for r in local.results]
     assert on_ray.config_hash == local.config_hash
     assert ray_local.is_initialized()  # an instance the engine did not start is left running
     # seeded tasks: same seeds and same draws whatever the backend and the chunking
-    e_local = run_sweep(echo_config(n=12, fail_at=(99,), seed=5), workers=1, chunk_size=5, progress=False)
-    e_ray = run_sweep(echo_config(n=12, fail_at=(99,), seed=5), backend="ray", chunk_size=2, progress=False)
+    e_local = run_sweep(echo_config(n=12, fail_at=(99,), seed=5),
+                        execution=Execution(workers=1, chunk_size=5, progress=False))
+    e_ray = run_sweep(echo_config(n=12, fail_at=(99,), seed=5),
+                      execution=Execution(backend="ray", chunk_size=2, progress=False))
     assert [r.metrics for r in e_ray.results] == [r.metrics for r in e_local.results]
     assert [r.seed for r in e_ray.results] == [task_seed(5, i) for i in range(13)]
     assert e_ray.results[-1].status == "error" and "asked to fail" in e_ray.results[-1].error
@@ -273,8 +333,8 @@ def test_evaluate_task_through_the_cli_registration(tmp_path):
     register_agent_tasks()
 
     assert TASKS["evaluate"] == "agents.sweep_tasks:evaluate_task"
-    o = run_tasks("evaluate", [{"agent": "passive", "episodes": 2, "env": {"max_orbits": 0.2}}], workers=1,
-                  progress=False)
+    o = run_tasks("evaluate", [{"agent": "passive", "episodes": 2, "env": {"max_orbits": 0.2}}],
+                  execution=Execution(workers=1, progress=False))
     r = o.results[0]
     assert r.ok, r.error
     assert r.metrics["survival_rate"] == 1.0 and 0.0 < r.metrics["alpha1_max_deg"] < 10.0
@@ -284,12 +344,14 @@ def test_a_design_runs_in_parts_with_select(tmp_path):
     """``select`` computes part of a design; the store belongs to the whole design, so the rest
     follows with resume=True, and an index outside the design is refused."""
     kws = [{"x": float(i)} for i in range(5)]
-    o1 = run_tasks("echo", kws, workers=1, out_store=tmp_path, select=[0, 3], progress=False)
+    o1 = run_tasks("echo", kws, out_store=tmp_path, select=[0, 3], execution=Execution(workers=1, progress=False))
     assert o1.n_computed == 2 and o1.n_skipped == 0 and sorted(r.idx for r in o1.results) == [0, 3]
-    o2 = run_tasks("echo", kws, workers=1, out_store=tmp_path, select=[0, 1, 3], resume=True, progress=False)
+    o2 = run_tasks("echo", kws, out_store=tmp_path, select=[0, 1, 3],
+                   execution=Execution(workers=1, resume=True, progress=False))
     assert o2.n_computed == 1 and o2.n_skipped == 2
-    o3 = run_tasks("echo", kws, workers=1, out_store=tmp_path, resume=True, progress=False)
+    o3 = run_tasks("echo", kws, out_store=tmp_path, execution=Execution(workers=1, resume=True, progress=False))
     assert o3.n_computed == 2 and sorted(r.idx for r in o3.results) == [0, 1, 2, 3, 4]
     assert [r.metrics["x"] for r in sorted(o3.results, key=lambda r: r.idx)] == [0.0, 1.0, 2.0, 3.0, 4.0]
     with pytest.raises(ValueError, match="outside the design"):
-        run_tasks("echo", kws, workers=1, out_store=tmp_path, select=[7], resume=True, progress=False)
+        run_tasks("echo", kws, out_store=tmp_path, select=[7],
+                  execution=Execution(workers=1, resume=True, progress=False))

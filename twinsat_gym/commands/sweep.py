@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 import shlex
 
-from ..sweep.backends import BACKENDS
+from ..sweep.execution import Execution, add_execution_arguments
 from ..sweep.tasks import TASKS, register_task, task_path
 
 DESCRIPTION = (
@@ -30,38 +30,11 @@ def register_agent_tasks() -> None:
     register_task("evaluate", task_path(sweep_tasks.evaluate_task))
 
 
-def _positive_int(name):
-    def parse(s):
-        try:
-            v = int(s)
-        except ValueError:
-            raise ValueError(f"{name}={s!r} must be an integer in [1, inf)") from None
-        if v < 1:
-            raise ValueError(f"{name}={s!r} must be an integer in [1, inf)")
-        return v
-
-    parse.__name__ = name
-    return parse
-
-
 def add_arguments(parser) -> None:
     parser.add_argument("--config", required=True, help="sweep YAML (see configs/sweeps/ and docs/sweeps.md)")
-    parser.add_argument("--backend", choices=BACKENDS, default="local",
-                        help="local: process pool on this machine; ray: Ray tasks")
-    parser.add_argument("--address", default=None,
-                        help="Ray cluster address (e.g. auto, HOST:6379 or ray://HOST:10001); "
-                             "default: start a local Ray instance")
-    parser.add_argument("--workers", type=_positive_int("workers"), default=None,
-                        help="local backend: worker processes (default: all cores); ray without --address: CPUs "
-                             "of the local instance")
-    parser.add_argument("--num-cpus", type=_positive_int("num_cpus"), default=None,
-                        help="CPUs of a local Ray instance (default: all cores)")
     parser.add_argument("--out", default=None, help="output directory (default: runs/sweeps/<config name>)")
-    parser.add_argument("--resume", action="store_true",
-                        help="continue an interrupted sweep in --out: run only tasks missing from its store")
-    parser.add_argument("--retry-errors", action="store_true", help="with --resume: also rerun failed tasks")
-    parser.add_argument("--chunk-size", type=_positive_int("chunk_size"), default=None,
-                        help="tasks per worker call (default: about 8 chunks per worker, at most 64)")
+    add_execution_arguments(parser, what="tasks", ray_cpus=True, chunk_size=True,
+                            resume_help="continue an interrupted sweep in --out: run only tasks missing from its store")
     parser.add_argument("--seed", type=int, default=None, help="override the config's sweep seed")
     parser.add_argument("--no-plot", action="store_true", help="skip the plot")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -73,6 +46,7 @@ def run(args) -> int:
     from ..sweep.engine import run_sweep
     from ..sweep.report import plot_outcome, summary_text, write_csv, write_markdown
 
+    execution = Execution.from_args(args)  # bad flags fail before anything is read or written
     register_agent_tasks()
     config = load_config(args.config)
     out = args.out or os.path.join("runs", "sweeps", config.name)
@@ -85,9 +59,7 @@ def run(args) -> int:
             print(f"  {s.idx} [{s.label}] {s.point}")
         return 0
     os.makedirs(out, exist_ok=True)
-    outcome = run_sweep(config, backend=args.backend, out=out, address=args.address, workers=args.workers,
-                        num_cpus=args.num_cpus, resume=args.resume, retry_errors=args.retry_errors,
-                        chunk_size=args.chunk_size, progress=not args.no_progress, command=command, seed=args.seed)
+    outcome = run_sweep(config, out=out, execution=execution, command=command, seed=args.seed)
     import yaml
 
     with open(os.path.join(out, "config.yaml"), "w") as fh:
@@ -109,8 +81,9 @@ def run(args) -> int:
 
 
 def _reconstruct(args) -> str:
-    parts = ["twinsat", "sweep", "--config", args.config, "--backend", args.backend]
+    parts = ["twinsat", "sweep", "--config", args.config, "--backend", args.backend or "local"]
     for flag, val in (("--address", args.address), ("--workers", args.workers), ("--num-cpus", args.num_cpus),
+                      ("--task-cpus", args.task_cpus),
                       ("--out", args.out), ("--chunk-size", args.chunk_size), ("--seed", args.seed)):
         if val is not None:
             parts += [flag, str(val)]

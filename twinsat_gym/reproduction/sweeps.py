@@ -257,15 +257,16 @@ def check_engine(engine: str, backend: str = "local", address: str | None = None
 def engine_options(engine: str = "batched", backend: str = "local", address: str | None = None, store_dir=None,
                    progress: bool = False, command: str | None = None, workers: int | None = None) -> dict | None:
     """Validated engine settings for the figure sweeps: ``None`` for ``engine="batched"`` (the
-    in-process compiled path), else the dict the ``*_engine`` functions take. ``store_dir``: where
-    each sweep's SQLite store goes (None: in memory)."""
+    in-process compiled path), else the dict the ``*_engine`` functions take: ``execution`` (the
+    :class:`~twinsat_gym.sweep.Execution` of backend, address, workers and progress), ``store_dir``
+    (where each sweep's SQLite store goes; None: in memory) and ``command`` (recorded in the stores)."""
+    from twinsat_gym.sweep import Execution
+
     check_engine(engine, backend, address)
     if engine == "batched":
         return None
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise ValueError(f"workers={workers!r} must be None or an integer in [1, inf)")
-    return {"backend": backend, "address": address, "store_dir": None if store_dir is None else str(store_dir),
-            "progress": bool(progress), "command": command, "workers": workers}
+    return {"execution": Execution(backend=backend, address=address, workers=workers, progress=bool(progress)),
+            "store_dir": None if store_dir is None else str(store_dir), "command": command}
 
 
 def engine_record(engine: dict | None) -> dict:
@@ -273,18 +274,17 @@ def engine_record(engine: dict | None) -> dict:
     sweep engine's backend, address and store directory."""
     if engine is None:
         return {"engine": "batched"}
-    return {"engine": "sweep", "backend": engine["backend"], "address": engine["address"],
-            "store_dir": engine["store_dir"]}
+    ex = engine["execution"]
+    return {"engine": "sweep", "backend": ex.backend, "address": ex.address, "store_dir": engine["store_dir"]}
 
 
 def _engine_tasks(task: str, kwargs_list: list, engine: dict, desc: str) -> list:
     """Run ``task`` over ``kwargs_list`` with :func:`twinsat_gym.sweep.run_tasks`; returns the
     :class:`~twinsat_gym.sweep.TaskResult` of every task in order (raises if the run was interrupted).
 
-    ``engine`` (see :func:`engine_options`) holds ``backend`` (``"local"``/``"ray"``), ``address``
-    (Ray cluster or None), ``store_dir`` (None: results in memory; else a directory that gets a
-    fresh ``<desc>.sqlite``, replacing an older one), ``workers`` (None: all cores), ``progress``
-    and ``command`` (recorded in the store)."""
+    ``engine`` (see :func:`engine_options`) holds ``execution`` (how the tasks run), ``store_dir``
+    (None: results in memory; else a directory that gets a fresh ``<desc>.sqlite``, replacing an
+    older one) and ``command`` (recorded in the store)."""
     import re
     from pathlib import Path
 
@@ -297,9 +297,8 @@ def _engine_tasks(task: str, kwargs_list: list, engine: dict, desc: str) -> list
         store = d / (re.sub(r"[^a-z0-9]+", "_", desc.lower()).strip("_") + ".sqlite")
         if store.exists():
             store.unlink()  # a fresh store per figure run: the grid may have changed since the last one
-    out = run_tasks(task, kwargs_list, backend=engine.get("backend", "local"), address=engine.get("address"),
-                    out_store=store, workers=engine.get("workers"), progress=bool(engine.get("progress", False)),
-                    command=engine.get("command"), desc=desc)
+    out = run_tasks(task, kwargs_list, out_store=store, execution=engine["execution"], command=engine.get("command"),
+                    desc=desc)
     if not out.complete:
         raise RuntimeError(f"{desc}: the sweep engine finished {len(out.results)} of {out.n_total} tasks "
                            f"(interrupted={out.interrupted})")

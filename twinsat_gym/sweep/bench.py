@@ -22,11 +22,13 @@ import time
 
 from .backends import execute_chunk
 from .engine import run_tasks
+from .execution import Execution
 
 
 def _run(task, kws, backend, workers, chunk_size=None):
     t0 = time.perf_counter()
-    o = run_tasks(task, kws, backend=backend, workers=workers, chunk_size=chunk_size, progress=False)
+    o = run_tasks(task, kws, execution=Execution(backend=backend, workers=workers, chunk_size=chunk_size,
+                                                 progress=False))
     wall = time.perf_counter() - t0
     if o.n_errors:
         raise RuntimeError(f"benchmark task failed: {o.results[0].error}")

@@ -11,10 +11,11 @@ import os
 import shlex
 import sys
 import time
-from dataclasses import dataclass, field
+import warnings
+from dataclasses import dataclass, field, fields
 
-from .backends import make_backend
 from .design import SweepConfig, TaskSpec, config_hash, expand, task_key, task_seed
+from .execution import Execution
 from .store import ResultStore, TaskResult, dumps
 from .tasks import accepts, check_arguments, resolve, task_path
 
@@ -80,16 +81,30 @@ def _open_store(out_store) -> ResultStore:
     return ResultStore(path)
 
 
+def _execution(execution, legacy: dict, caller: str) -> Execution:
+    """``execution`` (default ``Execution()``) with the deprecated keyword arguments folded in."""
+    if execution is not None and not isinstance(execution, Execution):
+        raise ValueError(f"execution={execution!r} must be an Execution (twinsat_gym.sweep.Execution) or None")
+    ex = execution or Execution()
+    if not legacy:
+        return ex
+    names = {f.name for f in fields(Execution)}
+    unknown = sorted(set(legacy) - names)
+    if unknown:
+        raise TypeError(f"{caller}() got unexpected keyword argument(s) {unknown}")
+    warnings.warn(f"{caller}({', '.join(f'{k}=...' for k in sorted(legacy))}): pass "
+                  f"execution=Execution({', '.join(sorted(legacy))}) instead", DeprecationWarning, stacklevel=3)
+    return ex.replace(**legacy)
+
+
 def auto_chunk_size(n_tasks: int, workers: int) -> int:
     """About 8 chunks per worker (load balance, frequent commits), at most 64 tasks per chunk."""
     return max(1, min(64, math.ceil(n_tasks / (8 * max(1, workers)))))
 
 
-def run_tasks(fn, list_of_kwargs, backend: str = "local", address: str | None = None, out_store=None, *,
-              workers: int | None = None, num_cpus: int | None = None, task_cpus: float = 1.0, seed: int = 0,
-              chunk_size: int | None = None, resume: bool = False, retry_errors: bool = False,
-              progress: bool = True, labels=None, points=None, config: dict | None = None,
-              command: str | None = None, desc: str = "sweep", select=None) -> SweepOutcome:
+def run_tasks(fn, list_of_kwargs, *, out_store=None, execution: Execution | None = None, seed: int = 0,
+              select=None, labels=None, points=None, config: dict | None = None, command: str | None = None,
+              desc: str = "sweep", **legacy) -> SweepOutcome:
     """Run ``fn(**kwargs)`` for every ``kwargs`` in ``list_of_kwargs`` on a backend; store each result.
 
     Parameters
@@ -100,21 +115,25 @@ def run_tasks(fn, list_of_kwargs, backend: str = "local", address: str | None = 
     list_of_kwargs : keyword arguments of each task (JSON-serializable). A task whose function
         takes ``seed`` gets ``seed = task_seed(seed, i)`` unless its kwargs set ``seed`` themselves
         (e.g. ``[{"seed": s, ...} for s in range(10)]`` for multi-seed training).
-    backend : ``"local"`` (process pool, ``workers`` processes, default all cores) or ``"ray"``
-        (``address`` of a cluster, or a local instance with ``num_cpus``; ``task_cpus`` per task).
     out_store : ``None`` (in memory), a directory (``results.sqlite`` inside) or a ``.sqlite``
-        path, or a :class:`ResultStore`. An existing non-empty store needs ``resume=True``; then
-        only tasks missing from it run (and failed ones too when ``retry_errors``).
-    chunk_size : tasks per worker call (default :func:`auto_chunk_size`). Does not change results.
+        path, or a :class:`ResultStore`. An existing non-empty store needs ``execution.resume``; then
+        only tasks missing from it run (and failed ones too with ``execution.retry_errors``).
+    execution : how this call runs (:class:`~twinsat_gym.sweep.execution.Execution`: backend, workers,
+        chunk size, resume, progress; default ``Execution()``, all local cores). It changes no result.
+    seed : the sweep seed (integer in [0, 2**63)); task ``i`` gets ``task_seed(seed, i)``.
     labels, points : optional per-task design label and swept-axis values (stored with each row).
     config, command : recorded in the store (the configuration and the exact command line).
     select : indices of the tasks to compute in this call (default all). The store still belongs to
         the whole design, so a study can be run in parts (e.g. some seeds now, the rest later with
-        ``resume=True``); tasks left out count neither as computed nor as skipped.
+        ``Execution(resume=True)``); tasks left out count neither as computed nor as skipped.
 
     Returns a :class:`SweepOutcome`. ``KeyboardInterrupt`` stops the run cleanly: finished tasks
     are stored and the outcome has ``interrupted=True``.
+
+    Deprecated: the fields of :class:`Execution` as keyword arguments (``workers=2``,
+    ``resume=True``, ...), the signature of the first release; they warn and are folded into ``execution``.
     """
+    ex = _execution(execution, legacy, "run_tasks")
     path = task_path(fn)
     func = resolve(path)
     kwargs_list = list(list_of_kwargs)
@@ -126,8 +145,6 @@ def run_tasks(fn, list_of_kwargs, backend: str = "local", address: str | None = 
             raise ValueError(f"{name} has {len(seq)} entries, list_of_kwargs has {n}")
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
         raise ValueError(f"seed={seed!r} must be an integer in [0, 2**63)")
-    if chunk_size is not None and (isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1):
-        raise ValueError(f"chunk_size={chunk_size!r} must be an integer in [1, inf)")
     takes_seed = accepts(func, "seed")
     specs: list[TaskSpec] = []
     checked = set()
@@ -145,15 +162,16 @@ def run_tasks(fn, list_of_kwargs, backend: str = "local", address: str | None = 
         spec.key = task_key(path, kw, s)
         specs.append(spec)
     chash = config_hash(path, seed, specs)
-    be = make_backend(backend, workers=workers, address=address, num_cpus=num_cpus, task_cpus=task_cpus)
+    be = ex.make_backend()
     store = _open_store(out_store)
     own_store = not isinstance(out_store, ResultStore)
     version = package_version()
     try:
         existing = store.count()
-        if existing and not resume:
-            raise ValueError(f"out_store {store.path} already holds {existing} task(s); pass resume=True "
-                             "(--resume) to run only what is missing, or choose a new output")
+        if existing and not ex.resume:
+            raise ValueError(f"out_store {store.path} already holds {existing} task(s); pass "
+                             "execution=Execution(resume=True) (--resume) to run only what is missing, or choose a "
+                             "new output")
         store.bind_config(chash, config if config is not None else {"task": path, "seed": seed, "n_tasks": n})
         done = store.done()
         for idx, (key, _status) in done.items():
@@ -164,10 +182,10 @@ def run_tasks(fn, list_of_kwargs, backend: str = "local", address: str | None = 
             raise ValueError(f"select: indices {sorted(chosen - set(range(n)))[:5]} are outside the design's "
                              f"{n} tasks")
         todo = [s for s in specs
-                if s.idx in chosen and (s.idx not in done or (retry_errors and done[s.idx][1] == "error"))]
+                if s.idx in chosen and (s.idx not in done or (ex.retry_errors and done[s.idx][1] == "error"))]
         if todo:
             be.start()  # connect first: the chunking depends on the cluster's size
-        cs = chunk_size or auto_chunk_size(len(todo), be.workers)
+        cs = ex.chunk_size or auto_chunk_size(len(todo), be.workers)
         call = [(s.idx, {**s.kwargs, "seed": s.seed} if takes_seed and "seed" not in s.kwargs else s.kwargs)
                 for s in todo]
         chunks = [call[i:i + cs] for i in range(0, len(call), cs)]
@@ -177,7 +195,7 @@ def run_tasks(fn, list_of_kwargs, backend: str = "local", address: str | None = 
         state = "completed"
         t0 = time.perf_counter()
         bar = None
-        if progress:
+        if ex.progress:
             from tqdm import tqdm
 
             total = len(chosen)
@@ -215,13 +233,13 @@ def run_tasks(fn, list_of_kwargs, backend: str = "local", address: str | None = 
             store.close()
 
 
-def run_sweep(config, backend: str = "local", out=None, *, address: str | None = None, workers: int | None = None,
-              num_cpus: int | None = None, resume: bool = False, retry_errors: bool = False,
-              chunk_size: int | None = None, progress: bool = True, command: str | None = None,
-              seed: int | None = None) -> SweepOutcome:
+def run_sweep(config, *, out=None, execution: Execution | None = None, command: str | None = None,
+              seed: int | None = None, **legacy) -> SweepOutcome:
     """Run a sweep configuration (a :class:`SweepConfig`, a dict or a YAML path) into ``out``
-    (a directory; ``None`` keeps the results in memory). ``seed`` overrides the config's seed.
-    See :func:`run_tasks` for the other arguments."""
+    (a directory; ``None`` keeps the results in memory) as ``execution`` says (default
+    ``Execution()``; its ``chunk_size`` defaults to the config's). ``seed`` overrides the config's
+    seed. See :func:`run_tasks`; the same deprecated keyword arguments are folded in."""
+    ex = _execution(execution, legacy, "run_sweep")
     if not isinstance(config, SweepConfig):
         if isinstance(config, dict):
             config = SweepConfig.from_dict(config)
@@ -232,8 +250,8 @@ def run_sweep(config, backend: str = "local", out=None, *, address: str | None =
     if seed is not None:
         config = SweepConfig.from_dict({**config.to_dict(), "seed": seed}, source=config.source)
     specs = expand(config)
-    return run_tasks(config.task, [s.kwargs for s in specs], backend=backend, address=address, out_store=out,
-                     workers=workers, num_cpus=num_cpus, seed=config.seed, chunk_size=chunk_size or config.chunk_size,
-                     resume=resume, retry_errors=retry_errors, progress=progress,
+    if ex.chunk_size is None and config.chunk_size is not None:
+        ex = ex.replace(chunk_size=config.chunk_size)
+    return run_tasks(config.task, [s.kwargs for s in specs], out_store=out, execution=ex, seed=config.seed,
                      labels=[s.label for s in specs], points=[s.point for s in specs], config=config.to_dict(),
                      command=command, desc=config.name)
