@@ -43,3 +43,22 @@ def test_write_csv_rejects_bad_rows(tmp_path):
 def test_git_commit_is_one_string_or_none():
     c = provenance.git_commit()
     assert c is None or (isinstance(c, str) and len(c.removesuffix("-dirty")) == 40)
+
+
+def test_machine_names_the_cpu_model(tmp_path, monkeypatch):
+    import builtins
+    import os
+
+    real_open = builtins.open
+    info = tmp_path / "cpuinfo"
+    info.write_text("processor\t: 0\nvendor_id\t: Vendor\nmodel name\t: Test CPU 9000\n")
+
+    def fake_open(path, *a, **k):
+        return real_open(info if path == "/proc/cpuinfo" else path, *a, **k)
+
+    monkeypatch.setattr(builtins, "open", fake_open)
+    assert provenance.cpu_model() == "Test CPU 9000"
+    assert provenance.machine().endswith(f"(Test CPU 9000, {os.cpu_count()} logical CPUs)")
+    info.write_text("processor\t: 0\n")  # no model line: the platform's word, else "cpu"
+    monkeypatch.setattr(provenance.platform, "processor", lambda: "")
+    assert provenance.cpu_model() == "cpu"

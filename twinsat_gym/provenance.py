@@ -15,6 +15,7 @@ import csv
 import importlib.metadata
 import json
 import math
+import os
 import platform
 import shlex
 import subprocess
@@ -71,9 +72,22 @@ def git_commit(path=None) -> str | None:
     return (sha + ("-dirty" if dirty else "")) or None
 
 
+def cpu_model() -> str:
+    """The processor's model name (Linux: ``/proc/cpuinfo``; else :func:`platform.processor`), or
+    ``"cpu"`` when neither says. Wall times in a record mean little without it."""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip() or "cpu"
+    except OSError:
+        pass
+    return platform.processor() or "cpu"
+
+
 def machine() -> str:
-    """``<arch> <system> (<processor>)``."""
-    return f"{platform.machine()} {platform.system()} ({platform.processor() or 'cpu'})"
+    """``<arch> <system> (<cpu model>, <n> logical CPUs)``."""
+    return f"{platform.machine()} {platform.system()} ({cpu_model()}, {os.cpu_count()} logical CPUs)"
 
 
 def record(extra: dict | None = None, command: str | None = None) -> dict:
@@ -189,6 +203,6 @@ def write_columns(path, columns: dict, rec: dict | None, float_format: str | Non
     return write_csv(path, names, ([columns[c][r] for c in names] for r in range(n)), rec, float_format)
 
 
-__all__ = ["PACKAGES", "PROVENANCE_SUFFIX", "checkout_root", "command_line", "footer", "git_commit", "header_lines",
-           "jsonable",
-           "machine", "provenance_path", "record", "versions", "write_columns", "write_csv", "write_json"]
+__all__ = ["PACKAGES", "PROVENANCE_SUFFIX", "checkout_root", "command_line", "cpu_model", "footer", "git_commit",
+           "header_lines", "jsonable", "machine", "provenance_path", "record", "versions", "write_columns", "write_csv",
+           "write_json"]

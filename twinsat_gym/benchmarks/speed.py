@@ -752,16 +752,9 @@ def machine() -> dict:
     import numba
     import scipy
 
-    cpu = platform.processor() or ""
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    info = {"cpu": cpu, "logical_cpus": os.cpu_count(), "numba_threads": numba.config.NUMBA_NUM_THREADS,
+    from twinsat_gym.provenance import cpu_model
+
+    info = {"cpu": cpu_model(), "logical_cpus": os.cpu_count(), "numba_threads": numba.config.NUMBA_NUM_THREADS,
             "platform": platform.platform(), "python": platform.python_version(), "numpy": np.__version__,
             "scipy": scipy.__version__, "numba": numba.__version__}
     for mod in ("gymnasium", "stable_baselines3", "torch"):
