@@ -14,7 +14,7 @@ limit pi. A continuous-time LQR gain K_c (from the CARE) fed back once per step 
 zero-order hold is then a different, usually unstable, loop: on the nominal scenario the
 sampled-data closed loop ``A_d - B_d K_c`` has spectral radius ~1e2 (see the tests). The default
 here is the discrete LQR on the exact zero-order-hold discretization at dt
-(:func:`scipy.signal.cont2discrete` + :func:`scipy.linalg.solve_discrete_are`), which is optimal
+(:func:`scipy.signal.cont2discrete` + the DARE, :func:`solve_dare`), which is optimal
 for -- and stabilizes -- the loop as it is sampled.
 
 Actuator. The env's actuators slew toward the command at a finite rate (full range 2 in
@@ -164,9 +164,80 @@ def continuous_lqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -
     return np.linalg.solve(R, B.T @ P)
 
 
+#: relative residual below which a DARE solution is accepted (:func:`solve_dare`)
+DARE_RTOL = 1e-8
+
+
+def dare_residual(Phi, Gamma, Q, R, N, P) -> float:
+    """Relative residual of the DARE P = Phi'P Phi - (Phi'P G + N)(R + G'P G)^-1 (G'P Phi + N') + Q,
+    in the Frobenius norm relative to max(1, |P|)."""
+    S = Phi.T @ P @ Gamma + N
+    res = Phi.T @ P @ Phi - P - S @ np.linalg.solve(R + Gamma.T @ P @ Gamma, S.T) + Q
+    return float(np.linalg.norm(res) / max(1.0, np.linalg.norm(P)))
+
+
+def _dare_doubling(Phi, Gamma, Q, R, N, tol: float = 1e-14, max_iter: int = 100):
+    """The DARE's stabilizing solution by the structure-preserving doubling algorithm (Chu, Fan &
+    Lin 2005, Linear Algebra Appl. 396): the cross term is removed (A = Phi - G R^-1 N',
+    H = Q - N R^-1 N'), then A <- A (I + G H)^-1 A, G <- G + A (I + G H)^-1 G A',
+    H <- H + A' H (I + G H)^-1 A, whose H converges quadratically to P. It needs no eigenvalue
+    reordering, so it also solves pencils that a QZ reordering calls too ill-conditioned."""
+    A = Phi - Gamma @ np.linalg.solve(R, N.T)
+    H = Q - N @ np.linalg.solve(R, N.T)
+    G = Gamma @ np.linalg.solve(R, Gamma.T)
+    eye = np.eye(A.shape[0])
+    with np.errstate(over="ignore", invalid="ignore"):  # a problem without a solution diverges: checked below
+        for _ in range(max_iter):
+            W = eye + G @ H
+            WA, WG = np.linalg.solve(W, A), np.linalg.solve(W, G)
+            G_next = G + A @ WG @ A.T
+            H_next = H + A.T @ H @ WA
+            A = A @ WA
+            G, H_prev, H = 0.5 * (G_next + G_next.T), H, 0.5 * (H_next + H_next.T)
+            if not np.all(np.isfinite(H)):
+                break
+            if np.linalg.norm(H - H_prev) <= tol * max(1.0, np.linalg.norm(H)):
+                break
+    return H
+
+
+def solve_dare(Phi: np.ndarray, Gamma: np.ndarray, Q: np.ndarray, R: np.ndarray,
+               N: np.ndarray | None = None) -> np.ndarray:
+    """The stabilizing solution P of the discrete algebraic Riccati equation with cross weights N
+    (z' Q z + c' R c + 2 z' N c), checked: its relative residual (:func:`dare_residual`) is below
+    :data:`DARE_RTOL` and its closed loop Phi - Gamma K has spectral radius < 1.
+
+    :func:`scipy.linalg.solve_discrete_are` (QZ with reordering) is tried first, balanced, then
+    unbalanced; where both fail -- the QZ reordering of a badly conditioned pencil can fail on one
+    machine's LAPACK and pass on another's (the augmented shuttle design, whose Phi is singular)
+    -- the doubling algorithm (:func:`_dare_doubling`) is used. ``ValueError`` when none of them
+    gives a checked solution (no stabilizing solution, or too ill-conditioned)."""
+    N = np.zeros((Phi.shape[0], Gamma.shape[1])) if N is None else np.asarray(N, dtype=float)
+    tried = []
+    for name, solve in (("scipy QZ, balanced", lambda: solve_discrete_are(Phi, Gamma, Q, R, s=N)),
+                        ("scipy QZ, unbalanced", lambda: solve_discrete_are(Phi, Gamma, Q, R, s=N, balanced=False)),
+                        ("doubling", lambda: _dare_doubling(Phi, Gamma, Q, R, N))):
+        try:
+            P = solve()
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            tried.append(f"{name}: {str(exc).splitlines()[0][:80]}")
+            continue
+        if not np.all(np.isfinite(P)):
+            tried.append(f"{name}: not finite")
+            continue
+        with np.errstate(over="ignore", invalid="ignore"):
+            res = dare_residual(Phi, Gamma, Q, R, N, P)
+            K = np.linalg.solve(R + Gamma.T @ P @ Gamma, Gamma.T @ P @ Phi + N.T)
+        rho = spectral_radius(Phi - Gamma @ K) if np.all(np.isfinite(K)) else math.inf
+        if res <= DARE_RTOL and rho < 1.0:
+            return P
+        tried.append(f"{name}: residual {res:.2g}, closed-loop spectral radius {rho:.6g}")
+    raise ValueError("the discrete Riccati equation has no checked stabilizing solution (" + "; ".join(tried) + ")")
+
+
 def discrete_lqr(Phi: np.ndarray, Gamma: np.ndarray, Q: np.ndarray, R: np.ndarray, N: np.ndarray | None = None):
-    """Discrete-time LQR gain K = (R + G'PG)^-1 (G'P Phi + N') (DARE); c = -K z."""
-    P = solve_discrete_are(Phi, Gamma, Q, R, s=N)
+    """Discrete-time LQR gain K = (R + G'PG)^-1 (G'P Phi + N') (DARE, :func:`solve_dare`); c = -K z."""
+    P = solve_dare(Phi, Gamma, Q, R, N)
     rhs = Gamma.T @ P @ Phi + (0.0 if N is None else N.T)
     return np.linalg.solve(R + Gamma.T @ P @ Gamma, rhs)
 
@@ -297,9 +368,9 @@ def design_periodic_lqr(spec: ControlSpec, q=None, r: float = 1.0, typical_comma
     nz = 8 + m
     Q, R, Nc = _cost(Qx, np.diag(input_weights(spec, r)), mats[0][3], nz, rate_weight)
     Nc = np.zeros((nz, m)) if Nc is None else Nc
-    P = solve_discrete_are(*sampled_data_matrices(ControlSpec(spec.params.replace(eccentricity=0.0), spec.action_mode,
-                                                              spec.dt, spec.action_scale, spec.slew_rate),
-                                                  "augmented", typical_command)[:2], Q, R, s=Nc)
+    P = solve_dare(*sampled_data_matrices(ControlSpec(spec.params.replace(eccentricity=0.0), spec.action_mode,
+                                                      spec.dt, spec.action_scale, spec.slew_rate),
+                                          "augmented", typical_command)[:2], Q, R, Nc)
     s = np.zeros(nz)
     K = np.zeros((N, m, nz))
     F = np.zeros((N, m))

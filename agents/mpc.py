@@ -51,12 +51,11 @@ import time
 
 import numpy as np
 from scipy import sparse
-from scipy.linalg import solve_discrete_are
 
 from twinsat_gym.analysis import strain_linearization
 
 from .base import ControlSpec, ModelBasedPolicy
-from .lqr import design_lqr, normalized_model, sampled_data_matrices
+from .lqr import design_lqr, normalized_model, sampled_data_matrices, solve_dare
 
 #: the QP solvers (module doc): DAQP, a dual active-set method for small dense QPs (the default), and
 #: OSQP (ADMM, sparse)
@@ -169,7 +168,7 @@ class MPCPolicy(ModelBasedPolicy):
         self.horizon, self.m, self.nz = N, m, nz
         Q, R = self.lqr.Q, self.lqr.R  # the LQR's weights, its rate cost included (cross terms N)
         Nc = np.zeros((nz, m)) if self.lqr.N is None else self.lqr.N
-        P = solve_discrete_are(Phi, Gamma, Q, R, s=Nc)
+        P = solve_dare(Phi, Gamma, Q, R, Nc)
         K = self.lqr.K
         # dual-mode parametrization: c_j = -K z_j + v_j along the LQR's closed loop. With the DARE's
         # terminal cost the cost is z0' P z0 + sum_j v_j' (R + Gamma' P Gamma) v_j exactly, so the Hessian

@@ -219,3 +219,44 @@ def test_shipped_ppo_configs_validate():
         cfg = load_config(f)
         assert cfg["env_kwargs"]["scenario"] in ("nominal", "short-tether", "small-offset")
         assert cfg["n_timesteps"] * 1 >= 100_000
+
+
+def test_dare_doubling_matches_scipy_and_is_the_fallback(monkeypatch):
+    # The QZ reordering inside scipy's DARE solver is machine-dependent on badly conditioned pencils
+    # (the augmented shuttle design failed on one CPU's LAPACK and passed on another's); solve_dare
+    # then falls back, and its answer must be the same stabilizing solution.
+    import scipy.linalg
+
+    from agents import lqr
+
+    spec = spec_for("nominal", "length")
+    d = design_lqr(spec)
+    Phi, Gam, _, _ = sampled_data_matrices(spec, "augmented")
+    P_qz = scipy.linalg.solve_discrete_are(Phi, Gam, d.Q, d.R, s=d.N)
+    P_sda = lqr._dare_doubling(Phi, Gam, d.Q, d.R, d.N)
+    np.testing.assert_allclose(P_sda, P_qz, rtol=1e-7, atol=1e-9 * np.abs(P_qz).max())
+    assert lqr.dare_residual(Phi, Gam, d.Q, d.R, d.N, P_sda) < lqr.DARE_RTOL
+
+    def broken(*args, **kwargs):
+        raise ValueError("Reordering of (A, B) failed (simulated)")
+
+    monkeypatch.setattr(lqr, "solve_discrete_are", broken)
+    for scenario, mode in (("nominal", "length"), ("shuttle", "length"), ("small-offset", "offset")):
+        sp = spec_for(scenario, mode)
+        d2 = design_lqr(sp)  # the doubling algorithm alone
+        Phi2, Gam2, _, _ = sampled_data_matrices(sp, "augmented")
+        assert spectral_radius(Phi2 - Gam2 @ d2.K) == pytest.approx(d2.radius) and d2.radius < 0.9999
+        if scenario == "nominal":
+            # R + G'PG has condition ~5e8 here, so the gain is determined to ~1e-4 only (balanced and
+            # unbalanced QZ differ by 1.3e-4 on K[0, 3]); the closed loop agrees much closer
+            np.testing.assert_allclose(d2.K, d.K, rtol=1e-3, atol=1e-6 * np.abs(d.K).max())
+            assert d2.radius == pytest.approx(d.radius, abs=1e-6)
+
+
+def test_solve_dare_refuses_a_problem_without_a_stabilizing_solution():
+    from agents.lqr import solve_dare
+
+    Phi = np.diag([2.0, 0.5])  # the unstable mode is not reachable through Gamma
+    Gam = np.array([[0.0], [1.0]])
+    with pytest.raises(ValueError, match="no checked stabilizing solution"):
+        solve_dare(Phi, Gam, np.eye(2), np.eye(1))
