@@ -68,6 +68,18 @@ def test_baselines_on_an_unstable_case():
     assert b["lqr"]["peak_pitch_deg"] < 2.0 < 45.0 < b["passive"]["peak_pitch_deg"]
 
 
+@pytest.mark.parametrize("case", [c for c in rb.CASES if c != "eccentric"])
+def test_every_circular_case_has_a_stabilizing_lqr_baseline(case):
+    # the normalized score's 1 is this design; on one machine's LAPACK (AMD EPYC) scipy's QZ
+    # reordering fails for lt0-1.9, which the checked DARE solver (agents.lqr.solve_dare) absorbs
+    from agents.base import ControlSpec
+    from agents.lqr import design_lqr
+    from twinsat_gym.envs import TwinSatEnv
+
+    d = design_lqr(ControlSpec.from_env(TwinSatEnv(**rb.CASES[case].env_kwargs)))
+    assert d.discrete and d.radius < 0.9999
+
+
 def test_baselines_on_the_eccentric_orbit():
     """The recorder keeps the actuator entries apart from the orbit phase that ends an elliptic
     observation (it used to take both and fail); passive tumbles, the periodic LQR holds."""
