@@ -5,9 +5,9 @@ it is this record: the backend and its size, the chunking, what to do with a sto
 holds results, and whether to show a progress bar. None of these fields changes a task's result
 or its key in the store, so one design can be run in parts with different executions (``resume``).
 
-Every command that drives the engine (``twinsat sweep``, ``twinsat train --seeds``,
-``twinsat rl-benchmark``, ``twinsat reproduce``) reads its flags into one of these with
-:meth:`Execution.from_args`, and the checks live here, in one place::
+``twinsat sweep``, ``twinsat train --seeds`` and ``twinsat rl-benchmark`` read their flags
+(:func:`add_execution_arguments`) into one of these with :meth:`Execution.from_args`, and
+``twinsat reproduce --engine sweep`` builds one from its own; the checks live here, in one place::
 
     from twinsat_gym.sweep import Execution, run_tasks
 
