@@ -175,3 +175,50 @@ def test_randomized_draws_keep_the_nominal_mapping():
     for seed in range(5):
         env.reset(seed=seed)
         np.testing.assert_array_equal(env.action_scale, np.full(4, DEFAULT_OFFSET_RANGE))
+
+
+# ------------------------------------------------------------------ the env at real stiffness
+def _env_run(C, omega_h, steps, seed=0, rates0=None):
+    env = TwinSatEnv(params={"C": C}, omega_h=omega_h)
+    opts = None if rates0 is None else {"rates0": rates0, "angles0": (0.0, 0.0, 0.0)}
+    env.reset(seed=seed, options=opts)
+    states = [env.state.copy()]
+    for _ in range(steps):
+        _, _, term, _, info = env.step(np.zeros(env.action_space.shape))
+        assert not term, info
+        states.append(env.state.copy())
+    return env, np.array(states)
+
+
+def test_the_env_at_c_1e8_follows_a_tight_reference_over_the_predictable_horizon():
+    """Paper kick, zero action, C = 1e8: within 1e-2 of the pitch amplitude of DOP853 at rtol 1e-12
+    over 5 steps (0.05 orbit, the predictability horizon there; tethers slack and snap ~60 times),
+    and closer with a finer RK4 substep (the error is the integrator's, not a model difference)."""
+    from twinsat_gym import simulate
+
+    ref = simulate(SystemParams(C=1e8), rates0=(0.01, 0.0, 0.0, 0.0), orbits=0.05, samples_per_orbit=100,
+                   rtol=1e-12, atol=1e-15, method="dop853").state
+    amp = np.max(np.abs(ref[:, :3]))
+    errs = {}
+    for oh in (0.5, 0.0625):
+        _, ys = _env_run(1e8, oh, 5, rates0=(0.01, 0.0, 0.0, 0.0))
+        assert np.array_equal(ys[0], ref[0])
+        errs[oh] = np.max(np.abs(ys[:, :3] - ref[:6, :3])) / amp
+    assert errs[0.5] < 1e-2, errs
+    assert errs[0.0625] < 0.2 * errs[0.5], errs
+
+
+def test_the_env_jacobi_integral_at_c_1e8_with_a_fine_substep():
+    """Zero action from the env's random kick, 300 steps at C = 1e8 with omega_h = 0.1: the Jacobi
+    integral within 1e-3 of the perturbation energy (the default omega_h = 0.5 trades this for a
+    fifth of the cost; docs/real-tethers.md)."""
+    from twinsat_gym.dynamics import equilibrium
+    from twinsat_gym.dynamics.kernel import jacobi
+
+    env, ys = _env_run(1e8, 0.1, 300, seed=1)
+    p = env.params.as_array()
+    ye = np.zeros(8)
+    ye[:4] = equilibrium(env.params)
+    h = np.array([jacobi(y, p) for y in ys])
+    drift = np.max(np.abs(h - h[0])) / (h[0] - jacobi(ye, p))
+    assert drift < 1e-3, drift

@@ -40,6 +40,8 @@ EXPECTED = {
     "elliptic.e001_pitch": True,
     "elliptic.e003_slack_tumble": True,
     "elliptic.periodic_stable_0025": True,
+    "stiffness.slack_from_1e6": True,
+    "stiffness.events_jacobi": True,
 }
 
 

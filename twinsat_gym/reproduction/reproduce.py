@@ -16,22 +16,23 @@ import time
 from pathlib import Path
 
 from . import claims as cl
-from . import configs, elliptic, fig2, fig3, fig4, fig5, fig6, fig7, outputs, stability_maps, table1
+from . import configs, elliptic, fig2, fig3, fig4, fig5, fig6, fig7, outputs, stability_maps, stiffness, table1
 from .grids import ENGINES, check_engine
 
 DESCRIPTION = (
     "Reproduce Kumar & Kumar's Figs. 2-7, Table 1 and stability criteria from the simulator, and write report.md: "
     "every checkable claim of the paper with our number and whether it agrees "
-    "(criteria in twinsat_gym/reproduction/claims.py), and a section beyond the paper (elliptic orbits: critical "
-    "eccentricities, Floquet charts, periodic responses). "
+    "(criteria in twinsat_gym/reproduction/claims.py), and two sections beyond the paper (elliptic orbits: critical "
+    "eccentricities, Floquet charts, periodic responses; the rigidity parameter over the paper's range 1e3-1e11: "
+    "response and cost against C). "
     "--quick (coarser sweeps, shorter runs) takes well under a minute; the full run a few minutes."
 )
-STEPS = ("fig2", "fig3", "fig4", "fig5", "table1", "fig6", "fig7", "stability_maps", "elliptic")
+STEPS = ("fig2", "fig3", "fig4", "fig5", "table1", "fig6", "fig7", "stability_maps", "elliptic", "stiffness")
 #: the steps whose grids ``--engine sweep`` sends to the sweep engine (``twinsat_gym.sweep``)
 ENGINE_STEPS = ("fig6", "fig7", "stability_maps")
 #: step -> its module (each has ``run(out_dir, quick, context=...) -> dict``)
 STEP_MODULES = {"fig2": fig2, "fig3": fig3, "fig4": fig4, "fig5": fig5, "table1": table1, "fig6": fig6, "fig7": fig7,
-                "stability_maps": stability_maps, "elliptic": elliptic}
+                "stability_maps": stability_maps, "elliptic": elliptic, "stiffness": stiffness}
 FIGURE_TEXT = {
     "fig2": "Fig. 2: influence of the nature of the initial pitching rates (classes 1 and 2).",
     "fig3": "Fig. 3: the mass-distribution parameter Ir = Ir1 = Ir2 = 1, 0, -1 (class 1).",
@@ -41,6 +42,7 @@ FIGURE_TEXT = {
     "fig7": "Fig. 7: maximum amplitudes against Ir, l_t0 and a_hat; red crosses are exactly unstable points.",
     "stability_maps": "Stability maps: exact stable region (green) and Eq. 13's boundaries (lines).",
     "elliptic": "Beyond the paper: Floquet charts and periodic responses on an elliptic orbit.",
+    "stiffness": "Beyond the paper's figures: the passive response and the cost of simulate against C over 1e3-1e11.",
 }
 
 
@@ -339,7 +341,19 @@ def write_report(out: Path, results: dict, claims: list, ctx: outputs.Context, q
               "![elliptic responses](elliptic_response.png)", "",
               f"Config: `{configs.config_label(r['config']['_path'])}` (sha256 `{r['config']['_sha256'][:12]}`); "
               f"{r['seconds']:.1f} s.", ""]
-    figs = [s for s in results if s not in ("table1", "elliptic")]
+    if "stiffness" in results:
+        r = results["stiffness"]
+        L += ["## Beyond the paper's figures: the rigidity parameter over the paper's range", "",
+              "The paper gives C = 1e3 to 1e9 for near-Earth systems and up to 1e11 in geosynchronous orbits; its "
+              "figures stop at 1e5. From the paper's kick (alpha1' = 0.01), the passive run over "
+              f"{float(r['config']['orbits']):g} orbit at each C with the default method and with `method=\"events\"` "
+              "(docs/real-tethers.md). Costs are this run's wall times (one process); switches are the tethers' "
+              "slack/taut transitions, which every method that resolves the bounces must pay for; beyond the "
+              "predictability horizon (docs/real-tethers.md) the responses are samples of a chaotic motion.", "",
+              stiffness.table_markdown(r["summary"]), "", "![stiffness](stiffness.png)", "",
+              f"Config: `{configs.config_label(r['config']['_path'])}` (sha256 `{r['config']['_sha256'][:12]}`); "
+              f"{r['seconds']:.1f} s.", ""]
+    figs = [s for s in results if s not in ("table1", "elliptic", "stiffness")]
     if figs:
         L += ["## Figures", ""]
         for s in figs:
