@@ -30,6 +30,8 @@ DESCRIPTION = (
 STEPS = ("fig2", "fig3", "fig4", "fig5", "table1", "fig6", "fig7", "stability_maps", "elliptic", "stiffness")
 #: the steps whose grids ``--engine sweep`` sends to the sweep engine (``twinsat_gym.sweep``)
 ENGINE_STEPS = ("fig6", "fig7", "stability_maps")
+#: the figures ``--docs`` copies beside the report (the others stay in the output folder)
+PUBLISHED_FIGURES = ("fig2", "stiffness")
 #: step -> its module (each has ``run(out_dir, quick, context=...) -> dict``)
 STEP_MODULES = {"fig2": fig2, "fig3": fig3, "fig4": fig4, "fig5": fig5, "table1": table1, "fig6": fig6, "fig7": fig7,
                 "stability_maps": stability_maps, "elliptic": elliptic, "stiffness": stiffness}
@@ -348,7 +350,8 @@ def write_report(out: Path, results: dict, claims: list, ctx: outputs.Context, q
               "figures stop at 1e5. From the paper's kick (alpha1' = 0.01), the passive run over "
               f"{float(r['config']['orbits']):g} orbit at each C with the default method and with `method=\"events\"` "
               "(docs/real-tethers.md). Costs are this run's wall times (one process); switches are the tethers' "
-              "slack/taut transitions, which every method that resolves the bounces must pay for; beyond the "
+              "slack/taut transitions (counted by the events integrator; for the default method on the samples, "
+              "a lower bound), which every method that resolves the bounces must pay for; beyond the "
               "predictability horizon (docs/real-tethers.md) the responses are samples of a chaotic motion.", "",
               stiffness.table_markdown(r["summary"]), "", "![stiffness](stiffness.png)", "",
               f"Config: `{configs.config_label(r['config']['_path'])}` (sha256 `{r['config']['_sha256'][:12]}`); "
@@ -386,7 +389,7 @@ def write_report(out: Path, results: dict, claims: list, ctx: outputs.Context, q
 
 
 def copy_docs(out: Path, docs: Path) -> list:
-    """Copy ``fig2.png`` and the report into the documentation folder.
+    """Copy the figures of :data:`PUBLISHED_FIGURES` and the report into the documentation folder.
 
     The report becomes ``reproduction.md``, with its figure links rewritten to the generated files.
 
@@ -404,12 +407,13 @@ def copy_docs(out: Path, docs: Path) -> list:
     """
     docs = outputs.ensure_dir(docs)
     files = []
-    if (out / "fig2.png").exists():
-        shutil.copyfile(out / "fig2.png", docs / "fig2.png")
-        files.append(docs / "fig2.png")
+    for name in PUBLISHED_FIGURES:
+        if (out / f"{name}.png").exists():
+            shutil.copyfile(out / f"{name}.png", docs / f"{name}.png")
+            files.append(docs / f"{name}.png")
     text = (out / "report.md").read_text()
     for s in STEPS:
-        if s == "fig2":
+        if s in PUBLISHED_FIGURES:
             continue
         text = text.replace(f"![{s}]({s}.png)", f"*(`{s}.png` is written to the output directory by the command "
                                                 f"above; not committed.)*")
