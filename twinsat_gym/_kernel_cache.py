@@ -30,7 +30,8 @@ _PKG = Path(__file__).resolve().parent
 KERNEL_SOURCES = ("jit.py", "params.py", "tether.py", "dynamics/vecmath.py", "dynamics/kernel.py",
                   "dynamics/inputs.py", "dynamics/integrators.py", "dynamics/stiff.py", "dynamics/events.py",
                   "dynamics/shooting.py", "envs/step_kernels.py",
-                  "spatial/_generated.py", "spatial/model.py", "spatial/integrate.py")
+                  "spatial/_generated.py", "spatial/model.py", "spatial/integrate.py",
+                  "spatial/rk4.py", "envs/step3d.py")
 
 
 def sources_digest(files) -> str:
