@@ -18,6 +18,8 @@ evaluation and the ``twinsat compare`` main job.
   consistent tether-length tilts, moved only toward each satellite's own relative angle.
 * ``robust`` (:mod:`.robust_lqr`) -- multi-model LQR: one gain for the parameter ranges of the ``-dr``
   scenarios (mean LQ cost over vertex, midpoint and random models).
+* ``lqr3d`` (:mod:`.lqr3d`) -- discrete LQR for the three-axis ``TwinSat3D-v0`` from central differences
+  of the spatial model; refuses, naming the modes, a loop that is not stabilizable.
 * ``ppo`` (:mod:`.ppo`) -- a trained SB3 model (PPO; SAC too when its record says so).
 * ``sac`` -- the same for a model saved by SB3's SAC (``path=...``).
 
@@ -29,7 +31,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-AGENTS = ("passive", "pd", "lqr", "mpc", "robust", "gated", "ppo", "sac")
+AGENTS = ("passive", "pd", "lqr", "mpc", "robust", "gated", "ppo", "sac", "lqr3d")
 
 __all__ = ["AGENTS", "make", "models_dir"]
 
@@ -57,7 +59,7 @@ def make(name: str, env, **kwargs):
     ----------
     name : str
         One of :data:`AGENTS`, or ``"ppo:PATH"`` / ``"sac:PATH"`` for ``make("ppo", env, path=PATH)``.
-    env : TwinSatEnv, TwinSatVectorEnv or TwinSatSB3VecEnv
+    env : TwinSatEnv, TwinSatVectorEnv, TwinSatSB3VecEnv, TwinSat3DEnv or TwinSat3DVectorEnv
         The env the policy acts in (its action mode, control step and nominal parameters).
     **kwargs
         The agent's options: ``pd``: ``gains``; ``lqr``: ``q``, ``r``, ``discrete``, ``actuator``,
@@ -65,6 +67,7 @@ def make(name: str, env, **kwargs):
         and the LQR's; ``robust``: ``ranges``, ``n_random``, ``seed`` (or ``design``) and the LQR's;
         ``gated``: ``omega``, ``zeta``, ``reach``, ``creep``, ``release``, ``hold_deg``,
         ``tilt_limit_deg``, ``gate``, ``allow_stable``, ``max_tilt_rate``;
+        ``lqr3d``: ``r``, ``typical_command``;
         ``ppo``, ``sac``: ``path`` (required; a file or a shipped model's name) or ``model``.
 
     Returns
@@ -103,6 +106,10 @@ def make(name: str, env, **kwargs):
         from .gated import GatedTiltPolicy
 
         return GatedTiltPolicy(env, **kwargs)
+    if name == "lqr3d":
+        from .lqr3d import LQR3DPolicy
+
+        return LQR3DPolicy(env, **kwargs)
     if name == "ppo":
         from .ppo import PPOPolicy
 

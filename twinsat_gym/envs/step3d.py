@@ -353,9 +353,8 @@ def step_rows3d_parallel(actions, systems, spec, record, obs):
     bad = _first_bad_row(actions)
     if bad >= 0:
         return -1 - bad
-    sp = spec[0]
     for r in prange(systems.shape[0]):
-        step_row3d(r, actions, systems, sp, record, obs)
+        step_row3d(r, actions, systems, spec[0], record, obs)
     return _ended(record)
 
 

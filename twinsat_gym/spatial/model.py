@@ -9,7 +9,8 @@ orbit) come from the sympy derivation of
 ``scripts/generate_spatial.py`` (module :mod:`twinsat_gym.spatial._generated`); this module
 compiles them and solves for q'' (Cholesky factorization of the symmetric positive definite M).
 
-On the planar subspace (all out-of-plane coordinates and rates exactly zero) the out-of-plane
+On the planar subspace (all out-of-plane coordinates and rates exactly zero, and every
+attachment point in its satellite's x = 0 plane: no cross-track component) the out-of-plane
 generalized forces vanish identically, but their generated expressions leave rounding residues of
 ~1e-17; :func:`rhs` sets them to zero there, so that the planar subspace is invariant in floating
 point too (M has no planar/out-of-plane coupling there, exactly).
@@ -23,7 +24,7 @@ import numpy as np
 
 from ..jit import jit
 from . import _generated as gen
-from .params import P_C, P_E, P_L0, SpatialParams
+from .params import P_C, P_D, P_E, P_L0, SpatialParams
 
 #: generalized coordinates, the planar ones first (``docs/equations.md``)
 COORDINATES = ("alpha1", "alpha2", "beta", "l", "roll1", "yaw1", "roll2", "yaw2", "gamma")
@@ -142,6 +143,8 @@ def rhs(theta, y, p, dy):
     planar = True
     for j in OUT_OF_PLANE:
         planar = planar and q[j] == 0.0 and dq[j] == 0.0
+    for k in range(4):  # an attachment point off the orbit plane (cross-track, d_x != 0) pushes out of it
+        planar = planar and p[P_D + 3 * k] == 0.0
     if planar:  # the out-of-plane forces vanish there identically; rounding would leave ~1e-17
         for j in OUT_OF_PLANE:
             f[j] = 0.0
