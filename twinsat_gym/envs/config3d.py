@@ -33,9 +33,9 @@ from .config import (
     OBS_RATE_SCALE,
     EnvArg,
 )
+from .registration import ENV3D_ID
 from .step3d import SPEC3D, SYSTEM3D, check_state3d, observe_rows3d, start_rows3d, step_rows3d, step_rows3d_parallel
 
-ENV3D_ID = "TwinSat3D-v0"
 ACTION_MODES3D = ("length", "offset", "length+offset")
 #: the body axis an offset command moves the attachment points along: its index in the body frame
 #: (x pitch axis = orbit normal, y yaw axis = local vertical, z roll axis = along track)
