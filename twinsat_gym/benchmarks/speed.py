@@ -50,7 +50,7 @@ import numpy as np
 
 from twinsat_gym.plugins import BenchmarkSection
 
-from . import harness, stiffness
+from . import harness, spatial_env, stiffness
 from .harness import Bench, Row, alternate, alternate_rates, not_available, progress, timed
 
 DESCRIPTION = (
@@ -741,6 +741,7 @@ BUILTIN_SECTIONS = (
     BenchmarkSection(6, "compile and import time", compile_and_import_time),
     BenchmarkSection(7, "Floquet charts (elliptic orbits)", floquet_charts, default=False),
     stiffness.SECTION,
+    spatial_env.SECTION,
 )
 
 
