@@ -1,4 +1,4 @@
-"""Section 9 of ``twinsat benchmark``: the three-axis environment ``TwinSat3D-v0`` against
+"""Section 10 of ``twinsat benchmark``: the three-axis environment ``TwinSat3D-v0`` against
 ``TwinSat-v0``, single env and batched, timed interleaved in the same process (µs per env step
 and the ratio of the two)."""
 
@@ -37,7 +37,7 @@ def _batched_rate(venv, actions) -> float:
 
 
 def spatial_env_speed(b: Bench) -> None:
-    """Section 9: µs per step of ``TwinSat3D-v0`` and ``TwinSat-v0``, single and batched (N = 256).
+    """Section 10: µs per step of ``TwinSat3D-v0`` and ``TwinSat-v0``, single and batched (N = 256).
 
     Both with their default arguments (length mode, 100 steps per orbit, RK4 substeps from the
     fastest linear mode), random actions in [-1, 1], all of numba's threads for the batches.
@@ -49,7 +49,7 @@ def spatial_env_speed(b: Bench) -> None:
     """
     why = env_available()
     if why:
-        not_available(b, 9, "TwinSat3D-v0 us/step", "us", "TwinSat3D-v0 / TwinSat-v0", "x", "", why)
+        not_available(b, 10, "TwinSat3D-v0 us/step", "us", "TwinSat3D-v0 / TwinSat-v0", "x", "", why)
         return
     from twinsat_gym.envs.twinsat3d_env import TwinSat3DEnv
     from twinsat_gym.envs.twinsat_env import TwinSatEnv
@@ -70,10 +70,10 @@ def spatial_env_speed(b: Bench) -> None:
             f"median of {max(1, b.repeats)}")
     for name, key in (("single env", ""), (f"batched N={BATCH}, per env step", "_batch")):
         t2, t3 = 1e6 / med["2d" + key], 1e6 / med["3d" + key]
-        b.add(9, f"TwinSat-v0 {name}", t2, "us", note=note)
-        b.add(9, f"TwinSat3D-v0 {name}", t3, "us", baseline=f"TwinSat-v0 {name}", ratio=t2 / t3, note=note)
+        b.add(10, f"TwinSat-v0 {name}", t2, "us", note=note)
+        b.add(10, f"TwinSat3D-v0 {name}", t3, "us", baseline=f"TwinSat-v0 {name}", ratio=t2 / t3, note=note)
 
 
-SECTION = BenchmarkSection(9, "three-axis TwinSat3D-v0 against TwinSat-v0", spatial_env_speed)
+SECTION = BenchmarkSection(10, "three-axis TwinSat3D-v0 against TwinSat-v0", spatial_env_speed)
 
 __all__ = ["BATCH", "SECTION", "spatial_env_speed"]

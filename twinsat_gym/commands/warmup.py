@@ -31,7 +31,7 @@ from ..validation import check_choices
 DESCRIPTION = ("Compile the kernels that a new installation runs first (the environment's step, single, batched "
                "and batched over threads, simulate's integrators on circular and elliptic orbits, the linear "
                "analysis, the event-driven integrator, the classical controllers and, with --groups all, the "
-               "Floquet shooting) into numba's disk cache, on every core, so that a user's first calls load machine "
+               "Floquet shooting and the three-axis env) into numba's disk cache, on every core, so that a user's first calls load machine "
                "code instead of compiling it. Run once after installing (the README's install command does), and "
                "again after upgrading numba or editing a kernel source.")
 
@@ -107,6 +107,24 @@ def _warm_floquet():
     floquet_batch([SystemParams(eccentricity=e) for e in np.linspace(0.001, 0.01, 64)])
 
 
+def _warm_env3d():
+    import gymnasium as gym
+    import numpy as np
+
+    import twinsat_gym  # noqa: F401  (registers TwinSat3D-v0)
+    from twinsat_gym.envs.config3d import PARALLEL_MIN_ROWS3D
+    from twinsat_gym.envs.vector3d_env import TwinSat3DVectorEnv
+
+    env = gym.make("TwinSat3D-v0")
+    env.reset(seed=0)
+    env.step(np.zeros(env.action_space.shape, np.float32))
+    env.close()
+    venv = TwinSat3DVectorEnv(num_envs=PARALLEL_MIN_ROWS3D)  # the step over threads
+    venv.reset(seed=0)
+    venv.step(np.zeros(venv.action_space.shape, np.float32))
+    venv.close()
+
+
 #: group name -> (the calls it makes, what they stand for); in the order the default runs them
 GROUPS = {
     "env": (_warm_env, "gym.make('TwinSat-v0'), reset, step; the vector env, serial and over threads, with autoreset"),
@@ -115,10 +133,12 @@ GROUPS = {
     "analysis": (_warm_analysis, "the equilibrium, the Jacobian, eigenvalues (analyze_stability, linearize)"),
     "events": (_warm_events, "simulate(method='events'): the event-driven integrator at real stiffness"),
     "floquet": (_warm_floquet, "periodic orbits and Floquet multipliers, one orbit and a batch (elliptic science)"),
+    "env3d": (_warm_env3d, "gym.make('TwinSat3D-v0'), reset, step; its vector env over threads (three axes)"),
 }
 
 
-#: what ``twinsat warmup`` compiles without ``--groups``: everything but the Floquet shooting
+#: what ``twinsat warmup`` compiles without ``--groups``: everything but the Floquet shooting and the
+#: three-axis env
 DEFAULT_GROUPS = ("env", "simulate", "elliptic", "analysis", "events")
 
 
