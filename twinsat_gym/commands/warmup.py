@@ -31,8 +31,9 @@ from ..validation import check_choices
 DESCRIPTION = ("Compile the kernels that a new installation runs first (the environment's step, single, batched "
                "and batched over threads, simulate's integrators on circular and elliptic orbits, the linear "
                "analysis, the event-driven integrator, the classical controllers and, with --groups all, the "
-               "Floquet shooting and the three-axis env) into numba's disk cache, on every core, so that a user's first calls load machine "
-               "code instead of compiling it. Run once after installing (the README's install command does), and "
+               "Floquet shooting and the three-axis env) into numba's disk cache, on every core, so that a "
+               "user's first calls load machine code instead of compiling it. Run once after installing (the "
+               "README's install command does), and "
                "again after upgrading numba or editing a kernel source.")
 
 
