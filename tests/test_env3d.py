@@ -358,3 +358,22 @@ def test_lqr3d_holds_episodes_the_passive_system_loses(params):
     for _ in range(50):
         obs, _, te, _, _ = venv.step(lqr.predict(obs)[0])
         assert not te.any()
+
+
+def test_the_paper_geometry_holds_pitch_but_not_roll():
+    """The RL-benchmark case of issue 28 (default params, length actions): passively, a pitch-only kick
+    is held for 5 orbits, and any out-of-plane kick ends in a roll tumble."""
+    for oop, held in ((0.0, True), (1e-6, False)):
+        env = TwinSat3DEnv(out_of_plane_rate_range=oop)
+        for seed in range(2):
+            env.reset(seed=seed)
+            peak = np.zeros(9)
+            for _ in range(env.max_steps):
+                _, _, te, tr, info = env.step(np.zeros(4))
+                peak = np.maximum(peak, np.abs(info["state"][:9]))
+                if te or tr:
+                    break
+            assert tr == held and te != held
+            if not held:
+                assert info["termination_reason"] == "tumbling"
+                assert max(peak[4], peak[6]) > np.radians(45.0)  # roll1 or roll2 crossed the limit
