@@ -147,7 +147,7 @@ def test_the_registry_reads_what_agents_registers():
     assert "agents" in warmup.GROUPS and "agents" in warmup.DEFAULT_GROUPS and not warmup.UNAVAILABLE
     assert "agents" in warmup.OWN_PACKAGES
     sections, unavailable = all_sections()
-    assert not unavailable and sorted(sections) == [1, 2, 3, 4, 5, 6, 7, 8]
+    assert not unavailable and sorted(sections) == [1, 2, 3, 4, 5, 6, 7, 8, 10]
     assert sections[5].title == "PPO training throughput" and sections[5].omp_rerun
     with pytest.raises(ValueError, match="group='twinsat_gym.nothing'"):
         plugins.registered("twinsat_gym.nothing")
