@@ -303,6 +303,9 @@ def test_vector_env_reports_termination_reason_and_final_obs():
     assert info["_final_obs"].tolist() == te.tolist()
     i = int(np.flatnonzero(te)[0])
     assert not np.array_equal(info["final_obs"][i], obs[i])  # the new episode's first observation
+    np.testing.assert_array_equal(info["state"][i], venv.state[i])  # info holds the new episode's state
+    assert info["final_info"]["termination_reason"][i] == "tumbling"
+    assert np.degrees(np.max(np.abs(info["final_info"]["state"][i][ANGLES]))) > 45.0
     assert np.all(venv.engine.systems["k"][te] == 0)
 
 

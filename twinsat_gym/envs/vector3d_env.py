@@ -215,10 +215,15 @@ class TwinSat3DVectorEnv(VectorEnv):
                 fo = np.empty(n, dtype=object)
                 for i in np.flatnonzero(done):
                     fo[i] = obs[i].copy()
-                info["final_obs"], info["_final_obs"] = fo, done.copy()
-                info["final_info"], info["_final_info"] = info.copy(), done.copy()
+                final_info = info
                 rows = np.flatnonzero(done)
-                e.reset_rows(rows, None, None, np.empty(n, dtype=STEP3D), obs)
+                new = rec.copy()  # the new episodes' first records in the ended rows, the step's flags kept
+                e.reset_rows(rows, None, None, new, obs)
+                for key in ("reward", "terminated", "truncated", "status"):
+                    new[key] = rec[key]
+                info = self._info(new)
+                info["final_obs"], info["_final_obs"] = fo, done.copy()
+                info["final_info"], info["_final_info"] = final_info, done.copy()
         elif mode is AutoresetMode.NEXT_STEP:
             rows = np.flatnonzero(self._autoreset)
             if len(rows):  # these rows start a new episode; the step just taken there is discarded
