@@ -21,7 +21,7 @@ from twinsat_gym.envs.twinsat3d_env import TwinSat3DEnv
 from twinsat_gym.envs.twinsat_env import TwinSatEnv
 from twinsat_gym.envs.vector3d_env import TwinSat3DVectorEnv
 from twinsat_gym.spatial import model
-from twinsat_gym.spatial.params import P_D
+from twinsat_gym.spatial.params import P_D, P_L0
 
 PITCH = [0, 1, 2, 3, 9, 10, 11, 12]  # the planar model's state inside the spatial one
 OOP = [4, 5, 6, 7, 8, 13, 14, 15, 16, 17]
@@ -380,3 +380,32 @@ def test_the_paper_geometry_holds_pitch_but_not_roll():
             if not held:
                 assert info["termination_reason"] == "tumbling"
                 assert max(peak[4], peak[6]) > np.radians(45.0)  # roll1 or roll2 crossed the limit
+
+
+def test_batched_rk4_equals_one_system_at_a_time():
+    """spatial.rk4.rk4_rows (threads over rows) gives each row's rk4_ramp bit for bit, and the zero
+    command keeps the parameters exactly."""
+    from twinsat_gym.spatial import rk4
+
+    sp = spatial.SpatialParams()
+    p = sp.as_array()
+    rng = np.random.default_rng(3)
+    n = 5
+    Y = np.tile(spatial.equilibrium_state(sp), (n, 1))
+    Y[:, 9:] += rng.uniform(-0.05, 0.05, (n, 18 - 9))
+    Y[:, 12] = 0.0
+    idx = np.arange(P_L0, P_L0 + 4)  # the four rest lengths
+    P0 = np.tile(p, (n, 1))
+    CMD = P0[:, idx] * (1.0 + rng.uniform(-3e-3, 3e-3, (n, 4)))
+    CMD[0] = p[idx]  # row 0: the zero action
+    RATE = np.full((n, 4), 0.2)
+    nsub = np.array([16, 16, 8, 4, 16])
+    Yb, Pb = Y.copy(), np.empty_like(P0)
+    rk4.rk4_rows(Yb, P0, idx, CMD, RATE, np.zeros(n), 2 * np.pi / 100, nsub, Pb)
+    for r in range(n):
+        y, pr = Y[r].copy(), np.empty(p.size)
+        rk4.rk4_ramp(y, P0[r], idx, CMD[r], RATE[r], 0.0, 2 * np.pi / 100, int(nsub[r]), pr)
+        np.testing.assert_array_equal(Yb[r], y)
+        np.testing.assert_array_equal(Pb[r], pr)
+    np.testing.assert_array_equal(Pb[0], p)
+    assert not np.array_equal(Pb[1], p)
