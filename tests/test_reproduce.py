@@ -166,10 +166,11 @@ def test_report_content(quick_run):
 
 def test_copy_docs(quick_run, tmp_path):
     files = reproduce.copy_docs(quick_run[1], tmp_path / "docs")
-    assert (tmp_path / "docs" / "fig2.png").is_file()
+    for name in reproduce.PUBLISHED_FIGURES:
+        assert (tmp_path / "docs" / f"{name}.png").is_file()
     md = (tmp_path / "docs" / "reproduction.md").read_text()
-    assert "![fig2](fig2.png)" in md and "![fig3](fig3.png)" not in md
-    assert len(files) == 2
+    assert "![fig2](fig2.png)" in md and "![stiffness](stiffness.png)" in md and "![fig3](fig3.png)" not in md
+    assert sorted(f.name for f in files) == ["fig2.png", "reproduction.md", "stiffness.png"]
 
 
 def test_cli_help_and_subset(tmp_path, capsys):

@@ -41,6 +41,7 @@ from ..dynamics.integrators import OK
 from .config import make_config, obs_to_state, observation_space, parse_reset_options, schema_signature
 from .engine import PARALLEL_MIN_ENVS, Engine, reason_names
 from .step_kernels import new_record
+from .vector_common import check_num_envs, masked_info, parse_autoreset_mode, render_all, reset_mask, sub_env_seeds
 
 __all__ = ["PARALLEL_MIN_ENVS", "TwinSatVectorEnv", "reason_names"]
 
@@ -74,15 +75,9 @@ class TwinSatVectorEnv(VectorEnv):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int = 1, params=None, *, autoreset_mode=AutoresetMode.NEXT_STEP, **kwargs):
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or not 1 <= num_envs <= 10**6:
-            raise ValueError(f"num_envs={num_envs!r} must be an integer in [1, 1000000]")
-        try:
-            mode = AutoresetMode(autoreset_mode)
-        except ValueError:
-            raise ValueError(f"autoreset_mode={autoreset_mode!r} is not one of "
-                             f"{[m.value for m in AutoresetMode]}") from None
+        n = check_num_envs(num_envs)
+        mode = parse_autoreset_mode(autoreset_mode)
         self._config = c = make_config(params=params, render_modes=self.metadata["render_modes"], **kwargs)
-        n = int(num_envs)
         self.num_envs = n
         self.render_mode = c.render_mode
         self.metadata = dict(self.metadata, autoreset_mode=mode)
@@ -202,24 +197,8 @@ class TwinSatVectorEnv(VectorEnv):
         """
         n = self.num_envs
         rates0, angles0, params_opt = parse_reset_options(options, allow_reset_mask=True)
-        mask = np.ones(n, dtype=bool)
-        if options is not None and options.get("reset_mask") is not None:
-            mask = np.asarray(options["reset_mask"])
-            if mask.shape != (n,) or mask.dtype != bool:
-                raise ValueError(f"options['reset_mask'] must be a bool array of shape ({n},), got "
-                                 f"{getattr(mask, 'dtype', type(mask))} shape {getattr(mask, 'shape', None)}")
-            if not self._started and not mask.all():
-                raise ValueError("options['reset_mask']: the first reset must reset every sub-environment")
-        if seed is None:
-            seeds = [None] * n
-        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-            if seed < 0:
-                raise ValueError(f"seed={seed!r} must be a non-negative integer")
-            seeds = [int(seed) + i for i in range(n)]
-        else:
-            seeds = list(seed)
-            if len(seeds) != n:
-                raise ValueError(f"seed must be an int, None or a list of {n} ints/None, got length {len(seeds)}")
+        mask = reset_mask(options, n, self._started)
+        seeds = sub_env_seeds(seed, n)
         rows = np.flatnonzero(mask)
         e = self.engine
         for i in rows:
@@ -356,21 +335,11 @@ class TwinSatVectorEnv(VectorEnv):
     def _info(self, rec, k=None):
         """:meth:`.Engine.info` with the ``_key`` masks of Gymnasium's vector info."""
         info = self.engine.info(rec, k)
-        true = np.ones(self.num_envs, dtype=bool)
-        out = {}
-        for key, v in info.items():
-            out[key] = v
-            out["_" + key] = rec["terminated"].copy() if key == "termination_reason" else true
-        return out
+        return masked_info(info, rec["terminated"])
 
     def render(self):
         """``rgb_array``: a tuple of (480, 480, 3) uint8 frames, one per sub-env (slow for many)."""
-        if self.render_mode is None:
-            from gymnasium import logger
-
-            logger.warn("render() called without a render_mode; use render_mode='rgb_array'")
-            return None
-        return tuple(self.engine.render_frame(i) for i in range(self.num_envs))
+        return render_all(self.render_mode, self.engine.render_frame, self.num_envs)
 
     def close_extras(self, **kwargs):
         """Nothing to release (the Gymnasium hook of ``close``).
