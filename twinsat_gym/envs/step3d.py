@@ -22,6 +22,7 @@ from ..jit import jit
 from ..spatial.model import NQ, NSTATE, energy, tether_state
 from ..spatial.params import N_PARAMS, P_L0
 from ..spatial.rk4 import rk4_ramp
+from .step_kernels import first_bad_row
 
 #: most actuated entries (the action dimension of ``length+offset``)
 MAX_ACTIONS = 8
@@ -285,16 +286,6 @@ def step_row3d(r, actions, systems, spec, record, obs):
 
 
 @jit(internal=True)
-def _first_bad_row(actions):
-    """Index of the first row of ``actions`` holding NaN or inf, or -1."""
-    for r in range(actions.shape[0]):
-        for k in range(actions.shape[1]):
-            if not math.isfinite(actions[r, k]):
-                return r
-    return -1
-
-
-@jit(internal=True)
 def _ended(record):
     """Number of rows that terminated or were truncated."""
     n = 0
@@ -327,7 +318,7 @@ def step_rows3d(actions, systems, spec, record, obs):
         The number of rows that ended, or -1 - r for the first row r whose action is not finite
         (then nothing has changed).
     """
-    bad = _first_bad_row(actions)
+    bad = first_bad_row(actions)
     if bad >= 0:
         return -1 - bad
     sp = spec[0]
@@ -350,7 +341,7 @@ def step_rows3d_parallel(actions, systems, spec, record, obs):
     int
         As for :func:`step_rows3d`.
     """
-    bad = _first_bad_row(actions)
+    bad = first_bad_row(actions)
     if bad >= 0:
         return -1 - bad
     for r in prange(systems.shape[0]):

@@ -430,8 +430,19 @@ def step_tile(actions, systems, spec, record, obs, sel, lanes, post):
 
 
 @jit(splice=True)
-def _first_bad_row(actions):
-    """Index of the first row of ``actions`` holding NaN or inf, or -1."""
+def first_bad_row(actions):
+    """The first row of a batch of actions that holds NaN or inf (both env kernels refuse it).
+
+    Parameters
+    ----------
+    actions : (n, m) float64
+        Actions, one row per system.
+
+    Returns
+    -------
+    int
+        Its index, or -1 when every entry is finite.
+    """
     for r in range(actions.shape[0]):
         for k in range(actions.shape[1]):
             if not math.isfinite(actions[r, k]):
@@ -490,7 +501,7 @@ def step_rows(actions, systems, spec, record, obs, order):
         rows with equal substep counts; the single env is one row of this call, so each row of a
         batch equals it bit for bit.
     """
-    bad = _first_bad_row(actions)
+    bad = first_bad_row(actions)
     if bad >= 0:
         return -1 - bad
     nt, bounds = _tile_bounds(systems, order)
@@ -516,7 +527,7 @@ def step_rows_parallel(actions, systems, spec, record, obs, order):
         As for :func:`step_rows`: the number of rows that ended, or -1 - r for the first row r
         whose action is not finite.
     """
-    bad = _first_bad_row(actions)
+    bad = first_bad_row(actions)
     if bad >= 0:
         return -1 - bad
     nt, bounds = _tile_bounds(systems, order)
@@ -714,6 +725,6 @@ def new_record(n: int) -> np.ndarray:
     return np.empty(n, dtype=STEP)
 
 
-__all__ = ["MAX_ACTIONS", "POST", "SETUP", "SPEC", "STEP", "SYSTEM", "autoreset_rows", "command_lanes", "install_row",
-           "new_record", "observe_row", "observe_rows", "outcome_lanes", "refresh_row", "start_rows", "step_rows",
-           "step_rows_parallel", "step_tile", "store_lanes", "undo_nonfinite"]
+__all__ = ["MAX_ACTIONS", "POST", "SETUP", "SPEC", "STEP", "SYSTEM", "autoreset_rows", "command_lanes",
+           "first_bad_row", "install_row", "new_record", "observe_row", "observe_rows", "outcome_lanes", "refresh_row",
+           "start_rows", "step_rows", "step_rows_parallel", "step_tile", "store_lanes", "undo_nonfinite"]
