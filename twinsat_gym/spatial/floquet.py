@@ -73,7 +73,9 @@ def monodromy(params, y0, steps: int = STEPS, step: float = DIFF_STEP) -> np.nda
     Returns
     -------
     (18, 18) ndarray
-        Column k is (y(2 pi; y0 + d e_k) - y(2 pi; y0 - d e_k)) / (2 d), d = step max(1, |y0_k|).
+        Column k is (y(2 pi; y0 + d e_k) - y(2 pi; y0 - d e_k)) / (2 d), d = step max(1, |y0_k|);
+        accurate to about 1e-6 on a stable orbit, less on a strongly unstable one (where the
+        perturbations grow into the nonlinear range).
 
     Raises
     ------

@@ -249,7 +249,7 @@ def classical_inertia(k1: float, k3: float) -> tuple:
     return jy - jz, jz
 
 
-def with_value(params, name: str, value: float) -> SpatialParams:
+def with_value(params, name: str, value: float, along: bool | None = None) -> SpatialParams:
     """A copy of the system with one map parameter set.
 
     Parameters
@@ -264,6 +264,10 @@ def with_value(params, name: str, value: float) -> SpatialParams:
         ``Ir2``, or a planar field ``C``, ``f``, ``g``, ``a_hat``, ``lt0``.
     value : float
         The value, in the parameter's units.
+    along : bool or None
+        For the geometry axes: keep the along-track components of the pairs (True) or not (False),
+        as :func:`cross_track_attachments`; None: True unless the attachment vectors have no
+        along-track component while some other one is nonzero.
 
     Returns
     -------
@@ -281,7 +285,8 @@ def with_value(params, name: str, value: float) -> SpatialParams:
     sp = as_spatial(params)
     d = sp.d
     h, w = float(d[1, 1]), float(d[1, 0])
-    along = bool(np.any(d[:, 2] != 0.0)) or not np.any(d[:, :2] != 0.0)
+    if along is None:
+        along = bool(np.any(d[:, 2] != 0.0)) or not np.any(d[:, :2] != 0.0)
     pl, jz1, jz2 = sp.planar, sp.jz1, sp.jz2
     if name in ("h", "w"):
         h, w = (value, w) if name == "h" else (h, value)
@@ -398,7 +403,8 @@ class StabilityMap:
         return out
 
 
-def stability_map(params, x: tuple, y: tuple, tol: float = STABILITY_TOL, progress: bool = False) -> StabilityMap:
+def stability_map(params, x: tuple, y: tuple, tol: float = STABILITY_TOL, along: bool | None = None,
+                  progress: bool = False) -> StabilityMap:
     """Three-axis linear stability and its margin over a grid of two parameters.
 
     Parameters
@@ -410,6 +416,8 @@ def stability_map(params, x: tuple, y: tuple, tol: float = STABILITY_TOL, progre
         in the parameter's units. The y parameter is set after the x one.
     tol : float
         Largest real part counted as zero, per rad.
+    along : bool or None
+        For the geometry axes: as :func:`with_value`.
     progress : bool
         Show a progress bar (one tick per row).
 
@@ -436,7 +444,8 @@ def stability_map(params, x: tuple, y: tuple, tol: float = STABILITY_TOL, progre
     for iy in rows:
         for ix in range(xs.size):
             try:
-                pt = stability_margin(with_value(with_value(sp, x_name, xs[ix]), y_name, ys[iy]), tol)
+                q = with_value(with_value(sp, x_name, xs[ix], along), y_name, ys[iy], along)
+                pt = stability_margin(q, tol)
             except ValueError:
                 continue
             valid[iy, ix], stable[iy, ix], definite[iy, ix] = True, pt.stable, pt.definite
@@ -451,18 +460,26 @@ def _lowest_stable(make, lo: float, hi: float, tol: float, name: str) -> float:
                          f"in [{lo:g}, {hi:g}]")
     if stability_margin(make(lo)).stable:
         return lo
+    return _bisect(make, lo, hi, tol)
+
+
+def _bisect(make, lo: float, hi: float, tol: float) -> float:
+    """Bisection of a change of verdict between ``lo`` and ``hi``; returns the end of the final
+    bracket on the stable side."""
+    s_lo = stability_margin(make(lo)).stable
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
-        if stability_margin(make(mid)).stable:
-            hi = mid
-        else:
+        if stability_margin(make(mid)).stable == s_lo:
             lo = mid
-    return hi
+        else:
+            hi = mid
+    return lo if s_lo else hi
 
 
-def critical_cross_track_offset(params, h: float = 0.0, w_max: float | None = None, tol: float = 1e-6) -> float:
-    """The smallest cross-track offset w (:func:`cross_track_attachments`, at a given radial offset h)
-    above which the equilibrium is linearly stable in all three axes, by bisection on [0, w_max].
+def critical_cross_track_offset(params, h: float = 0.0, w_max: float | None = None, tol: float = 1e-6,
+                                along: bool = True) -> float:
+    """The cross-track offset w (:func:`cross_track_attachments`, at a radial offset h) where the
+    three-axis verdict changes, by bisection on [0, w_max].
 
     Parameters
     ----------
@@ -471,27 +488,38 @@ def critical_cross_track_offset(params, h: float = 0.0, w_max: float | None = No
     h : float
         Radial offset of the points, L_ref.
     w_max : float or None
-        Upper end of the search, L_ref (must give a stable equilibrium); None: half the shortest
-        unstretched tether length.
+        Upper end of the search, L_ref; None: half the shortest unstretched tether length.
     tol : float
         Width of the final bracket, L_ref.
+    along : bool
+        Keep the pairs' along-track components, as :func:`cross_track_attachments`.
 
     Returns
     -------
     float
-        w_cr in L_ref (0.0 when w = 0 is stable already).
+        w_cr in L_ref: when w = 0 is stable and ``w_max`` is not, the largest stable offset (the
+        tolerance of the geometry to cross-track offsets); when w = 0 is unstable and ``w_max``
+        stable, the smallest stabilizing one.
 
     Raises
     ------
     ValueError
-        When ``w_max`` is not stable (no stabilizing cross-track offset up to it).
+        When w = 0 and ``w_max`` have the same verdict.
     """
     sp = as_spatial(params)
     if w_max is None:
         w_max = 0.5 * float(np.min(sp.planar.l0))
     w_max = check_real("w_max", w_max, lo=0.0)
     tol = check_real("tol", tol, lo=0.0)
-    return _lowest_stable(lambda w: cross_track_attachments(sp, w, h), 0.0, w_max, tol, "w")
+
+    def make(w):
+        return cross_track_attachments(sp, w, h, along=along)
+
+    s0, s1 = stability_margin(make(0.0)).stable, stability_margin(make(w_max)).stable
+    if s0 == s1:
+        raise ValueError(f"w_max={w_max:g}: the equilibrium is {'stable' if s0 else 'unstable'} at both w = 0 and "
+                         f"w = w_max; no change of stability in [0, {w_max:g}]")
+    return _bisect(make, 0.0, w_max, tol)
 
 
 def critical_radial_offset_curve(params, name: str, values, h_max: float | None = None,
