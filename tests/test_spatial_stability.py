@@ -24,7 +24,7 @@ import twinsat_gym as tg
 from twinsat_gym import spatial
 from twinsat_gym.analysis import floquet as planar_floquet
 from twinsat_gym.spatial import SpatialParams, model
-from twinsat_gym.spatial import floquet as sfl
+from twinsat_gym.spatial import periodic as sfl
 from twinsat_gym.spatial import stability as st
 
 
