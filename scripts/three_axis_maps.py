@@ -132,16 +132,18 @@ def main(argv=None) -> int:
     provenance.write_csv(out / "critical_offsets.csv", list(crit[0]), crit, rec, float_format=".6g")
 
     # (d) crossed pairs: satellite 1's pair along track (the paper's), satellite 2's across track
+    # (w2 = a_hat keeps the four points at one distance from their centres, so all tethers are taut;
+    # a farther pair with equal unstretched lengths leaves the nearer one slack)
     crossed = []
-    for h in (0.0, 0.3, 0.6, 1.0):
-        for w2 in (0.1, 0.3):
+    for h in (0.0, 0.3, 0.5, 0.6, 0.7, 0.8, 1.0):
+        for w2 in (0.1, 0.2):
             d = spatial.planar_attachments(pl)
             d[:2, 1], d[2:, 1] = h, -h
             d[2:, 2] = 0.0
             d[2, 0], d[3, 0] = w2, -w2
             pt = st.stability_margin(SpatialParams(pl, attachments=d))
-            crossed.append({"h": h, "w2": w2, "stable": pt.stable, "margin": pt.margin, "definite": pt.definite,
-                            "mode": pt.mode})
+            crossed.append({"h": h, "w2": w2, "taut": pt.taut, "stable": pt.stable, "margin": pt.margin,
+                            "definite": pt.definite, "mode": pt.mode})
     provenance.write_csv(out / "crossed_pairs.csv", list(crossed[0]), crossed, rec, float_format=".6g")
     print(f"critical offsets written ({time.perf_counter() - t0:.0f} s)", flush=True)
 
@@ -149,7 +151,7 @@ def main(argv=None) -> int:
     designs = {"Ir = 1, jz = 0.5, h = 1": spatial.radial_attachments(pl, 1.0),
                "Ir = 1, jz = 0.2, h = 1": spatial.radial_attachments(SpatialParams(pl, jz1=0.2, jz2=0.2), 1.0),
                "k1 = 0.5, k3 = 0.2, paper geometry": st.with_value(st.with_value(pl, "k1", 0.5), "k3", 0.2)}
-    es = np.array([0.0, 0.01, 0.02]) if args.quick else np.round(np.arange(0.0, 0.0601, 0.005), 4)
+    es = np.array([0.0, 0.01, 0.02]) if args.quick else np.round(np.arange(0.0, 0.1001, 0.005), 4)
     fl_rows = []
     for label, sp_ in designs.items():
         guess, M = None, None
@@ -187,7 +189,7 @@ def main(argv=None) -> int:
                 "e_cr": planar_ecr(pl, rtol=1e-2)}]
         for label, sp_ in designs.items():
             try:
-                v = sfl.critical_eccentricity(sp_, bracket=(0.0, 0.06), step=0.005, rtol=1e-2)
+                v = sfl.critical_eccentricity(sp_, bracket=(0.0, 0.1), step=0.005, rtol=1e-2)
             except ValueError:
                 v = math.nan
             ecr.append({"design": label, "model": "spatial", "e_cr": v})

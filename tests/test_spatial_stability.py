@@ -178,6 +178,13 @@ def test_cross_track_geometry():
     assert np.all(across.d[:, 2] == 0.0)
     np.testing.assert_allclose(st.cross_track_attachments(tg.SystemParams(), 0.0, 0.4).d,
                                spatial.radial_attachments(tg.SystemParams(), 0.4).d)
+    # a pair farther from its centre than the other satellite's, at equal unstretched lengths, leaves
+    # the nearer pair slack at the equilibrium: flagged
+    d = spatial.planar_attachments(tg.SystemParams())
+    d[2:, 2] = 0.0
+    d[2, 0], d[3, 0] = 0.3, -0.3
+    assert not st.stability_margin(SpatialParams(tg.SystemParams(), attachments=d)).taut
+    assert st.stability_margin(spatial.radial_attachments(tg.SystemParams(), 0.3)).taut
     Ir, jz = st.classical_inertia(0.3, -0.2)
     jy = Ir + jz
     assert (1 - jy) / jz == pytest.approx(0.3) and (1 - jz) / jy == pytest.approx(-0.2)
@@ -228,3 +235,15 @@ def test_planar_subspace_floquet_equals_the_planar_model():
     assert f.planar_max_modulus == pytest.approx(1.0, abs=1e-6)
     # the paper's geometry: roll diverges on the elliptic orbit too
     assert not f.stable and f.out_of_plane_max_modulus > 1e4
+
+
+def test_spatial_critical_eccentricity_brackets_the_out_of_plane_tongue():
+    # the radial design h = 1: the two yaw frequencies (~0.51, 0.53 per orbit) sum to ~1, a
+    # combination resonance with the orbit that the eccentricity opens
+    sp_ = spatial.radial_attachments(tg.SystemParams(), 1.0)
+    e_cr = sfl.critical_eccentricity(sp_, bracket=(0.01, 0.025), step=0.015, rtol=0.02)
+    assert 0.01 < e_cr < 0.025
+    lo = sfl.floquet(sp_.replace(planar=sp_.planar.replace(eccentricity=0.95 * e_cr)))
+    hi = sfl.floquet(sp_.replace(planar=sp_.planar.replace(eccentricity=1.1 * e_cr)))
+    assert lo.stable and not hi.stable
+    assert hi.taut and hi.planar_max_modulus < 1 + sfl.FLOQUET_TOL < hi.out_of_plane_max_modulus

@@ -31,7 +31,7 @@ import numpy as np
 
 from ..validation import check_real
 from .linear import STABILITY_TOL, radial_attachments
-from .model import COORDINATES, NQ, NSTATE, energy, equilibrium, jacobian
+from .model import COORDINATES, NQ, NSTATE, energy, equilibrium, jacobian, tether_state
 from .params import SpatialParams, as_spatial, planar_attachments
 
 #: names accepted as map axes by :func:`with_value` besides the scalar fields of SystemParams
@@ -64,6 +64,9 @@ class StabilityPoint:
         the same for the modes on the imaginary axis.
     signature : numpy.ndarray
         Krein signature (+1 or -1: the sign of the mode's energy) of each of ``frequencies``.
+    taut : bool
+        All four tethers are stretched at the equilibrium (a slack one gives no stiffness: with
+        unequal attachment distances and equal unstretched lengths the shorter pair can go slack).
     """
 
     stable: bool
@@ -73,6 +76,7 @@ class StabilityPoint:
     mode: str
     frequencies: np.ndarray
     signature: np.ndarray
+    taut: bool = True
 
 
 def mass_matrix(params) -> np.ndarray:
@@ -151,7 +155,12 @@ def stability_margin(params, tol: float = STABILITY_TOL) -> StabilityPoint:
     """
     tol = check_real("tol", tol, lo=0.0)
     sp = as_spatial(params)
-    J = jacobian(sp)
+    y = np.zeros(NSTATE)
+    y[:NQ] = equilibrium(sp)
+    lij, lam = np.empty(4), np.empty(4)
+    tether_state(y, sp.as_array(), lij, lam)
+    taut = bool(np.all(lam > 0.0))
+    J = jacobian(sp, y)
     M = mass_matrix(sp)
     K = -M @ J[NQ:, :NQ]
     K = 0.5 * (K + K.T)
@@ -179,7 +188,7 @@ def stability_margin(params, tol: float = STABILITY_TOL) -> StabilityPoint:
     names = [names[i] for i in order]
     if growth > tol:
         i = int(np.argmax(w.real))
-        return StabilityPoint(False, growth, -growth, definite, dom[i], freqs, sig)
+        return StabilityPoint(False, growth, -growth, definite, dom[i], freqs, sig, taut)
     k_best = 0
     margin = float(freqs[0]) if freqs.size else 0.0
     for a in range(freqs.size):
@@ -187,7 +196,7 @@ def stability_margin(params, tol: float = STABILITY_TOL) -> StabilityPoint:
             if sig[a] != sig[b] and freqs[b] - freqs[a] < margin:
                 margin = float(freqs[b] - freqs[a])
                 k_best = a if sig[a] < 0 else b
-    return StabilityPoint(True, growth, margin, definite, names[k_best] if names else "", freqs, sig)
+    return StabilityPoint(True, growth, margin, definite, names[k_best] if names else "", freqs, sig, taut)
 
 
 def cross_track_attachments(params, w: float, h: float = 0.0, along: bool = True) -> SpatialParams:
@@ -340,6 +349,8 @@ class StabilityMap:
         The named coordinate of :attr:`StabilityPoint.mode` ("" where not valid).
     params : SpatialParams
         The system the other parameters come from.
+    taut : (ny, nx) bool ndarray
+        All tethers stretched at the equilibrium (:attr:`StabilityPoint.taut`).
     """
 
     x_name: str
@@ -353,6 +364,7 @@ class StabilityMap:
     margin: np.ndarray
     mode: np.ndarray
     params: SpatialParams
+    taut: np.ndarray | None = None
 
     def boundary_distance(self, axis: str) -> np.ndarray:
         """Distance along one axis to the nearest grid point of the opposite verdict.
@@ -391,7 +403,7 @@ class StabilityMap:
         -------
         list of dict
             One per grid point: the two parameters, ``valid``, ``stable``, ``definite``, ``growth``,
-            ``margin`` and ``mode``.
+            ``margin``, ``mode`` and ``taut``.
         """
         out = []
         for iy in range(self.y.size):
@@ -399,7 +411,8 @@ class StabilityMap:
                 out.append({self.x_name: float(self.x[ix]), self.y_name: float(self.y[iy]),
                             "valid": bool(self.valid[iy, ix]), "stable": bool(self.stable[iy, ix]),
                             "definite": bool(self.definite[iy, ix]), "growth": float(self.growth[iy, ix]),
-                            "margin": float(self.margin[iy, ix]), "mode": str(self.mode[iy, ix])})
+                            "margin": float(self.margin[iy, ix]), "mode": str(self.mode[iy, ix]),
+                            "taut": bool(self.taut[iy, ix]) if self.taut is not None else True})
         return out
 
 
@@ -433,7 +446,7 @@ def stability_map(params, x: tuple, y: tuple, tol: float = STABILITY_TOL, along:
     ys = np.asarray(yv, dtype=float).ravel()
     sp = as_spatial(params)
     shape = (ys.size, xs.size)
-    valid, stable, definite = (np.zeros(shape, bool) for _ in range(3))
+    valid, stable, definite, taut = (np.zeros(shape, bool) for _ in range(4))
     growth, margin = np.full(shape, np.nan), np.full(shape, np.nan)
     mode = np.full(shape, "", dtype=object)
     rows = range(ys.size)
@@ -449,8 +462,8 @@ def stability_map(params, x: tuple, y: tuple, tol: float = STABILITY_TOL, along:
             except ValueError:
                 continue
             valid[iy, ix], stable[iy, ix], definite[iy, ix] = True, pt.stable, pt.definite
-            growth[iy, ix], margin[iy, ix], mode[iy, ix] = pt.growth, pt.margin, pt.mode
-    return StabilityMap(x_name, y_name, xs, ys, valid, stable, definite, growth, margin, mode, sp)
+            growth[iy, ix], margin[iy, ix], mode[iy, ix], taut[iy, ix] = pt.growth, pt.margin, pt.mode, pt.taut
+    return StabilityMap(x_name, y_name, xs, ys, valid, stable, definite, growth, margin, mode, sp, taut)
 
 
 def _lowest_stable(make, lo: float, hi: float, tol: float, name: str) -> float:
