@@ -238,8 +238,8 @@ def test_planar_subspace_floquet_equals_the_planar_model():
 
 
 def test_spatial_critical_eccentricity_brackets_the_out_of_plane_tongue():
-    # the radial design h = 1: the two yaw frequencies (~0.51, 0.53 per orbit) sum to ~1, a
-    # combination resonance with the orbit that the eccentricity opens
+    # the radial design h = 1: the two yaw frequencies (0.513, 0.526 per orbit) make 2 omega and
+    # omega_1 + omega_2 close to 1, a parametric resonance with the orbit that the eccentricity opens
     sp_ = spatial.radial_attachments(tg.SystemParams(), 1.0)
     e_cr = sfl.critical_eccentricity(sp_, bracket=(0.01, 0.025), step=0.015, rtol=0.02)
     assert 0.01 < e_cr < 0.025
