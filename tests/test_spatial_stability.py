@@ -56,7 +56,16 @@ def test_map_verdict_equals_direct_eigenvalues():
                 # the margin of a stable point never exceeds its lowest frequency
                 assert 0.0 <= m.margin[iy, ix] <= np.min(np.abs(w.imag[np.abs(w.imag) > 1e-9])) + 1e-9
     rows = m.rows()
-    assert len(rows) == 20 and set(rows[0]) >= {"h", "jz", "stable", "margin", "mode"}
+    assert len(rows) == 20 and set(rows[0]) >= {"h", "jz", "stable", "margin", "mode", "taut"}
+    # the distance to the nearest grid point of the other verdict, along each axis
+    dx, dy = m.boundary_distance("x"), m.boundary_distance("y")
+    for iy in range(m.y.size):
+        for ix in range(m.x.size):
+            other = [abs(m.x[j] - m.x[ix]) for j in range(m.x.size) if m.stable[iy, j] != m.stable[iy, ix]]
+            assert dx[iy, ix] == (min(other) if other else np.inf)
+            other = [abs(m.y[j] - m.y[iy]) for j in range(m.y.size) if m.stable[j, ix] != m.stable[iy, ix]]
+            assert dy[iy, ix] == (min(other) if other else np.inf)
+    assert np.isfinite(dx).any() and np.isfinite(dy).any()
 
 
 def test_map_recovers_the_classical_regions_in_the_decoupled_limit():
@@ -197,6 +206,12 @@ def test_bad_input():
         st.classical_inertia(1.5, 0.0)
     with pytest.raises(ValueError, match="axis"):
         st.stability_map(tg.SystemParams(), x=("h", [0.0]), y=("banana", [1.0]))
+    with pytest.raises(ValueError, match="x="):
+        st.stability_map(tg.SystemParams(), x="h", y=("jz", [1.0]))
+    with pytest.raises(ValueError, match="y:"):
+        st.stability_map(tg.SystemParams(), x=("h", [0.0]), y=("jz", [np.nan]))
+    with pytest.raises(ValueError, match="axis"):
+        st.stability_map(tg.SystemParams(), x=("h", [0.0]), y=("jz", [1.0])).boundary_distance("z")
     with pytest.raises(ValueError, match="jz1"):
         st.with_value(tg.SystemParams(Ir1=0.5, Ir2=0.5), "jz", 0.1)
     with pytest.raises(ValueError, match="block"):

@@ -438,12 +438,18 @@ def stability_map(params, x: tuple, y: tuple, tol: float = STABILITY_TOL, along:
     -------
     StabilityMap
     """
+    for label, ax in (("x", x), ("y", y)):
+        if not (isinstance(ax, (tuple, list)) and len(ax) == 2 and isinstance(ax[0], str)):
+            raise ValueError(f"{label}={ax!r} must be a pair (name, values)")
     (x_name, xv), (y_name, yv) = x, y
     for nm in (x_name, y_name):
         if nm not in AXES:
             raise ValueError(f"axis name={nm!r} is not one of {AXES}")
     xs = np.asarray(xv, dtype=float).ravel()
     ys = np.asarray(yv, dtype=float).ravel()
+    for label, v in (("x", xs), ("y", ys)):
+        if v.size == 0 or not np.all(np.isfinite(v)):
+            raise ValueError(f"{label}: the values must be finite and at least one, got {v!r}")
     sp = as_spatial(params)
     shape = (ys.size, xs.size)
     valid, stable, definite, taut = (np.zeros(shape, bool) for _ in range(4))
