@@ -296,6 +296,25 @@ def critical_values_table() -> str:
     return "\n".join(lines) + "\n"
 
 
+def radial_offset_table() -> str:
+    """docs/three-axis.md: the critical radial offsets of the paper's Ir = 1 against the roll ratio."""
+    lines = ["| jz (Ir = 1) | h_cr (L_ref) | margin at h = 2 h_cr (orbit rates) |", "|---|---|---|"]
+    for r in read_csv("three-axis/critical_offsets.csv"):
+        if r["quantity"] == "h_cr":
+            jz = r["system"].split("jz = ")[1]
+            lines.append(f"| {jz} | {float(r['value']):.3f} | {float(r['margin_at_2x']):.2f} |")
+    return "\n".join(lines) + "\n"
+
+
+def spatial_eccentricity_table() -> str:
+    """docs/three-axis.md: the critical eccentricities of the three-axis designs (bracket up to 0.1)."""
+    lines = ["| design (C = 1e4, l_t0 = 5, â = 0.1) | model | e_cr |", "|---|---|---|"]
+    for r in read_csv("three-axis/critical_eccentricity.csv"):
+        e = float(r["e_cr"])
+        lines.append(f"| {r['design']} | {r['model']} | {'≥ 0.1' if e >= 0.1 else f'{e:.2g}'} |")
+    return "\n".join(lines) + "\n"
+
+
 # ------------------------------------------------------------- numbers quoted in the prose
 def compare_value(case: str, agent: str, metric: str) -> float:
     return {(r["case"], r["agent"], r["metric"]): float(r["mean"])
@@ -363,6 +382,18 @@ PROSE = [
      lambda: f"{100 * robustness_value(SO, 'pd', 'delay', 5, 'survived'):.0f}"),
 ]
 
+def cross_track_tolerance(h: float) -> str:
+    """docs/three-axis.md: the largest stable cross-track offset at a radial offset h (L_ref)."""
+    rows = [r for r in read_csv("three-axis/critical_offsets.csv")
+            if r["quantity"] == "w_max_stable" and r["system"].endswith(f"h = {h:g}")]
+    return f"{float(rows[0]['value']):.3f}"
+
+
+PROSE += [
+    ("docs/three-axis.md", r"at h = 0\.5\s+the geometry tolerates w ≤ ([\d.]+)", lambda: cross_track_tolerance(0.5)),
+    ("docs/three-axis.md", r"at h = 0\.6\s+w ≤ ([\d.]+)", lambda: cross_track_tolerance(0.6)),
+]
+
 
 @pytest.mark.parametrize(("page", "pattern", "value"), PROSE, ids=[f"{p}:{q[:30]}" for p, q, _ in PROSE])
 def test_numbers_quoted_in_the_prose_are_the_stored_ones(page, pattern, value):
@@ -384,6 +415,8 @@ TABLES = [  # (page, marker name, its table from the data)
     ("docs/baselines.md", "robustness-delay-prediction", robustness_delay_prediction_table),
     ("docs/elliptic.md", "critical-eccentricity", critical_eccentricity_table),
     ("docs/stability.md", "critical-values", critical_values_table),
+    ("docs/three-axis.md", "three-axis-radial-offsets", radial_offset_table),
+    ("docs/three-axis.md", "three-axis-eccentricity", spatial_eccentricity_table),
 ]
 
 
