@@ -36,23 +36,6 @@ def _map_rows(m):
     return [dict(r) for r in m.rows()]
 
 
-def _draw_map(ax, m, title, vmax=2.0):
-    """Signed margin as colour (red unstable, blue stable), the stability boundary in black, stable but
-    not definite (gyroscopic) cells hatched."""
-    from matplotlib.colors import TwoSlopeNorm
-
-    z = np.where(m.valid, np.clip(m.margin, -vmax, vmax), np.nan)
-    pc = ax.pcolormesh(m.x, m.y, z, shading="nearest", cmap="RdBu", norm=TwoSlopeNorm(0.0, -vmax, vmax))
-    ax.contour(m.x, m.y, m.stable.astype(float), levels=[0.5], colors="k", linewidths=1.2)
-    gyro = m.valid & m.stable & ~m.definite
-    if gyro.any():
-        ax.contourf(m.x, m.y, gyro.astype(float), levels=[0.5, 1.5], colors="none", hatches=["///"])
-    ax.set_xlabel(m.x_name)
-    ax.set_ylabel(m.y_name)
-    ax.set_title(title, fontsize=9)
-    return pc
-
-
 def main(argv=None) -> int:
     args = parse_args(argv)
     import matplotlib
@@ -62,6 +45,7 @@ def main(argv=None) -> int:
 
     import twinsat_gym as tg
     from twinsat_gym import provenance, spatial
+    from twinsat_gym.reproduction.three_axis import draw_map
     from twinsat_gym.spatial import SpatialParams
     from twinsat_gym.spatial import periodic as sfl
     from twinsat_gym.spatial import stability as st
@@ -92,15 +76,15 @@ def main(argv=None) -> int:
         provenance.write_csv(out / f"{name}.csv", list(rows[0]), rows, rec, float_format=".8g")
 
     fig, axs = plt.subplots(2, 2, figsize=(11, 9))
-    pcs = [_draw_map(axs[0, 0], ma, "(a) the paper's geometry: satellites' classical inertia plane"),
-           _draw_map(axs[0, 1], mb, "(b) radial offset h, the paper's Ir = 1 (k1 = -1)")]
+    pcs = [draw_map(axs[0, 0], ma, "(a) the paper's geometry: satellites' classical inertia plane"),
+           draw_map(axs[0, 1], mb, "(b) radial offset h, the paper's Ir = 1 (k1 = -1)")]
     axs[0, 0].plot([-1, 1], [-1, 1], "k:", lw=0.8)
     axs[0, 0].annotate("k1 = k3 (pitch neutral)", (0.45, 0.5), fontsize=7, rotation=40)
     axs[0, 1].plot(jz_curve, h_cr, "--", color="gold", lw=1.8, label="h_cr (bisection)")
     axs[0, 1].axvline(1.0, color="k", ls=":", lw=0.8)
     axs[0, 1].legend(loc="upper right", fontsize=7)
-    pcs.append(_draw_map(axs[1, 0], mc, "(c) cross-track offset w, pairs turned out of plane (along track kept)"))
-    pcs.append(_draw_map(axs[1, 1], md, "(c') pairs across track (no along-track offset)"))
+    pcs.append(draw_map(axs[1, 0], mc, "(c) cross-track offset w, pairs turned out of plane (along track kept)"))
+    pcs.append(draw_map(axs[1, 1], md, "(c') pairs across track (no along-track offset)"))
     fig.colorbar(pcs[0], ax=axs, shrink=0.6, label="signed margin (orbit rates): -growth rate | spectral gap")
     fig.text(0.01, 0.005, provenance.footer(rec), fontsize=6)
     fig.savefig(out / "stability_maps.png", dpi=110)

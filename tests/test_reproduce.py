@@ -40,6 +40,8 @@ EXPECTED = {
     "elliptic.e001_pitch": True,
     "elliptic.e003_slack_tumble": True,
     "elliptic.periodic_stable_0025": True,
+    "three_axis.paper_pitch_not_roll_yaw": True, "three_axis.pitch_axis_largest_stable": True,
+    "three_axis.radial_offset_restores": True,
 }
 
 

@@ -16,22 +16,23 @@ import time
 from pathlib import Path
 
 from . import claims as cl
-from . import configs, elliptic, fig2, fig3, fig4, fig5, fig6, fig7, outputs, stability_maps, table1
+from . import configs, elliptic, fig2, fig3, fig4, fig5, fig6, fig7, outputs, stability_maps, table1, three_axis
 from .grids import ENGINES, check_engine
 
 DESCRIPTION = (
     "Reproduce Kumar & Kumar's Figs. 2-7, Table 1 and stability criteria from the simulator, and write report.md: "
     "every checkable claim of the paper with our number and whether it agrees "
-    "(criteria in twinsat_gym/reproduction/claims.py), and a section beyond the paper (elliptic orbits: critical "
-    "eccentricities, Floquet charts, periodic responses). "
+    "(criteria in twinsat_gym/reproduction/claims.py), and sections beyond the paper (elliptic orbits: critical "
+    "eccentricities, Floquet charts, periodic responses; three axes: stability margins over inertias and radial "
+    "attachment offsets). "
     "--quick (coarser sweeps, shorter runs) takes well under a minute; the full run a few minutes."
 )
-STEPS = ("fig2", "fig3", "fig4", "fig5", "table1", "fig6", "fig7", "stability_maps", "elliptic")
+STEPS = ("fig2", "fig3", "fig4", "fig5", "table1", "fig6", "fig7", "stability_maps", "elliptic", "three_axis")
 #: the steps whose grids ``--engine sweep`` sends to the sweep engine (``twinsat_gym.sweep``)
 ENGINE_STEPS = ("fig6", "fig7", "stability_maps")
 #: step -> its module (each has ``run(out_dir, quick, context=...) -> dict``)
 STEP_MODULES = {"fig2": fig2, "fig3": fig3, "fig4": fig4, "fig5": fig5, "table1": table1, "fig6": fig6, "fig7": fig7,
-                "stability_maps": stability_maps, "elliptic": elliptic}
+                "stability_maps": stability_maps, "elliptic": elliptic, "three_axis": three_axis}
 FIGURE_TEXT = {
     "fig2": "Fig. 2: influence of the nature of the initial pitching rates (classes 1 and 2).",
     "fig3": "Fig. 3: the mass-distribution parameter Ir = Ir1 = Ir2 = 1, 0, -1 (class 1).",
@@ -41,6 +42,7 @@ FIGURE_TEXT = {
     "fig7": "Fig. 7: maximum amplitudes against Ir, l_t0 and a_hat; red crosses are exactly unstable points.",
     "stability_maps": "Stability maps: exact stable region (green) and Eq. 13's boundaries (lines).",
     "elliptic": "Beyond the paper: Floquet charts and periodic responses on an elliptic orbit.",
+    "three_axis": "Beyond the paper: three-axis stability margins over the inertia plane and the radial offset.",
 }
 
 
