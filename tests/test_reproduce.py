@@ -42,6 +42,8 @@ EXPECTED = {
     "elliptic.periodic_stable_0025": True,
     "stiffness.slack_from_1e6": True,
     "stiffness.events_jacobi": True,
+    "three_axis.paper_pitch_not_roll_yaw": True, "three_axis.pitch_axis_largest_stable": True,
+    "three_axis.radial_offset_restores": True,
 }
 
 
