@@ -15,7 +15,7 @@ from twinsat_gym.configfile import Key, Schema
 PAPER_KEYS = {"fig2": "response_plots.RESPONSE_KEYS", "fig3": "response_plots.RESPONSE_KEYS",
               "fig4": "response_plots.RESPONSE_KEYS", "fig5": "response_plots.RESPONSE_KEYS", "fig6": "fig6.KEYS",
               "fig7": "fig7.KEYS", "stability_maps": "stability_maps.KEYS", "table1": "table1.KEYS",
-              "elliptic": "elliptic.KEYS", "three_axis": "three_axis.KEYS"}
+              "elliptic": "elliptic.KEYS", "stiffness": "stiffness.KEYS", "three_axis": "three_axis.KEYS"}
 
 
 def _keys(spec):
