@@ -37,6 +37,7 @@ and per run ``runs/<algo>/<case>/seed<N>/`` (``model.zip``, ``vecnormalize.pkl``
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import math
 import os
@@ -77,6 +78,12 @@ class Case:
         Algorithm -> env-step budget.
     eval_every : dict
         Algorithm -> env steps between evaluations.
+    reference : str
+        The reference agent of the normalized score (score 1; :func:`agents.make` name): the best
+        model-based agent that can be designed for the case (``"lqr"``; ``"gated"`` at real
+        stiffness, where the linear designs raise ``ValueError``).
+    reference_kwargs : dict
+        Options of the reference agent (:func:`agents.make` keyword arguments).
     """
 
     name: str
@@ -85,7 +92,17 @@ class Case:
     description: str
     budget: dict = field(default_factory=lambda: {"ppo": 500_000, "sac": 200_000})
     eval_every: dict = field(default_factory=lambda: {"ppo": 50_000, "sac": 20_000})
+    reference: str = "lqr"
+    reference_kwargs: dict = field(default_factory=dict)
 
+
+#: env-step budgets and evaluation intervals of the real-stiffness cases (an env step costs about 35 times
+#: one at C = 1e4 there)
+REAL_BUDGET = {"ppo": 300_000, "sac": 100_000}
+REAL_EVAL_EVERY = {"ppo": 50_000, "sac": 20_000}
+#: the gated agent's options on a passively stable system (it refuses one otherwise), with the faster
+#: tilt that the 0.3 % length box gives at l_t0 = 5 (docs/real-tethers.md)
+GATED_STABLE = {"allow_stable": True, "max_tilt_rate": 3.0}
 
 CASES = {c.name: c for c in (
     Case("short-tether", {"scenario": "short-tether", "action_mode": "length"}, "unstable",
@@ -108,10 +125,25 @@ CASES = {c.name: c for c in (
          "small-offset with randomized C, a_hat, l_t0", budget={"ppo": 2_000_000}, eval_every={"ppo": 200_000}),
     Case("eccentric", {"scenario": "eccentric", "action_mode": "length"}, "unstable",
          "e = 0.04 > e_cr = 0.036 (nominal class 1), length control; time-varying, the orbit phase is observed"),
+    # real stiffness (:data:`REAL`): tethers go slack and snap, the linear designs raise ValueError,
+    # the reference is the gated tilt agent; every case enforces a rated tension
+    Case("stiff-short-tether", {"scenario": "stiff-short-tether", "action_mode": "length"}, "unstable",
+         "C = 1e8, l_t0 = 1.8 < 2.0025 (critical), rated tension 1.32e6, length control",
+         budget=dict(REAL_BUDGET), eval_every=dict(REAL_EVAL_EVERY), reference="gated"),
+    Case("stiff-nominal", {"params": {"C": 1e8, "rated_tension": 1.32e6}, "action_mode": "length"}, "stable",
+         "the nominal geometry l_t0 = 5 at C = 1e8 (passively stable), rated tension 1.32e6: lower the peak pitch",
+         budget=dict(REAL_BUDGET), eval_every=dict(REAL_EVAL_EVERY), reference="gated",
+         reference_kwargs=dict(GATED_STABLE)),
+    Case("dyneema-pair", {"scenario": "dyneema-pair", "action_mode": "length"}, "stable",
+         "real hardware: 500 kg pair, 1 mm Dyneema, C = 2.74e8, l_t0 = 5 (passively stable), rated load 1.04 kN",
+         budget=dict(REAL_BUDGET), eval_every=dict(REAL_EVAL_EVERY), reference="gated",
+         reference_kwargs=dict(GATED_STABLE)),
 )}
 #: the cases of the circular-orbit study (:data:`FULL`); the eccentric orbit, beyond the paper, is its
 #: own design (:data:`ELLIPTIC`, ``--design elliptic``), so that the circular study's stores stay resumable
-CIRCULAR_CASES = tuple(c for c in CASES if c != "eccentric")
+#: the real-stiffness cases (:data:`REAL`, ``--design real``), beyond the paper's C
+REAL_CASES = ("stiff-short-tether", "stiff-nominal", "dyneema-pair")
+CIRCULAR_CASES = tuple(c for c in CASES if c != "eccentric" and c not in REAL_CASES)
 DEFAULT_ALGOS = ("ppo", "sac")
 #: what --quick runs: two cases, two seeds, short budgets (a check of the pipeline, not of learning)
 QUICK = {"cases": ("short-tether", "small-offset"), "seeds": (0, 1), "budget": {"ppo": 16_384, "sac": 3_000},
@@ -119,7 +151,7 @@ QUICK = {"cases": ("short-tether", "small-offset"), "seeds": (0, 1), "budget": {
 
 
 # ------------------------------------------------------------------------------------ evaluation
-def evaluate(policy, env_kwargs: dict, episodes: int, seed: int = EVAL_SEED) -> dict:
+def evaluate(policy, env_kwargs: dict, episodes: int, seed: int = EVAL_SEED, policy_kwargs: dict | None = None) -> dict:
     """Deterministic episodes of ``policy`` on ``episodes`` seeded sub-envs (sub-env i: ``seed + i``).
 
     Parameters
@@ -132,12 +164,18 @@ def evaluate(policy, env_kwargs: dict, episodes: int, seed: int = EVAL_SEED) -> 
         Number of episodes.
     seed : int
         Seed of the first episode.
+    policy_kwargs : dict, optional
+        Options of a named agent (:func:`agents.make` keyword arguments).
 
     Returns
     -------
     dict
         ``survival`` (fraction), mean ``return``, ``peak_pitch_deg`` (deg: the mean over episodes of
-        the largest abs(alpha1), abs(alpha2)), ``slack_fraction`` and ``effort`` (RMS action).
+        the largest abs(alpha1), abs(alpha2)), ``slack_fraction``, ``effort`` (RMS action),
+        ``peak_tension`` and ``max_peak_tension`` (the mean and the largest over episodes of an
+        episode's largest step-end tension C max(eps, 0), units of m2 L_ref Omega^2),
+        ``rated_tension`` (the same units, None when no load limit is enforced) and
+        ``tether_break`` (fraction of episodes ended by ``tether_break``).
     """
     from twinsat_gym.envs.vector_env import TwinSatVectorEnv
 
@@ -146,16 +184,22 @@ def evaluate(policy, env_kwargs: dict, episodes: int, seed: int = EVAL_SEED) -> 
     from .rollout import run_episodes
 
     venv = TwinSatVectorEnv(episodes, **env_kwargs)
-    pol = make(policy, venv) if isinstance(policy, str) else policy(venv)
-    m = episode_metrics(run_episodes(pol, venv, seed))
+    pol = make(policy, venv, **(policy_kwargs or {})) if isinstance(policy, str) else policy(venv)
+    ep = run_episodes(pol, venv, seed)
+    m = episode_metrics(ep)
     peak = np.maximum(m["max_alpha1_deg"], m["max_alpha2_deg"])
+    C = np.array([p.C for p in venv.params])
+    tension = C * np.maximum(m["peak_strain"], 0.0)
+    rated = venv.nominal_params.rated_tension
     return {"survival": float(np.mean(m["survived"])), "return": float(np.mean(m["return"])),
             "peak_pitch_deg": float(np.mean(peak)), "slack_fraction": float(np.mean(m["slack_fraction"])),
-            "effort": float(np.mean(m["effort"]))}
+            "effort": float(np.mean(m["effort"])), "peak_tension": float(np.mean(tension)),
+            "max_peak_tension": float(np.max(tension)), "rated_tension": None if rated is None else float(rated),
+            "tether_break": float(np.mean(ep.reason == "tether_break"))}
 
 
-def baselines(env_kwargs: dict, episodes: int) -> dict:
-    """Passive and discrete-LQR evaluations of a case on the benchmark's evaluation episodes.
+def baselines(env_kwargs: dict, episodes: int, case: Case | None = None) -> dict:
+    """Passive and reference-agent evaluations of a case on the benchmark's evaluation episodes.
 
     Parameters
     ----------
@@ -163,17 +207,40 @@ def baselines(env_kwargs: dict, episodes: int) -> dict:
         The case's keyword arguments of ``TwinSat-v0``.
     episodes : int
         Number of evaluation episodes.
+    case : Case, optional
+        The case, whose ``reference`` agent is scored (default the discrete LQR).
 
     Returns
     -------
     dict
-        ``"passive"`` and ``"lqr"`` -> :func:`evaluate` results.
+        ``"passive"`` and the reference's name (``"lqr"``, ``"gated"``) -> :func:`evaluate` results,
+        and ``"reference"``: that name.
     """
-    return {name: evaluate(name, env_kwargs, episodes) for name in ("passive", "lqr")}
+    ref = case.reference if case is not None else "lqr"
+    kw = case.reference_kwargs if case is not None else {}
+    return {"passive": evaluate("passive", env_kwargs, episodes), ref: evaluate(ref, env_kwargs, episodes,
+                                                                                 policy_kwargs=kw),
+            "reference": ref}
+
+
+def reference_name(base: dict) -> str:
+    """The name of a case's reference agent in its :func:`baselines` (``"lqr"`` when not recorded).
+
+    Parameters
+    ----------
+    base : dict
+        The case's :func:`baselines`.
+
+    Returns
+    -------
+    str
+        The reference's key in ``base``.
+    """
+    return base.get("reference", "lqr")
 
 
 def normalized_score(ret: float, base: dict) -> float:
-    """The normalized score (return - passive) / (LQR - passive).
+    """The normalized score (return - passive) / (reference - passive).
 
     Parameters
     ----------
@@ -185,11 +252,14 @@ def normalized_score(ret: float, base: dict) -> float:
     Returns
     -------
     float
-        0 for the passive system, 1 for the LQR.
+        0 for the passive system, 1 for the reference agent (the LQR, or the gated agent at real
+        stiffness).
     """
-    lo, hi = base["passive"]["return"], base["lqr"]["return"]
+    ref = reference_name(base)
+    lo, hi = base["passive"]["return"], base[ref]["return"]
     if not hi > lo:
-        raise ValueError(f"normalized score undefined: the LQR's return {hi!r} is not above the passive {lo!r}")
+        raise ValueError(f"normalized score undefined: the reference {ref}'s return {hi!r} is not above the "
+                         f"passive {lo!r}")
     return (ret - lo) / (hi - lo)
 
 
@@ -228,7 +298,8 @@ def train_eval_task(algo: str, case: str, seed: int, budget: int, eval_every: in
     Returns
     -------
     dict
-        The curve (``steps``, ``survival``, ``return``, ``peak_pitch_deg``, ``wall_s`` lists), the
+        The curve (``steps``, ``survival``, ``return``, ``peak_pitch_deg``, ``peak_tension``, ``wall_s``
+        lists), the
         final evaluation and ``steps_to_target`` (first evaluation with survival >= 0.95, or None).
     """
     import torch
@@ -251,14 +322,14 @@ def train_eval_task(algo: str, case: str, seed: int, budget: int, eval_every: in
     os.makedirs(run_dir, exist_ok=True)
     t0 = time.perf_counter()
     model, env = make_model(algo, hp, env_kwargs, seed)
-    curve = {"steps": [], "survival": [], "return": [], "peak_pitch_deg": [], "wall_s": []}
+    curve = {"steps": [], "survival": [], "return": [], "peak_pitch_deg": [], "peak_tension": [], "wall_s": []}
 
     def checkpoint():
         obs_rms = getattr(env, "obs_rms", None)
         ev = evaluate(lambda venv: PPOPolicy(venv, model=model, obs_rms=obs_rms), env_kwargs, eval_episodes)
         curve["steps"].append(int(model.num_timesteps))
         curve["wall_s"].append(round(time.perf_counter() - t0, 2))
-        for k in ("survival", "return", "peak_pitch_deg"):
+        for k in ("survival", "return", "peak_pitch_deg", "peak_tension"):
             curve[k].append(ev[k])
         return ev
 
@@ -298,6 +369,8 @@ class Design:
         Algorithm -> env steps between evaluations, overriding the cases'.
     env_overrides : dict
         Env keyword arguments on top of every case's (ablations).
+    zoo : dict
+        Algorithm -> hyperparameter file in ``configs/rl-zoo/`` (default ``<algo>.yml``).
     """
 
     algos: tuple
@@ -307,6 +380,26 @@ class Design:
     budget: dict | None = None  #: algo -> steps, overriding every case's budget (--quick)
     eval_every: dict | None = None
     env_overrides: dict = field(default_factory=dict)  #: env keyword arguments on top of every case's (ablations)
+    zoo: dict = field(default_factory=dict)  #: algo -> file in configs/rl-zoo/ (default <algo>.yml)
+
+    def hyperparams(self, algo: str) -> dict:
+        """The validated hyperparameters of an algorithm in this design.
+
+        Parameters
+        ----------
+        algo : str
+            ``"ppo"`` or ``"sac"``.
+
+        Returns
+        -------
+        dict
+            :func:`agents.zoo.load_zoo_hyperparams` of ``zoo[algo]`` (default ``configs/rl-zoo/<algo>.yml``).
+        """
+        from .zoo import load_zoo_hyperparams, zoo_config_path
+
+        if algo not in self.zoo:
+            return load_zoo_hyperparams(algo)
+        return load_zoo_hyperparams(algo, zoo_config_path(algo).parent / self.zoo[algo])
 
     def env_kwargs(self, case: str) -> dict:
         """The env keyword arguments of a case in this design.
@@ -391,14 +484,12 @@ def run_benchmark(design: Design, out: str, *, select=None, execution=None, comm
     """
     from twinsat_gym.sweep import run_tasks
 
-    from .zoo import load_zoo_hyperparams
-
     ex = (execution or Execution()).replace(chunk_size=1)  # one run per call: stored as soon as it ends
     out = os.path.abspath(out)
     os.makedirs(out, exist_ok=True)
     outcomes = []
     for algo in design.algos:
-        hp = load_zoo_hyperparams(algo)
+        hp = design.hyperparams(algo)
         tasks, labels, chosen = [], [], []
         for a, case, seed, budget, every in design.runs():
             if a != algo:
@@ -916,7 +1007,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--algos", default=None, help="run and report only these algorithms (default ppo,sac)")
     parser.add_argument("--design", default="circular", choices=tuple(DESIGNS),
                         help=f"the study: 'circular' (cases {','.join(CIRCULAR_CASES)}) or, beyond the paper, "
-                        "'elliptic' (case eccentric); each its own stores, so its own --out")
+                        f"'elliptic' (case eccentric) or 'real' (C >= 1e8: {','.join(REAL_CASES)}; seeds 0-2); "
+                        "each its own stores, so its own --out")
     parser.add_argument("--cases", default=None, help="run and report only these cases of the design (default all)")
     parser.add_argument("--seeds", default=None, help="run and report only these seeds, e.g. 0-4 (default 0-9; "
                         "the rest of the design can follow later with --resume)")
@@ -937,8 +1029,11 @@ def add_arguments(parser) -> None:
 
 FULL = Design(DEFAULT_ALGOS, CIRCULAR_CASES, tuple(range(10)))
 ELLIPTIC = Design(DEFAULT_ALGOS, ("eccentric",), tuple(range(10)))
+#: real stiffness (C >= 1e8, rated tension enforced): three seeds, PPO with the minibatch of
+#: configs/ppo/stiff-short-tether.yaml (configs/rl-zoo/ppo-real.yml)
+REAL = Design(DEFAULT_ALGOS, REAL_CASES, (0, 1, 2), zoo={"ppo": "ppo-real.yml"})
 #: --design: the studies a run belongs to (each its own stores, so its own --out)
-DESIGNS = {"circular": FULL, "elliptic": ELLIPTIC}
+DESIGNS = {"circular": FULL, "elliptic": ELLIPTIC, "real": REAL}
 
 
 def quick_design(eval_episodes: int | None = None) -> Design:
@@ -1010,10 +1105,9 @@ def design_from_args(args):
         design = quick_design(args.eval_episodes)
     else:
         full = DESIGNS[getattr(args, "design", "circular")]
-        design = Design(full.algos, full.cases, full.seeds, args.eval_episodes or full.eval_episodes)
+        design = dataclasses.replace(full, eval_episodes=args.eval_episodes or full.eval_episodes)
     if over:
-        design = Design(design.algos, design.cases, design.seeds, design.eval_episodes, design.budget,
-                        design.eval_every, over)
+        design = dataclasses.replace(design, env_overrides=over)
     algos = check_choices("--algos", args.algos, design.algos) if args.algos else design.algos
     cases = check_choices("--cases", args.cases, design.cases) if args.cases else design.cases
     seeds = tuple(parse_seeds(args.seeds)) if args.seeds else design.seeds
@@ -1074,7 +1168,7 @@ def run(args) -> int:
         return 1
     cases = sorted({r["case"] for r in results}, key=list(CASES).index)
     ep = design.eval_episodes
-    base = {c: baselines(design.env_kwargs(c), ep) for c in cases}
+    base = {c: baselines(design.env_kwargs(c), ep, CASES[c]) for c in cases}
     with open(os.path.join(out, "baselines.json"), "w") as fh:
         json.dump(base, fh, indent=2)
     rep = build_report(results, failed, base, prov)
