@@ -1,12 +1,14 @@
-"""``twinsat rl-benchmark``: PPO and SAC learn TwinSat-v0 from scratch, over seeds, against passive and LQR.
+"""``twinsat rl-benchmark``: PPO and SAC learn TwinSat-v0 from scratch, against passive and a model-based agent.
 
     twinsat rl-benchmark --quick                         # the whole pipeline on 2 cases and 2 seeds
     twinsat rl-benchmark [--out rl-benchmark] [--algos ppo,sac] [--cases short-tether,...] [--seeds 0-9]
                          [--backend local|ray] [--workers N] [--resume] [--report-only]
     twinsat rl-benchmark --design elliptic --out rl-benchmark-elliptic   # the eccentric orbit
+    twinsat rl-benchmark --design real --out rl-benchmark-real --workers 1   # real stiffness, C >= 1e8
 
 The design is fixed (:data:`FULL`: both algorithms, every circular-orbit case, seeds 0-9;
-:data:`ELLIPTIC`: the same on the eccentric orbit; ``--quick`` has its own); ``--algos``,
+:data:`ELLIPTIC`: the same on the eccentric orbit; :data:`REAL`: real stiffness, seeds 0-2;
+``--quick`` has its own); ``--algos``,
 ``--cases`` and ``--seeds`` choose the part of it that this invocation runs and reports, so a
 study can be run in parts into one store (the later parts with ``--resume``).
 
@@ -17,20 +19,25 @@ each run finishes; a run that crashes is stored with its error while the others 
 ``configs/rl-zoo/<algo>.yml``
 (the same file rl-zoo3 reads; :mod:`agents.zoo`) on the batched env and evaluates the
 deterministic policy every ``eval_every`` env steps on the same 32 seeded episodes (seeds
-10000.., disjoint from training) on which the passive system and the discrete LQR are scored.
+10000.., disjoint from training) on which the passive system and the case's reference agent
+(:attr:`Case.reference`: the discrete LQR, or at real stiffness, where no linear design exists,
+the gated tilt agent) are scored.
 
 Cases (:data:`CASES`): the passively unstable scenarios, subcritical systems that no scenario
 names, the stable nominal system (where the target is a lower peak pitch than passive) and the
-domain-randomized variants. The normalized score of a run is its final mean evaluation return
-mapped so that 0 is the passive system and 1 the discrete LQR on the same episodes (above 1:
-better than the LQR on the env's reward).
+domain-randomized variants; at real stiffness (:data:`REAL_CASES`) a passively unstable system, the
+stable nominal geometry and a real preset, each with a rated tension enforced. The normalized
+score of a run is its final mean evaluation return mapped so that 0 is the passive system and 1
+the reference agent on the same episodes (above 1: better than the reference on the env's reward).
 
 Outputs in ``<out>``: ``summary.md`` (the survival table: per algorithm and case how many seeds
 reached 95 % survival and at how many steps; the rliable table: IQM, optimality gap and
 probability of improvement with stratified-bootstrap 95 % intervals; the exact commands),
 ``learning_curves.png`` (evaluation return and survival against env steps, mean with a 95 %
 bootstrap band across seeds), ``curves.csv`` and ``summary.csv`` (plain CSV, each with its
-``.provenance.json``), ``rl_benchmark.json`` (everything, with provenance), ``baselines.json``,
+``.provenance.json``), ``rl_benchmark.json`` (everything, with provenance), ``baselines.json``
+(passive and reference; ``summary.md`` adds the peak tensions against the rated tension where
+one is enforced),
 and per run ``runs/<algo>/<case>/seed<N>/`` (``model.zip``, ``vecnormalize.pkl``, ``run.json``).
 """
 
@@ -590,8 +597,9 @@ def _seeded_rliable(seed: int):
 
 
 def _aggregates(mat: np.ndarray, reps: int, poi_reps: int, seed: int = 0) -> dict:
-    """IQM, optimality gap (gamma = 1: the LQR's level) and the probability of improvement over
-    the LQR (a constant score of 1; ties count one half) of one algorithm's normalized scores
+    """IQM, optimality gap (gamma = 1: the reference agent's level) and the probability of improvement
+    over the reference (a constant score of 1; ties count one half; stored as ``p_over_lqr``, the
+    reference of the paper's cases) of one algorithm's normalized scores
     ``mat`` (n_seeds, n_cases), with stratified-bootstrap 95 % intervals (rliable); with one
     seed the point values only."""
     from rliable import library as rly
@@ -671,6 +679,17 @@ def _band(values: np.ndarray, seed: int = 0) -> tuple:
     return point["x"], ci["x"][0], ci["x"][1]
 
 
+def _tension_summary(finals: list) -> dict:
+    """Mean peak tension, largest peak tension, rated tension and tether_break fraction over final
+    evaluations (None where the evaluations do not record them)."""
+    if not finals or not all("peak_tension" in f for f in finals):
+        return dict.fromkeys(("final_peak_tension", "final_max_peak_tension", "rated_tension", "final_tether_break"))
+    return {"final_peak_tension": float(np.mean([f["peak_tension"] for f in finals])),
+            "final_max_peak_tension": float(max(f["max_peak_tension"] for f in finals)),
+            "rated_tension": finals[0]["rated_tension"],
+            "final_tether_break": float(np.mean([f["tether_break"] for f in finals]))}
+
+
 def build_report(results: list, failed: list, base: dict, prov: dict, reps: int = 5000, poi_reps: int = 500) -> dict:
     """Aggregate the stored runs into the report.
 
@@ -706,7 +725,7 @@ def build_report(results: list, failed: list, base: dict, prov: dict, reps: int 
         final_ok = [r for r in runs if r["final"]["survival"] >= TARGET_SURVIVAL]
         try:
             score = [normalized_score(r["final"]["return"], base[case]) for r in runs]
-        except ValueError:  # e.g. an ablation whose reward ranks the passive system above the LQR
+        except ValueError:  # e.g. an ablation whose reward ranks the passive system above the reference
             score = [math.nan] * len(runs)
         rows.append({"algo": algo, "case": case, "kind": CASES[case].kind, "seeds": len(runs),
                      "budget": runs[0]["budget"], "reached_target": len(reached),
@@ -716,7 +735,9 @@ def build_report(results: list, failed: list, base: dict, prov: dict, reps: int 
                      "final_peak_pitch_deg": float(np.mean([r["final"]["peak_pitch_deg"] for r in runs])),
                      "normalized_score": float(np.mean(score)) if score else math.nan,
                      "wall_time_s": float(np.mean([r["wall_time_s"] for r in runs])),
-                     "scores": score, "seed_list": [r["seed"] for r in runs]})
+                     "scores": score, "seed_list": [r["seed"] for r in runs],
+                     "finals": [r["final"] for r in runs], "reference": reference_name(base[case]),
+                     **_tension_summary([r["final"] for r in runs])})
         steps = runs[0]["curve"]["steps"]
         same = [r for r in runs if r["curve"]["steps"] == steps]
         curves[f"{algo}/{case}"] = {
@@ -769,9 +790,64 @@ def survival_table(rep: dict) -> str:
                      f"{r['reached_target']}/{r['seeds']} / {r['final_at_target']}/{r['seeds']} | "
                      f"{_fmt(r['median_steps_to_target'], ',.0f')} | "
                      f"{100 * r['final_survival']:.0f} % | {r['final_peak_pitch_deg']:.2f} (passive "
-                     f"{b['passive']['peak_pitch_deg']:.2f}, LQR {b['lqr']['peak_pitch_deg']:.2f}) | "
+                     f"{b['passive']['peak_pitch_deg']:.2f}, {_label(reference_name(b))} "
+                     f"{b[reference_name(b)]['peak_pitch_deg']:.2f}) | "
                      f"{_fmt(r['normalized_score'], '.2f')} | {r['wall_time_s']:.0f} |")
     return "\n".join(lines)
+
+
+def _label(ref: str) -> str:
+    return "LQR" if ref == "lqr" else ref
+
+
+def _reference_label(rep: dict) -> str:
+    """The reference agent's name for a report's headers: one name if every case has the same, else
+    ``"reference"``."""
+    refs = {reference_name(b) for b in rep["baselines"].values()}
+    return _label(refs.pop()) if len(refs) == 1 else "reference"
+
+
+def tension_table(rep: dict) -> str:
+    """The markdown table of survival, peak pitch and peak tension against the rated tension, per case,
+    for passive, the reference agent and each algorithm (mean over seeds of the final evaluations).
+
+    Peak tension: an episode's largest step-end tension C max(eps, 0), units of m2 L_ref Omega^2; the
+    table gives its mean and largest value over the evaluation episodes (over seeds too for an
+    algorithm) and the episodes ended by ``tether_break`` (the rated tension, or the strain limit,
+    exceeded at a step end).
+
+    Parameters
+    ----------
+    rep : dict
+        The report, as :func:`build_report` returns it.
+
+    Returns
+    -------
+    str
+        The table; empty when no case's evaluation records a peak tension.
+    """
+    lines = ["| case | agent | seeds | survival | peak pitch (deg) | peak tension, mean / max | rated tension | "
+             "max / rated | episodes ended by tether_break |", "|---|---|---|---|---|---|---|---|---|"]
+    n = 0
+    for case in [c for c in CASES if c in rep["baselines"]]:
+        b = rep["baselines"][case]
+        if "peak_tension" not in b["passive"]:
+            continue
+        rated = b["passive"].get("rated_tension")
+        entries = [("passive", "-", [b["passive"]]), (_label(reference_name(b)), "-", [b[reference_name(b)]])]
+        for r in rep["rows"]:
+            if r["case"] == case and r.get("finals") and all("peak_tension" in f for f in r["finals"]):
+                entries.append((r["algo"].upper(), str(r["seeds"]), r["finals"]))
+        for name, seeds, evs in entries:
+            top = max(e["max_peak_tension"] for e in evs)
+            ratio = "-" if rated is None else f"{top / rated:.1e}"
+            lines.append(f"| {case} | {name} | {seeds} | {100 * np.mean([e['survival'] for e in evs]):.0f} % | "
+                         f"{np.mean([e['peak_pitch_deg'] for e in evs]):.2f} | "
+                         f"{np.mean([e['peak_tension'] for e in evs]):.4g} / {top:.4g} | "
+                         f"{'none' if rated is None else format(rated, '.4g')} | {ratio} | "
+                         f"{100 * np.mean([e['tether_break'] for e in evs]):.0f} % |")
+            n += 1
+    return "\n".join(lines) if n else ""
 
 
 def _ci(v) -> str:
@@ -779,7 +855,7 @@ def _ci(v) -> str:
 
 
 def rliable_markdown(rep: dict) -> str:
-    """The markdown of the rliable aggregates (IQM, optimality gap, P(algorithm > LQR)).
+    """The markdown of the rliable aggregates (IQM, optimality gap, P(algorithm > reference)).
 
     Parameters
     ----------
@@ -794,9 +870,11 @@ def rliable_markdown(rep: dict) -> str:
     st = rep["rliable"]
     if not st:
         return "(no complete runs to aggregate)"
-    lines = ["Normalized score 0 = passive, 1 = discrete LQR; 95 % stratified-bootstrap intervals (rliable), over "
+    ref = _reference_label(rep)
+    what = "discrete LQR" if ref == "LQR" else f"{ref} agent" if ref != "reference" else "reference agent"
+    lines = [f"Normalized score 0 = passive, 1 = {what}; 95 % stratified-bootstrap intervals (rliable), over "
              "each algorithm's own cases and seeds.", "",
-             "| algorithm | cases x seeds | IQM | optimality gap (to the LQR) | P(algorithm > LQR) |",
+             f"| algorithm | cases x seeds | IQM | optimality gap (to the {ref}) | P(algorithm > {ref}) |",
              "|---|---|---|---|---|"]
     for a, v in st["aggregates"].items():
         lines.append(f"| {a} | {len(v['cases'])} x {len(v['seeds'])} | {v['iqm']:.3f} {_ci(v['iqm_ci'])} | "
@@ -848,7 +926,7 @@ def plot_curves(rep: dict, path: str) -> None:
                 x = np.array(cv["steps"]) / 1e3
                 ax.plot(x, m, color=colors.get(algo), label=f"{algo} (n={cv['n_seeds']})")
                 ax.fill_between(x, lo, hi, color=colors.get(algo), alpha=0.25, lw=0)
-            for name, style in (("passive", ":"), ("lqr", "--")):
+            for name, style in (("passive", ":"), (reference_name(b), "--")):
                 v = b[name][key] * (100.0 if key == "survival" else 1.0)
                 ax.axhline(v, color="k", ls=style, lw=1, label=name)
             ax.set_xlabel("env steps (1e3)")
@@ -881,11 +959,18 @@ def write_report(rep: dict, out: str) -> list:
     """
     paths = []
     prov = rep["provenance"]
+    zoo = (prov.get("design") or {}).get("zoo") or {}
+    files = ", ".join(f"`configs/rl-zoo/{zoo[a]}`" for a in sorted(zoo))
+    hp = "`configs/rl-zoo/<algo>.yml`" + (f" (here {files} for {', '.join(sorted(zoo))})" if zoo else "")
     md = ["# TwinSat-v0 RL benchmark: learning from scratch", "",
           f"Command: `{prov['command']}`  ", f"git commit {prov['git_commit']}, {prov['created_utc']}, "
-          f"{prov['machine']}", "", "Hyperparameters: `configs/rl-zoo/<algo>.yml`; evaluation: deterministic policy on "
+          f"{prov['machine']}", "", f"Hyperparameters: {hp}; evaluation: deterministic policy on "
           f"the same seeded episodes as the baselines (seeds {EVAL_SEED}..).", "",
-          "## Survival", "", survival_table(rep), "", "## Aggregate scores", "", rliable_markdown(rep), "",
+          "## Survival", "", survival_table(rep), ""]
+    tt = tension_table(rep)
+    if tt:
+        md += ["## Tensions (step ends) against the rated load", "", tt, ""]
+    md += ["## Aggregate scores", "", rliable_markdown(rep), "",
           "![learning curves](learning_curves.png)", ""]
     inv = prov.get("invocations") or []
     if inv:
@@ -902,7 +987,8 @@ def write_report(rep: dict, out: str) -> list:
         fh.write("\n".join(md) + "\n")
     paths.append(p)
     cols = ["algo", "case", "kind", "seeds", "budget", "reached_target", "final_at_target", "median_steps_to_target",
-            "final_survival", "final_peak_pitch_deg", "normalized_score", "wall_time_s"]
+            "final_survival", "final_peak_pitch_deg", "normalized_score", "wall_time_s", "reference",
+            "final_peak_tension", "final_max_peak_tension", "rated_tension", "final_tether_break"]
     from twinsat_gym.provenance import write_csv
 
     paths += [str(f) for f in write_csv(os.path.join(out, "summary.csv"), cols,
