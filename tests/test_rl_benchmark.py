@@ -68,7 +68,7 @@ def test_baselines_on_an_unstable_case():
     assert b["lqr"]["peak_pitch_deg"] < 2.0 < 45.0 < b["passive"]["peak_pitch_deg"]
 
 
-@pytest.mark.parametrize("case", [c for c in rb.CASES if c != "eccentric"])
+@pytest.mark.parametrize("case", rb.CIRCULAR_CASES)
 def test_every_circular_case_has_a_stabilizing_lqr_baseline(case):
     # the normalized score's 1 is this design; on one machine's LAPACK (AMD EPYC) scipy's QZ
     # reordering fails for lt0-1.9, which the checked DARE solver (agents.lqr.solve_dare) absorbs
