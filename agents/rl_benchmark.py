@@ -743,7 +743,8 @@ def build_report(results: list, failed: list, base: dict, prov: dict, reps: int 
         curves[f"{algo}/{case}"] = {
             "steps": steps, "n_seeds": len(same),
             **{k: np.array([r["curve"][k] for r in same], dtype=float).tolist()
-               for k in ("survival", "return", "peak_pitch_deg")}}
+               for k in ("survival", "return", "peak_pitch_deg", "peak_tension")
+               if all(k in r["curve"] for r in same)}}
     per_algo = {}
     for algo in sorted({r["algo"] for r in rows}):
         # seeds x cases: the largest complete block (cases with finite scores x seeds all of them
@@ -891,6 +892,9 @@ def rliable_markdown(rep: dict) -> str:
 def plot_curves(rep: dict, path: str) -> None:
     """Learning curves (return and survival against env steps, with bands over seeds), one column per case.
 
+    Where every curve records them (the real-stiffness study), two more rows: the peak pitch (deg)
+    and the peak step-end tension (log scale, with the rated tension).
+
     Parameters
     ----------
     rep : dict
@@ -906,17 +910,24 @@ def plot_curves(rep: dict, path: str) -> None:
     cases = [c for c in CASES if any(k.endswith("/" + c) for k in rep["curves"])]
     if not cases:
         return
+    keys = ["return", "survival"]
+    if all("peak_tension" in cv for cv in rep["curves"].values()) and all(
+            "peak_tension" in rep["baselines"][c]["passive"] for c in cases):
+        keys += ["peak_pitch_deg", "peak_tension"]
+    nk = len(keys)
+    labels = {"return": "eval return", "survival": "eval survival (%)", "peak_pitch_deg": "eval peak pitch (deg)",
+              "peak_tension": "eval peak tension"}
     ncol = min(5, len(cases))
-    blocks = -(-len(cases) // ncol)  # cases wrap into blocks of two rows (return, survival)
-    fig, axes = plt.subplots(2 * blocks, ncol, figsize=(3.2 * ncol, 2.7 * 2 * blocks), squeeze=False)
+    blocks = -(-len(cases) // ncol)  # cases wrap into blocks of nk rows (return, survival, ...)
+    fig, axes = plt.subplots(nk * blocks, ncol, figsize=(3.2 * ncol, 2.7 * nk * blocks), squeeze=False)
     for k in range(len(cases), blocks * ncol):
-        for i in range(2):
-            axes[2 * (k // ncol) + i, k % ncol].set_visible(False)
+        for i in range(nk):
+            axes[nk * (k // ncol) + i, k % ncol].set_visible(False)
     colors = {"ppo": "tab:blue", "sac": "tab:orange"}
     for j, case in enumerate(cases):
         b = rep["baselines"][case]
-        for i, key in enumerate(("return", "survival")):
-            ax = axes[2 * (j // ncol) + i, j % ncol]
+        for i, key in enumerate(keys):
+            ax = axes[nk * (j // ncol) + i, j % ncol]
             for algo in sorted({k.split("/")[0] for k in rep["curves"]}):
                 cv = rep["curves"].get(f"{algo}/{case}")
                 if not cv or not cv["steps"]:
@@ -929,8 +940,13 @@ def plot_curves(rep: dict, path: str) -> None:
             for name, style in (("passive", ":"), (reference_name(b), "--")):
                 v = b[name][key] * (100.0 if key == "survival" else 1.0)
                 ax.axhline(v, color="k", ls=style, lw=1, label=name)
+            if key == "peak_tension":
+                ax.set_yscale("log")
+                if b["passive"].get("rated_tension") is not None:
+                    ax.axhline(b["passive"]["rated_tension"], color="tab:red", lw=1, label="rated")
+                    ax.legend(fontsize=6)
             ax.set_xlabel("env steps (1e3)")
-            ax.set_ylabel("eval return" if key == "return" else "eval survival (%)")
+            ax.set_ylabel(labels[key])
             if i == 0:
                 ax.set_title(f"{case} ({CASES[case].kind})", fontsize=9)
             ax.grid(alpha=0.3)
