@@ -28,7 +28,7 @@ RESULTS = ROOT / "docs" / "results"
 TARGET_SURVIVAL = 0.95  # the RL benchmark's target: 95 % of the evaluation episodes survive
 #: the RL benchmark's cases in the order of its design
 RL_CASES = ("short-tether", "soft-tether", "small-offset", "lt0-1.9", "ahat-0.025", "nominal", "short-tether-dr",
-            "soft-tether-dr", "small-offset-dr", "eccentric")
+            "soft-tether-dr", "small-offset-dr", "eccentric", "stiff-short-tether", "stiff-nominal", "dyneema-pair")
 
 
 # ----------------------------------------------------------------------------------- the pages
@@ -127,7 +127,8 @@ def compare_table() -> str:
 
 # ------------------------------------------------------------------------ docs/rl.md: the runs
 def normalized(ret: float, base: dict) -> float:
-    lo, hi = base["passive"]["return"], base["lqr"]["return"]
+    """0 = passive, 1 = the case's reference agent (the LQR; recorded as ``reference`` where it is another)."""
+    lo, hi = base["passive"]["return"], base[base.get("reference", "lqr")]["return"]
     return (ret - lo) / (hi - lo)
 
 
@@ -164,12 +165,13 @@ def rl_table(folder: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def rl_aggregate_table(folder: str) -> str:
+def rl_aggregate_table(folder: str, ref: str = "LQR") -> str:
     """rliable's aggregates as the benchmark's report computed them (``rl_benchmark.json``: the
-    stratified bootstrap is not recomputed here) with the seeds and cases they cover."""
+    stratified bootstrap is not recomputed here) with the seeds and cases they cover; ``ref`` names
+    the reference agent (score 1)."""
     rl = read_json(f"{folder}/rl_benchmark.json")["rliable"]
     ci = lambda x, c: f"{x:.3f} [{c[0]:.3f}, {c[1]:.3f}]"  # noqa: E731
-    lines = ["| algorithm | cases x seeds | IQM | optimality gap (to the LQR) | P(algorithm > LQR) |",
+    lines = [f"| algorithm | cases x seeds | IQM | optimality gap (to the {ref}) | P(algorithm > {ref}) |",
              "|---|---|---|---|---|"]
     for algo, a in rl["aggregates"].items():
         lines.append(f"| {algo.upper()} | {len(a['cases'])} x {len(a['seeds'])} | {ci(a['iqm'], a['iqm_ci'])} | "
@@ -178,6 +180,49 @@ def rl_aggregate_table(folder: str) -> str:
         x, y = key.split(">")
         lines.append(f"| P({x.upper()} > {y.upper()}) | {len(p['cases'])} x {len(p['seeds'])} (shared) | | | "
                      f"{ci(p['p'], p['ci'])} |")
+    return "\n".join(lines) + "\n"
+
+
+def rl_real_table(folder: str = "rl-benchmark-real") -> str:
+    """The real-stiffness study, per case: passive and the gated reference (``baselines.json``, the
+    32 evaluation episodes) and each algorithm's final evaluations on the same episodes (the
+    stores; survival, peak pitch and mean peak tension averaged over seeds, the largest peak
+    tension over seeds and episodes), against the rated tension, with the tether_break
+    terminations, the seeds at 95 % survival and the normalized score (0 passive, 1 gated)."""
+    base = read_json(f"{folder}/baselines.json")
+    runs = rl_runs(folder)
+    lines = ["| case | agent | seeds | final survival | peak pitch (deg) | peak tension, mean / max | rated tension | "
+             "max / rated | tether_break | seeds at 95 % (any eval / final) | normalized score |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for case in [c for c in RL_CASES if c in base]:
+        b = base[case]
+        ref = b["reference"]
+        rated = b["passive"]["rated_tension"]
+        entries = [("passive", None, [b["passive"]]), (ref, None, [b[ref]])]
+        entries += [(algo.upper(), rs, [r["final"] for r in rs]) for (algo, c), rs in sorted(runs.items()) if c == case]
+        for name, rs, fin in entries:
+            n = len(fin)
+            top = max(f["max_peak_tension"] for f in fin)
+            seeds = "-" if rs is None else str(n)
+            reached = "-" if rs is None else (f"{sum(r['steps_to_target'] is not None for r in rs)}/{n} / "
+                                              f"{sum(f['survival'] >= TARGET_SURVIVAL for f in fin)}/{n}")
+            score = sum(normalized(f["return"], b) for f in fin) / n
+            lines.append(f"| {case} | {name} | {seeds} | {pct(sum(f['survival'] for f in fin) / n)} | "
+                         f"{sum(f['peak_pitch_deg'] for f in fin) / n:.2f} | "
+                         f"{sum(f['peak_tension'] for f in fin) / n:.0f} / {top:.0f} | {rated:.3g} | "
+                         f"{top / rated:.1e} | {pct(sum(f['tether_break'] for f in fin) / n)} | {reached} | "
+                         f"{score:.2f} |")
+    return "\n".join(lines) + "\n"
+
+
+def rl_real_cost_table(folder: str = "rl-benchmark-real") -> str:
+    """Wall time per run of the real-stiffness study, from its stores, per algorithm and case."""
+    lines = ["| algorithm | case | budget | runs | wall time per run, s (min / median / max) |",
+             "|---|---|---|---|---|"]
+    for (algo, case), rs in sorted(rl_runs(folder).items(), key=lambda kv: (kv[0][0], RL_CASES.index(kv[0][1]))):
+        w = [r["wall_time_s"] for r in rs]
+        lines.append(f"| {algo.upper()} | {case} | {steps_k(rs[0]['budget'])} | {len(w)} | "
+                     f"{min(w):.0f} / {median(w):.0f} / {max(w):.0f} |")
     return "\n".join(lines) + "\n"
 
 
@@ -379,6 +424,10 @@ TABLES = [  # (page, marker name, its table from the data)
     ("docs/rl.md", "rl-eccentric-table", lambda: rl_table("rl-benchmark-elliptic")),
     ("docs/rl.md", "rl-eccentric-aggregate", lambda: rl_aggregate_table("rl-benchmark-elliptic")),
     ("docs/rl.md", "rl-cost", rl_cost_table),
+    ("docs/rl.md", "rl-real-table", rl_real_table),
+    ("docs/rl.md", "rl-real-aggregate", lambda: rl_aggregate_table("rl-benchmark-real", ref="gated")),
+    ("docs/rl.md", "rl-real-cost", rl_real_cost_table),
+    ("docs/real-tethers.md", "rl-real-table", rl_real_table),
     ("docs/baselines.md", "robustness-survival", robustness_table),
     ("docs/baselines.md", "robustness-delay", robustness_delay_table),
     ("docs/baselines.md", "robustness-delay-prediction", robustness_delay_prediction_table),
@@ -396,7 +445,7 @@ def test_published_table_matches_the_stored_data(page, name, make):
 
 def test_the_rl_tables_agree_with_the_benchmarks_own_report():
     """The stores and the report the benchmark wrote from them (``summary.csv``) say the same."""
-    for folder in ("rl-benchmark", "rl-benchmark-elliptic"):
+    for folder in ("rl-benchmark", "rl-benchmark-elliptic", "rl-benchmark-real"):
         runs = rl_runs(folder)
         base = read_json(f"{folder}/baselines.json")
         rows = read_csv(f"{folder}/summary.csv")
