@@ -103,8 +103,8 @@ class Case:
     reference_kwargs: dict = field(default_factory=dict)
 
 
-#: env-step budgets and evaluation intervals of the real-stiffness cases (an env step costs about 35 times
-#: one at C = 1e4 there)
+#: env-step budgets and evaluation intervals of the real-stiffness cases (smaller than the paper's cases':
+#: an env step at C = 1e8 resolves the stiff stretch mode, see docs/real-tethers.md)
 REAL_BUDGET = {"ppo": 300_000, "sac": 100_000}
 REAL_EVAL_EVERY = {"ppo": 50_000, "sac": 20_000}
 #: the gated agent's options on a passively stable system (it refuses one otherwise), with the faster
