@@ -184,3 +184,16 @@ def test_report_only_on_a_fake_store_scores_passive_and_gated_on_the_same_episod
         (row,) = list(csv.DictReader(fh))
     assert row["reference"] == "gated" and float(row["final_max_peak_tension"]) == 401.0
     assert (tmp_path / "learning_curves.png").stat().st_size > 1000
+
+
+def test_one_real_stiffness_run_records_tensions(tmp_path):
+    """The real design's task end to end on a tiny budget (one PPO rollout of 16 x 256 steps at
+    C = 1e8): the curve and the final evaluation carry the peak tension and the rated load."""
+    out = rb.train_eval_task("ppo", "stiff-short-tether", 0, budget=4096, eval_every=4096, eval_episodes=2,
+                             run_dir=str(tmp_path), hyperparams=rb.REAL.hyperparams("ppo"))
+    assert out["curve"]["steps"] == [0, 4096] and len(out["curve"]["peak_tension"]) == 2
+    fin = out["final"]
+    assert fin["rated_tension"] == RATED and 0.0 <= fin["tether_break"] <= 1.0
+    assert 0.0 < fin["peak_tension"] <= fin["max_peak_tension"]
+    rec = json.loads((tmp_path / "run.json").read_text())
+    assert rec["hyperparameters"]["batch_size"] == 256 and rec["env_kwargs"]["scenario"] == "stiff-short-tether"
