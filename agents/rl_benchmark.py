@@ -875,7 +875,8 @@ def rliable_markdown(rep: dict) -> str:
     what = "discrete LQR" if ref == "LQR" else f"{ref} agent" if ref != "reference" else "reference agent"
     lines = [f"Normalized score 0 = passive, 1 = {what}; 95 % stratified-bootstrap intervals (rliable), over "
              "each algorithm's own cases and seeds.", "",
-             f"| algorithm | cases x seeds | IQM | optimality gap (to the {ref}) | P(algorithm > {ref}) |",
+             f"| algorithm | cases x seeds | IQM | optimality gap (to {'the ' if ref == 'LQR' else ''}{ref}) | "
+             f"P(algorithm > {ref}) |",
              "|---|---|---|---|---|"]
     for a, v in st["aggregates"].items():
         lines.append(f"| {a} | {len(v['cases'])} x {len(v['seeds'])} | {v['iqm']:.3f} {_ci(v['iqm_ci'])} | "

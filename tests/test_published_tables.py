@@ -171,7 +171,8 @@ def rl_aggregate_table(folder: str, ref: str = "LQR") -> str:
     the reference agent (score 1)."""
     rl = read_json(f"{folder}/rl_benchmark.json")["rliable"]
     ci = lambda x, c: f"{x:.3f} [{c[0]:.3f}, {c[1]:.3f}]"  # noqa: E731
-    lines = [f"| algorithm | cases x seeds | IQM | optimality gap (to the {ref}) | P(algorithm > {ref}) |",
+    lines = [f"| algorithm | cases x seeds | IQM | optimality gap (to {'the ' if ref == 'LQR' else ''}{ref}) | "
+             f"P(algorithm > {ref}) |",
              "|---|---|---|---|---|"]
     for algo, a in rl["aggregates"].items():
         lines.append(f"| {algo.upper()} | {len(a['cases'])} x {len(a['seeds'])} | {ci(a['iqm'], a['iqm_ci'])} | "
