@@ -95,6 +95,9 @@ def test_every_shipped_config_loads():
     for algo in ALGOS:
         assert load_zoo_hyperparams(algo)["n_timesteps"] >= 1
         seen.add(resources.config_dir("rl-zoo") / f"{algo}.yml")
+    for p in resources.config_dir("rl-zoo").glob("*-*.yml"):  # a design's own file, <algo>-<design>.yml
+        assert p.stem.split("-")[0] in ALGOS and load_zoo_hyperparams(p.stem.split("-")[0], p)["n_timesteps"] >= 1
+        seen.add(p)
     every = {p for p in resources.config_dir().rglob("*") if p.suffix in (".yaml", ".yml")}
     assert every == seen
 
