@@ -1,12 +1,14 @@
-"""``twinsat rl-benchmark``: PPO and SAC learn TwinSat-v0 from scratch, over seeds, against passive and LQR.
+"""``twinsat rl-benchmark``: PPO and SAC learn TwinSat-v0 from scratch, against passive and a model-based agent.
 
     twinsat rl-benchmark --quick                         # the whole pipeline on 2 cases and 2 seeds
     twinsat rl-benchmark [--out rl-benchmark] [--algos ppo,sac] [--cases short-tether,...] [--seeds 0-9]
                          [--backend local|ray] [--workers N] [--resume] [--report-only]
     twinsat rl-benchmark --design elliptic --out rl-benchmark-elliptic   # the eccentric orbit
+    twinsat rl-benchmark --design real --out rl-benchmark-real --workers 1   # real stiffness, C >= 1e8
 
 The design is fixed (:data:`FULL`: both algorithms, every circular-orbit case, seeds 0-9;
-:data:`ELLIPTIC`: the same on the eccentric orbit; ``--quick`` has its own); ``--algos``,
+:data:`ELLIPTIC`: the same on the eccentric orbit; :data:`REAL`: real stiffness, seeds 0-2;
+``--quick`` has its own); ``--algos``,
 ``--cases`` and ``--seeds`` choose the part of it that this invocation runs and reports, so a
 study can be run in parts into one store (the later parts with ``--resume``).
 
@@ -17,26 +19,32 @@ each run finishes; a run that crashes is stored with its error while the others 
 ``configs/rl-zoo/<algo>.yml``
 (the same file rl-zoo3 reads; :mod:`agents.zoo`) on the batched env and evaluates the
 deterministic policy every ``eval_every`` env steps on the same 32 seeded episodes (seeds
-10000.., disjoint from training) on which the passive system and the discrete LQR are scored.
+10000.., disjoint from training) on which the passive system and the case's reference agent
+(:attr:`Case.reference`: the discrete LQR, or at real stiffness, where no linear design exists,
+the gated tilt agent) are scored.
 
 Cases (:data:`CASES`): the passively unstable scenarios, subcritical systems that no scenario
 names, the stable nominal system (where the target is a lower peak pitch than passive) and the
-domain-randomized variants. The normalized score of a run is its final mean evaluation return
-mapped so that 0 is the passive system and 1 the discrete LQR on the same episodes (above 1:
-better than the LQR on the env's reward).
+domain-randomized variants; at real stiffness (:data:`REAL_CASES`) a passively unstable system, the
+stable nominal geometry and a real preset, each with a rated tension enforced. The normalized
+score of a run is its final mean evaluation return mapped so that 0 is the passive system and 1
+the reference agent on the same episodes (above 1: better than the reference on the env's reward).
 
 Outputs in ``<out>``: ``summary.md`` (the survival table: per algorithm and case how many seeds
 reached 95 % survival and at how many steps; the rliable table: IQM, optimality gap and
 probability of improvement with stratified-bootstrap 95 % intervals; the exact commands),
 ``learning_curves.png`` (evaluation return and survival against env steps, mean with a 95 %
 bootstrap band across seeds), ``curves.csv`` and ``summary.csv`` (plain CSV, each with its
-``.provenance.json``), ``rl_benchmark.json`` (everything, with provenance), ``baselines.json``,
+``.provenance.json``), ``rl_benchmark.json`` (everything, with provenance), ``baselines.json``
+(passive and reference; ``summary.md`` adds the peak tensions against the rated tension where
+one is enforced),
 and per run ``runs/<algo>/<case>/seed<N>/`` (``model.zip``, ``vecnormalize.pkl``, ``run.json``).
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import math
 import os
@@ -77,6 +85,12 @@ class Case:
         Algorithm -> env-step budget.
     eval_every : dict
         Algorithm -> env steps between evaluations.
+    reference : str
+        The reference agent of the normalized score (score 1; :func:`agents.make` name): the best
+        model-based agent that can be designed for the case (``"lqr"``; ``"gated"`` at real
+        stiffness, where the linear designs raise ``ValueError``).
+    reference_kwargs : dict
+        Options of the reference agent (:func:`agents.make` keyword arguments).
     """
 
     name: str
@@ -85,7 +99,17 @@ class Case:
     description: str
     budget: dict = field(default_factory=lambda: {"ppo": 500_000, "sac": 200_000})
     eval_every: dict = field(default_factory=lambda: {"ppo": 50_000, "sac": 20_000})
+    reference: str = "lqr"
+    reference_kwargs: dict = field(default_factory=dict)
 
+
+#: env-step budgets and evaluation intervals of the real-stiffness cases (smaller than the paper's cases':
+#: an env step at C = 1e8 resolves the stiff stretch mode, see docs/real-tethers.md)
+REAL_BUDGET = {"ppo": 300_000, "sac": 100_000}
+REAL_EVAL_EVERY = {"ppo": 50_000, "sac": 20_000}
+#: the gated agent's options on a passively stable system (it refuses one otherwise), with the faster
+#: tilt that the 0.3 % length box gives at l_t0 = 5 (docs/real-tethers.md)
+GATED_STABLE = {"allow_stable": True, "max_tilt_rate": 3.0}
 
 CASES = {c.name: c for c in (
     Case("short-tether", {"scenario": "short-tether", "action_mode": "length"}, "unstable",
@@ -108,10 +132,25 @@ CASES = {c.name: c for c in (
          "small-offset with randomized C, a_hat, l_t0", budget={"ppo": 2_000_000}, eval_every={"ppo": 200_000}),
     Case("eccentric", {"scenario": "eccentric", "action_mode": "length"}, "unstable",
          "e = 0.04 > e_cr = 0.036 (nominal class 1), length control; time-varying, the orbit phase is observed"),
+    # real stiffness (:data:`REAL`): tethers go slack and snap, the linear designs raise ValueError,
+    # the reference is the gated tilt agent; every case enforces a rated tension
+    Case("stiff-short-tether", {"scenario": "stiff-short-tether", "action_mode": "length"}, "unstable",
+         "C = 1e8, l_t0 = 1.8 < 2.0025 (critical), rated tension 1.32e6, length control",
+         budget=dict(REAL_BUDGET), eval_every=dict(REAL_EVAL_EVERY), reference="gated"),
+    Case("stiff-nominal", {"params": {"C": 1e8, "rated_tension": 1.32e6}, "action_mode": "length"}, "stable",
+         "the nominal geometry l_t0 = 5 at C = 1e8 (passively stable), rated tension 1.32e6: lower the peak pitch",
+         budget=dict(REAL_BUDGET), eval_every=dict(REAL_EVAL_EVERY), reference="gated",
+         reference_kwargs=dict(GATED_STABLE)),
+    Case("dyneema-pair", {"scenario": "dyneema-pair", "action_mode": "length"}, "stable",
+         "real hardware: 500 kg pair, 1 mm Dyneema, C = 2.74e8, l_t0 = 5 (passively stable), rated load 1.04 kN",
+         budget=dict(REAL_BUDGET), eval_every=dict(REAL_EVAL_EVERY), reference="gated",
+         reference_kwargs=dict(GATED_STABLE)),
 )}
 #: the cases of the circular-orbit study (:data:`FULL`); the eccentric orbit, beyond the paper, is its
 #: own design (:data:`ELLIPTIC`, ``--design elliptic``), so that the circular study's stores stay resumable
-CIRCULAR_CASES = tuple(c for c in CASES if c != "eccentric")
+#: the real-stiffness cases (:data:`REAL`, ``--design real``), beyond the paper's C
+REAL_CASES = ("stiff-short-tether", "stiff-nominal", "dyneema-pair")
+CIRCULAR_CASES = tuple(c for c in CASES if c != "eccentric" and c not in REAL_CASES)
 DEFAULT_ALGOS = ("ppo", "sac")
 #: what --quick runs: two cases, two seeds, short budgets (a check of the pipeline, not of learning)
 QUICK = {"cases": ("short-tether", "small-offset"), "seeds": (0, 1), "budget": {"ppo": 16_384, "sac": 3_000},
@@ -119,7 +158,7 @@ QUICK = {"cases": ("short-tether", "small-offset"), "seeds": (0, 1), "budget": {
 
 
 # ------------------------------------------------------------------------------------ evaluation
-def evaluate(policy, env_kwargs: dict, episodes: int, seed: int = EVAL_SEED) -> dict:
+def evaluate(policy, env_kwargs: dict, episodes: int, seed: int = EVAL_SEED, policy_kwargs: dict | None = None) -> dict:
     """Deterministic episodes of ``policy`` on ``episodes`` seeded sub-envs (sub-env i: ``seed + i``).
 
     Parameters
@@ -132,12 +171,18 @@ def evaluate(policy, env_kwargs: dict, episodes: int, seed: int = EVAL_SEED) -> 
         Number of episodes.
     seed : int
         Seed of the first episode.
+    policy_kwargs : dict, optional
+        Options of a named agent (:func:`agents.make` keyword arguments).
 
     Returns
     -------
     dict
         ``survival`` (fraction), mean ``return``, ``peak_pitch_deg`` (deg: the mean over episodes of
-        the largest abs(alpha1), abs(alpha2)), ``slack_fraction`` and ``effort`` (RMS action).
+        the largest abs(alpha1), abs(alpha2)), ``slack_fraction``, ``effort`` (RMS action),
+        ``peak_tension`` and ``max_peak_tension`` (the mean and the largest over episodes of an
+        episode's largest step-end tension C max(eps, 0), units of m2 L_ref Omega^2),
+        ``rated_tension`` (the same units, None when no load limit is enforced) and
+        ``tether_break`` (fraction of episodes ended by ``tether_break``).
     """
     from twinsat_gym.envs.vector_env import TwinSatVectorEnv
 
@@ -146,16 +191,22 @@ def evaluate(policy, env_kwargs: dict, episodes: int, seed: int = EVAL_SEED) -> 
     from .rollout import run_episodes
 
     venv = TwinSatVectorEnv(episodes, **env_kwargs)
-    pol = make(policy, venv) if isinstance(policy, str) else policy(venv)
-    m = episode_metrics(run_episodes(pol, venv, seed))
+    pol = make(policy, venv, **(policy_kwargs or {})) if isinstance(policy, str) else policy(venv)
+    ep = run_episodes(pol, venv, seed)
+    m = episode_metrics(ep)
     peak = np.maximum(m["max_alpha1_deg"], m["max_alpha2_deg"])
+    C = np.array([p.C for p in venv.params])
+    tension = C * np.maximum(m["peak_strain"], 0.0)
+    rated = venv.nominal_params.rated_tension
     return {"survival": float(np.mean(m["survived"])), "return": float(np.mean(m["return"])),
             "peak_pitch_deg": float(np.mean(peak)), "slack_fraction": float(np.mean(m["slack_fraction"])),
-            "effort": float(np.mean(m["effort"]))}
+            "effort": float(np.mean(m["effort"])), "peak_tension": float(np.mean(tension)),
+            "max_peak_tension": float(np.max(tension)), "rated_tension": None if rated is None else float(rated),
+            "tether_break": float(np.mean(ep.reason == "tether_break"))}
 
 
-def baselines(env_kwargs: dict, episodes: int) -> dict:
-    """Passive and discrete-LQR evaluations of a case on the benchmark's evaluation episodes.
+def baselines(env_kwargs: dict, episodes: int, case: Case | None = None) -> dict:
+    """Passive and reference-agent evaluations of a case on the benchmark's evaluation episodes.
 
     Parameters
     ----------
@@ -163,17 +214,40 @@ def baselines(env_kwargs: dict, episodes: int) -> dict:
         The case's keyword arguments of ``TwinSat-v0``.
     episodes : int
         Number of evaluation episodes.
+    case : Case, optional
+        The case, whose ``reference`` agent is scored (default the discrete LQR).
 
     Returns
     -------
     dict
-        ``"passive"`` and ``"lqr"`` -> :func:`evaluate` results.
+        ``"passive"`` and the reference's name (``"lqr"``, ``"gated"``) -> :func:`evaluate` results,
+        and ``"reference"``: that name.
     """
-    return {name: evaluate(name, env_kwargs, episodes) for name in ("passive", "lqr")}
+    ref = case.reference if case is not None else "lqr"
+    kw = case.reference_kwargs if case is not None else {}
+    return {"passive": evaluate("passive", env_kwargs, episodes), ref: evaluate(ref, env_kwargs, episodes,
+                                                                                 policy_kwargs=kw),
+            "reference": ref}
+
+
+def reference_name(base: dict) -> str:
+    """The name of a case's reference agent in its :func:`baselines` (``"lqr"`` when not recorded).
+
+    Parameters
+    ----------
+    base : dict
+        The case's :func:`baselines`.
+
+    Returns
+    -------
+    str
+        The reference's key in ``base``.
+    """
+    return base.get("reference", "lqr")
 
 
 def normalized_score(ret: float, base: dict) -> float:
-    """The normalized score (return - passive) / (LQR - passive).
+    """The normalized score (return - passive) / (reference - passive).
 
     Parameters
     ----------
@@ -185,11 +259,14 @@ def normalized_score(ret: float, base: dict) -> float:
     Returns
     -------
     float
-        0 for the passive system, 1 for the LQR.
+        0 for the passive system, 1 for the reference agent (the LQR, or the gated agent at real
+        stiffness).
     """
-    lo, hi = base["passive"]["return"], base["lqr"]["return"]
+    ref = reference_name(base)
+    lo, hi = base["passive"]["return"], base[ref]["return"]
     if not hi > lo:
-        raise ValueError(f"normalized score undefined: the LQR's return {hi!r} is not above the passive {lo!r}")
+        raise ValueError(f"normalized score undefined: the reference {ref}'s return {hi!r} is not above the "
+                         f"passive {lo!r}")
     return (ret - lo) / (hi - lo)
 
 
@@ -228,7 +305,8 @@ def train_eval_task(algo: str, case: str, seed: int, budget: int, eval_every: in
     Returns
     -------
     dict
-        The curve (``steps``, ``survival``, ``return``, ``peak_pitch_deg``, ``wall_s`` lists), the
+        The curve (``steps``, ``survival``, ``return``, ``peak_pitch_deg``, ``peak_tension``, ``wall_s``
+        lists), the
         final evaluation and ``steps_to_target`` (first evaluation with survival >= 0.95, or None).
     """
     import torch
@@ -251,14 +329,14 @@ def train_eval_task(algo: str, case: str, seed: int, budget: int, eval_every: in
     os.makedirs(run_dir, exist_ok=True)
     t0 = time.perf_counter()
     model, env = make_model(algo, hp, env_kwargs, seed)
-    curve = {"steps": [], "survival": [], "return": [], "peak_pitch_deg": [], "wall_s": []}
+    curve = {"steps": [], "survival": [], "return": [], "peak_pitch_deg": [], "peak_tension": [], "wall_s": []}
 
     def checkpoint():
         obs_rms = getattr(env, "obs_rms", None)
         ev = evaluate(lambda venv: PPOPolicy(venv, model=model, obs_rms=obs_rms), env_kwargs, eval_episodes)
         curve["steps"].append(int(model.num_timesteps))
         curve["wall_s"].append(round(time.perf_counter() - t0, 2))
-        for k in ("survival", "return", "peak_pitch_deg"):
+        for k in ("survival", "return", "peak_pitch_deg", "peak_tension"):
             curve[k].append(ev[k])
         return ev
 
@@ -298,6 +376,8 @@ class Design:
         Algorithm -> env steps between evaluations, overriding the cases'.
     env_overrides : dict
         Env keyword arguments on top of every case's (ablations).
+    zoo : dict
+        Algorithm -> hyperparameter file in ``configs/rl-zoo/`` (default ``<algo>.yml``).
     """
 
     algos: tuple
@@ -307,6 +387,26 @@ class Design:
     budget: dict | None = None  #: algo -> steps, overriding every case's budget (--quick)
     eval_every: dict | None = None
     env_overrides: dict = field(default_factory=dict)  #: env keyword arguments on top of every case's (ablations)
+    zoo: dict = field(default_factory=dict)  #: algo -> file in configs/rl-zoo/ (default <algo>.yml)
+
+    def hyperparams(self, algo: str) -> dict:
+        """The validated hyperparameters of an algorithm in this design.
+
+        Parameters
+        ----------
+        algo : str
+            ``"ppo"`` or ``"sac"``.
+
+        Returns
+        -------
+        dict
+            :func:`agents.zoo.load_zoo_hyperparams` of ``zoo[algo]`` (default ``configs/rl-zoo/<algo>.yml``).
+        """
+        from .zoo import load_zoo_hyperparams, zoo_config_path
+
+        if algo not in self.zoo:
+            return load_zoo_hyperparams(algo)
+        return load_zoo_hyperparams(algo, zoo_config_path(algo).parent / self.zoo[algo])
 
     def env_kwargs(self, case: str) -> dict:
         """The env keyword arguments of a case in this design.
@@ -391,14 +491,12 @@ def run_benchmark(design: Design, out: str, *, select=None, execution=None, comm
     """
     from twinsat_gym.sweep import run_tasks
 
-    from .zoo import load_zoo_hyperparams
-
     ex = (execution or Execution()).replace(chunk_size=1)  # one run per call: stored as soon as it ends
     out = os.path.abspath(out)
     os.makedirs(out, exist_ok=True)
     outcomes = []
     for algo in design.algos:
-        hp = load_zoo_hyperparams(algo)
+        hp = design.hyperparams(algo)
         tasks, labels, chosen = [], [], []
         for a, case, seed, budget, every in design.runs():
             if a != algo:
@@ -499,8 +597,9 @@ def _seeded_rliable(seed: int):
 
 
 def _aggregates(mat: np.ndarray, reps: int, poi_reps: int, seed: int = 0) -> dict:
-    """IQM, optimality gap (gamma = 1: the LQR's level) and the probability of improvement over
-    the LQR (a constant score of 1; ties count one half) of one algorithm's normalized scores
+    """IQM, optimality gap (gamma = 1: the reference agent's level) and the probability of improvement
+    over the reference (a constant score of 1; ties count one half; stored as ``p_over_lqr``, the
+    reference of the paper's cases) of one algorithm's normalized scores
     ``mat`` (n_seeds, n_cases), with stratified-bootstrap 95 % intervals (rliable); with one
     seed the point values only."""
     from rliable import library as rly
@@ -580,6 +679,17 @@ def _band(values: np.ndarray, seed: int = 0) -> tuple:
     return point["x"], ci["x"][0], ci["x"][1]
 
 
+def _tension_summary(finals: list) -> dict:
+    """Mean peak tension, largest peak tension, rated tension and tether_break fraction over final
+    evaluations (None where the evaluations do not record them)."""
+    if not finals or not all("peak_tension" in f for f in finals):
+        return dict.fromkeys(("final_peak_tension", "final_max_peak_tension", "rated_tension", "final_tether_break"))
+    return {"final_peak_tension": float(np.mean([f["peak_tension"] for f in finals])),
+            "final_max_peak_tension": float(max(f["max_peak_tension"] for f in finals)),
+            "rated_tension": finals[0]["rated_tension"],
+            "final_tether_break": float(np.mean([f["tether_break"] for f in finals]))}
+
+
 def build_report(results: list, failed: list, base: dict, prov: dict, reps: int = 5000, poi_reps: int = 500) -> dict:
     """Aggregate the stored runs into the report.
 
@@ -615,7 +725,7 @@ def build_report(results: list, failed: list, base: dict, prov: dict, reps: int 
         final_ok = [r for r in runs if r["final"]["survival"] >= TARGET_SURVIVAL]
         try:
             score = [normalized_score(r["final"]["return"], base[case]) for r in runs]
-        except ValueError:  # e.g. an ablation whose reward ranks the passive system above the LQR
+        except ValueError:  # e.g. an ablation whose reward ranks the passive system above the reference
             score = [math.nan] * len(runs)
         rows.append({"algo": algo, "case": case, "kind": CASES[case].kind, "seeds": len(runs),
                      "budget": runs[0]["budget"], "reached_target": len(reached),
@@ -625,13 +735,16 @@ def build_report(results: list, failed: list, base: dict, prov: dict, reps: int 
                      "final_peak_pitch_deg": float(np.mean([r["final"]["peak_pitch_deg"] for r in runs])),
                      "normalized_score": float(np.mean(score)) if score else math.nan,
                      "wall_time_s": float(np.mean([r["wall_time_s"] for r in runs])),
-                     "scores": score, "seed_list": [r["seed"] for r in runs]})
+                     "scores": score, "seed_list": [r["seed"] for r in runs],
+                     "finals": [r["final"] for r in runs], "reference": reference_name(base[case]),
+                     **_tension_summary([r["final"] for r in runs])})
         steps = runs[0]["curve"]["steps"]
         same = [r for r in runs if r["curve"]["steps"] == steps]
         curves[f"{algo}/{case}"] = {
             "steps": steps, "n_seeds": len(same),
             **{k: np.array([r["curve"][k] for r in same], dtype=float).tolist()
-               for k in ("survival", "return", "peak_pitch_deg")}}
+               for k in ("survival", "return", "peak_pitch_deg", "peak_tension")
+               if all(k in r["curve"] for r in same)}}
     per_algo = {}
     for algo in sorted({r["algo"] for r in rows}):
         # seeds x cases: the largest complete block (cases with finite scores x seeds all of them
@@ -678,9 +791,64 @@ def survival_table(rep: dict) -> str:
                      f"{r['reached_target']}/{r['seeds']} / {r['final_at_target']}/{r['seeds']} | "
                      f"{_fmt(r['median_steps_to_target'], ',.0f')} | "
                      f"{100 * r['final_survival']:.0f} % | {r['final_peak_pitch_deg']:.2f} (passive "
-                     f"{b['passive']['peak_pitch_deg']:.2f}, LQR {b['lqr']['peak_pitch_deg']:.2f}) | "
+                     f"{b['passive']['peak_pitch_deg']:.2f}, {_label(reference_name(b))} "
+                     f"{b[reference_name(b)]['peak_pitch_deg']:.2f}) | "
                      f"{_fmt(r['normalized_score'], '.2f')} | {r['wall_time_s']:.0f} |")
     return "\n".join(lines)
+
+
+def _label(ref: str) -> str:
+    return "LQR" if ref == "lqr" else ref
+
+
+def _reference_label(rep: dict) -> str:
+    """The reference agent's name for a report's headers: one name if every case has the same, else
+    ``"reference"``."""
+    refs = {reference_name(b) for b in rep["baselines"].values()}
+    return _label(refs.pop()) if len(refs) == 1 else "reference"
+
+
+def tension_table(rep: dict) -> str:
+    """The markdown table of survival, peak pitch and peak tension against the rated tension, per case,
+    for passive, the reference agent and each algorithm (mean over seeds of the final evaluations).
+
+    Peak tension: an episode's largest step-end tension C max(eps, 0), units of m2 L_ref Omega^2; the
+    table gives its mean and largest value over the evaluation episodes (over seeds too for an
+    algorithm) and the episodes ended by ``tether_break`` (the rated tension, or the strain limit,
+    exceeded at a step end).
+
+    Parameters
+    ----------
+    rep : dict
+        The report, as :func:`build_report` returns it.
+
+    Returns
+    -------
+    str
+        The table; empty when no case's evaluation records a peak tension.
+    """
+    lines = ["| case | agent | seeds | survival | peak pitch (deg) | peak tension, mean / max | rated tension | "
+             "max / rated | episodes ended by tether_break |", "|---|---|---|---|---|---|---|---|---|"]
+    n = 0
+    for case in [c for c in CASES if c in rep["baselines"]]:
+        b = rep["baselines"][case]
+        if "peak_tension" not in b["passive"]:
+            continue
+        rated = b["passive"].get("rated_tension")
+        entries = [("passive", "-", [b["passive"]]), (_label(reference_name(b)), "-", [b[reference_name(b)]])]
+        for r in rep["rows"]:
+            if r["case"] == case and r.get("finals") and all("peak_tension" in f for f in r["finals"]):
+                entries.append((r["algo"].upper(), str(r["seeds"]), r["finals"]))
+        for name, seeds, evs in entries:
+            top = max(e["max_peak_tension"] for e in evs)
+            ratio = "-" if rated is None else f"{top / rated:.1e}"
+            lines.append(f"| {case} | {name} | {seeds} | {100 * np.mean([e['survival'] for e in evs]):.0f} % | "
+                         f"{np.mean([e['peak_pitch_deg'] for e in evs]):.2f} | "
+                         f"{np.mean([e['peak_tension'] for e in evs]):.4g} / {top:.4g} | "
+                         f"{'none' if rated is None else format(rated, '.4g')} | {ratio} | "
+                         f"{100 * np.mean([e['tether_break'] for e in evs]):.0f} % |")
+            n += 1
+    return "\n".join(lines) if n else ""
 
 
 def _ci(v) -> str:
@@ -688,7 +856,7 @@ def _ci(v) -> str:
 
 
 def rliable_markdown(rep: dict) -> str:
-    """The markdown of the rliable aggregates (IQM, optimality gap, P(algorithm > LQR)).
+    """The markdown of the rliable aggregates (IQM, optimality gap, P(algorithm > reference)).
 
     Parameters
     ----------
@@ -703,9 +871,12 @@ def rliable_markdown(rep: dict) -> str:
     st = rep["rliable"]
     if not st:
         return "(no complete runs to aggregate)"
-    lines = ["Normalized score 0 = passive, 1 = discrete LQR; 95 % stratified-bootstrap intervals (rliable), over "
+    ref = _reference_label(rep)
+    what = "discrete LQR" if ref == "LQR" else f"{ref} agent" if ref != "reference" else "reference agent"
+    lines = [f"Normalized score 0 = passive, 1 = {what}; 95 % stratified-bootstrap intervals (rliable), over "
              "each algorithm's own cases and seeds.", "",
-             "| algorithm | cases x seeds | IQM | optimality gap (to the LQR) | P(algorithm > LQR) |",
+             f"| algorithm | cases x seeds | IQM | optimality gap (to {'the ' if ref == 'LQR' else ''}{ref}) | "
+             f"P(algorithm > {ref}) |",
              "|---|---|---|---|---|"]
     for a, v in st["aggregates"].items():
         lines.append(f"| {a} | {len(v['cases'])} x {len(v['seeds'])} | {v['iqm']:.3f} {_ci(v['iqm_ci'])} | "
@@ -722,6 +893,9 @@ def rliable_markdown(rep: dict) -> str:
 def plot_curves(rep: dict, path: str) -> None:
     """Learning curves (return and survival against env steps, with bands over seeds), one column per case.
 
+    Where every curve records them (the real-stiffness study), two more rows: the peak pitch (deg)
+    and the peak step-end tension (log scale, with the rated tension).
+
     Parameters
     ----------
     rep : dict
@@ -737,17 +911,24 @@ def plot_curves(rep: dict, path: str) -> None:
     cases = [c for c in CASES if any(k.endswith("/" + c) for k in rep["curves"])]
     if not cases:
         return
+    keys = ["return", "survival"]
+    if all("peak_tension" in cv for cv in rep["curves"].values()) and all(
+            "peak_tension" in rep["baselines"][c]["passive"] for c in cases):
+        keys += ["peak_pitch_deg", "peak_tension"]
+    nk = len(keys)
+    labels = {"return": "eval return", "survival": "eval survival (%)", "peak_pitch_deg": "eval peak pitch (deg)",
+              "peak_tension": "eval peak tension"}
     ncol = min(5, len(cases))
-    blocks = -(-len(cases) // ncol)  # cases wrap into blocks of two rows (return, survival)
-    fig, axes = plt.subplots(2 * blocks, ncol, figsize=(3.2 * ncol, 2.7 * 2 * blocks), squeeze=False)
+    blocks = -(-len(cases) // ncol)  # cases wrap into blocks of nk rows (return, survival, ...)
+    fig, axes = plt.subplots(nk * blocks, ncol, figsize=(3.2 * ncol, 2.7 * nk * blocks), squeeze=False)
     for k in range(len(cases), blocks * ncol):
-        for i in range(2):
-            axes[2 * (k // ncol) + i, k % ncol].set_visible(False)
+        for i in range(nk):
+            axes[nk * (k // ncol) + i, k % ncol].set_visible(False)
     colors = {"ppo": "tab:blue", "sac": "tab:orange"}
     for j, case in enumerate(cases):
         b = rep["baselines"][case]
-        for i, key in enumerate(("return", "survival")):
-            ax = axes[2 * (j // ncol) + i, j % ncol]
+        for i, key in enumerate(keys):
+            ax = axes[nk * (j // ncol) + i, j % ncol]
             for algo in sorted({k.split("/")[0] for k in rep["curves"]}):
                 cv = rep["curves"].get(f"{algo}/{case}")
                 if not cv or not cv["steps"]:
@@ -757,11 +938,16 @@ def plot_curves(rep: dict, path: str) -> None:
                 x = np.array(cv["steps"]) / 1e3
                 ax.plot(x, m, color=colors.get(algo), label=f"{algo} (n={cv['n_seeds']})")
                 ax.fill_between(x, lo, hi, color=colors.get(algo), alpha=0.25, lw=0)
-            for name, style in (("passive", ":"), ("lqr", "--")):
+            for name, style in (("passive", ":"), (reference_name(b), "--")):
                 v = b[name][key] * (100.0 if key == "survival" else 1.0)
                 ax.axhline(v, color="k", ls=style, lw=1, label=name)
+            if key == "peak_tension":
+                ax.set_yscale("log")
+                if b["passive"].get("rated_tension") is not None:
+                    ax.axhline(b["passive"]["rated_tension"], color="tab:red", lw=1, label="rated")
+                    ax.legend(fontsize=6)
             ax.set_xlabel("env steps (1e3)")
-            ax.set_ylabel("eval return" if key == "return" else "eval survival (%)")
+            ax.set_ylabel(labels[key])
             if i == 0:
                 ax.set_title(f"{case} ({CASES[case].kind})", fontsize=9)
             ax.grid(alpha=0.3)
@@ -790,11 +976,18 @@ def write_report(rep: dict, out: str) -> list:
     """
     paths = []
     prov = rep["provenance"]
+    zoo = (prov.get("design") or {}).get("zoo") or {}
+    files = ", ".join(f"`configs/rl-zoo/{zoo[a]}`" for a in sorted(zoo))
+    hp = "`configs/rl-zoo/<algo>.yml`" + (f" (here {files} for {', '.join(sorted(zoo))})" if zoo else "")
     md = ["# TwinSat-v0 RL benchmark: learning from scratch", "",
           f"Command: `{prov['command']}`  ", f"git commit {prov['git_commit']}, {prov['created_utc']}, "
-          f"{prov['machine']}", "", "Hyperparameters: `configs/rl-zoo/<algo>.yml`; evaluation: deterministic policy on "
+          f"{prov['machine']}", "", f"Hyperparameters: {hp}; evaluation: deterministic policy on "
           f"the same seeded episodes as the baselines (seeds {EVAL_SEED}..).", "",
-          "## Survival", "", survival_table(rep), "", "## Aggregate scores", "", rliable_markdown(rep), "",
+          "## Survival", "", survival_table(rep), ""]
+    tt = tension_table(rep)
+    if tt:
+        md += ["## Tensions (step ends) against the rated load", "", tt, ""]
+    md += ["## Aggregate scores", "", rliable_markdown(rep), "",
           "![learning curves](learning_curves.png)", ""]
     inv = prov.get("invocations") or []
     if inv:
@@ -811,7 +1004,8 @@ def write_report(rep: dict, out: str) -> list:
         fh.write("\n".join(md) + "\n")
     paths.append(p)
     cols = ["algo", "case", "kind", "seeds", "budget", "reached_target", "final_at_target", "median_steps_to_target",
-            "final_survival", "final_peak_pitch_deg", "normalized_score", "wall_time_s"]
+            "final_survival", "final_peak_pitch_deg", "normalized_score", "wall_time_s", "reference",
+            "final_peak_tension", "final_max_peak_tension", "rated_tension", "final_tether_break"]
     from twinsat_gym.provenance import write_csv
 
     paths += [str(f) for f in write_csv(os.path.join(out, "summary.csv"), cols,
@@ -916,7 +1110,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--algos", default=None, help="run and report only these algorithms (default ppo,sac)")
     parser.add_argument("--design", default="circular", choices=tuple(DESIGNS),
                         help=f"the study: 'circular' (cases {','.join(CIRCULAR_CASES)}) or, beyond the paper, "
-                        "'elliptic' (case eccentric); each its own stores, so its own --out")
+                        f"'elliptic' (case eccentric) or 'real' (C >= 1e8: {','.join(REAL_CASES)}; seeds 0-2); "
+                        "each its own stores, so its own --out")
     parser.add_argument("--cases", default=None, help="run and report only these cases of the design (default all)")
     parser.add_argument("--seeds", default=None, help="run and report only these seeds, e.g. 0-4 (default 0-9; "
                         "the rest of the design can follow later with --resume)")
@@ -937,8 +1132,11 @@ def add_arguments(parser) -> None:
 
 FULL = Design(DEFAULT_ALGOS, CIRCULAR_CASES, tuple(range(10)))
 ELLIPTIC = Design(DEFAULT_ALGOS, ("eccentric",), tuple(range(10)))
+#: real stiffness (C >= 1e8, rated tension enforced): three seeds, PPO with the minibatch of
+#: configs/ppo/stiff-short-tether.yaml (configs/rl-zoo/ppo-real.yml)
+REAL = Design(DEFAULT_ALGOS, REAL_CASES, (0, 1, 2), zoo={"ppo": "ppo-real.yml"})
 #: --design: the studies a run belongs to (each its own stores, so its own --out)
-DESIGNS = {"circular": FULL, "elliptic": ELLIPTIC}
+DESIGNS = {"circular": FULL, "elliptic": ELLIPTIC, "real": REAL}
 
 
 def quick_design(eval_episodes: int | None = None) -> Design:
@@ -1010,10 +1208,9 @@ def design_from_args(args):
         design = quick_design(args.eval_episodes)
     else:
         full = DESIGNS[getattr(args, "design", "circular")]
-        design = Design(full.algos, full.cases, full.seeds, args.eval_episodes or full.eval_episodes)
+        design = dataclasses.replace(full, eval_episodes=args.eval_episodes or full.eval_episodes)
     if over:
-        design = Design(design.algos, design.cases, design.seeds, design.eval_episodes, design.budget,
-                        design.eval_every, over)
+        design = dataclasses.replace(design, env_overrides=over)
     algos = check_choices("--algos", args.algos, design.algos) if args.algos else design.algos
     cases = check_choices("--cases", args.cases, design.cases) if args.cases else design.cases
     seeds = tuple(parse_seeds(args.seeds)) if args.seeds else design.seeds
@@ -1074,7 +1271,7 @@ def run(args) -> int:
         return 1
     cases = sorted({r["case"] for r in results}, key=list(CASES).index)
     ep = design.eval_episodes
-    base = {c: baselines(design.env_kwargs(c), ep) for c in cases}
+    base = {c: baselines(design.env_kwargs(c), ep, CASES[c]) for c in cases}
     with open(os.path.join(out, "baselines.json"), "w") as fh:
         json.dump(base, fh, indent=2)
     rep = build_report(results, failed, base, prov)
