@@ -216,6 +216,34 @@ def rl_real_table(folder: str = "rl-benchmark-real") -> str:
     return "\n".join(lines) + "\n"
 
 
+REAL_CASE_LABELS = {"stiff-short-tether": "C = 1e8, l_t0 = 1.8 (unstable)", "stiff-nominal": "C = 1e8, l_t0 = 5 (stable)",
+                    "dyneema-pair": "Dyneema preset, C = 2.7e8 (stable)"}
+
+
+def readme_real_table(folder: str = "rl-benchmark-real") -> str:
+    """The README's short form of :func:`rl_real_table`: per case, passive, gated and the two
+    algorithms' final models (means over seeds) with survival, peak pitch and the largest tension
+    over the rated one."""
+    base = read_json(f"{folder}/baselines.json")
+    runs = rl_runs(folder)
+    lines = ["| real tethers, length control | agent | survival | peak pitch (deg) | largest tension / rated |",
+             "|---|---|---|---|---|"]
+    for case in [c for c in RL_CASES if c in base]:
+        b = base[case]
+        ref = b["reference"]
+        rated = b["passive"]["rated_tension"]
+        entries = [("passive", [b["passive"]]), (ref, [b[ref]])]
+        entries += [(f"{algo.upper()} from scratch ({len(rs)} seeds)", [r["final"] for r in rs])
+                    for (algo, c), rs in sorted(runs.items()) if c == case]
+        for i, (name, fin) in enumerate(entries):
+            n = len(fin)
+            top = max(f["max_peak_tension"] for f in fin)
+            label = REAL_CASE_LABELS.get(case, case) if i == 0 else ""
+            lines.append(f"| {label} | {name} | {pct(sum(f['survival'] for f in fin) / n)} | "
+                         f"{sum(f['peak_pitch_deg'] for f in fin) / n:.2f} | {top / rated:.1e} |")
+    return "\n".join(lines) + "\n"
+
+
 def rl_real_cost_table(folder: str = "rl-benchmark-real") -> str:
     """Wall time per run of the real-stiffness study, from its stores, per algorithm and case."""
     lines = ["| algorithm | case | budget | runs | wall time per run, s (min / median / max) |",
@@ -451,6 +479,7 @@ def test_numbers_quoted_in_the_prose_are_the_stored_ones(page, pattern, value):
 # ------------------------------------------------------------------------------------ the tables
 TABLES = [  # (page, marker name, its table from the data)
     ("README.md", "compare-table", compare_table),
+    ("README.md", "readme-real-table", readme_real_table),
     ("docs/rl.md", "rl-table", lambda: rl_table("rl-benchmark")),
     ("docs/rl.md", "rl-aggregate", lambda: rl_aggregate_table("rl-benchmark")),
     ("docs/rl.md", "rl-eccentric-table", lambda: rl_table("rl-benchmark-elliptic")),
