@@ -216,7 +216,8 @@ def rl_real_table(folder: str = "rl-benchmark-real") -> str:
     return "\n".join(lines) + "\n"
 
 
-REAL_CASE_LABELS = {"stiff-short-tether": "C = 1e8, l_t0 = 1.8 (unstable)", "stiff-nominal": "C = 1e8, l_t0 = 5 (stable)",
+REAL_CASE_LABELS = {"stiff-short-tether": "C = 1e8, l_t0 = 1.8 (unstable)",
+                    "stiff-nominal": "C = 1e8, l_t0 = 5 (stable)",
                     "dyneema-pair": "Dyneema preset, C = 2.7e8 (stable)"}
 
 
