@@ -172,6 +172,7 @@ def test_copy_docs(quick_run, tmp_path):
         assert (tmp_path / "docs" / f"{name}.png").is_file()
     md = (tmp_path / "docs" / "reproduction.md").read_text()
     assert "![fig2](fig2.png)" in md and "![stiffness](stiffness.png)" in md and "![fig3](fig3.png)" not in md
+    assert "(elliptic_charts.png)" not in md and "`elliptic_charts.png` is written to the output directory" in md
     assert sorted(f.name for f in files) == ["fig2.png", "reproduction.md", "stiffness.png"]
 
 
