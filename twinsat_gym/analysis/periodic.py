@@ -516,25 +516,8 @@ def critical_eccentricity(params: SystemParams, bracket=(0.0, 0.1), step: float 
         f = floquet(params.replace(eccentricity=e), tol=tol, guess=guess)
         return f.stable, f.orbit.state0
 
-    ok, guess = check(lo, None)
-    if not ok:
-        raise ValueError(f"eccentricity={lo:g} (the bracket's low end) has no stable taut periodic orbit")
-    e = lo
-    while e < hi:
-        e_next = min(hi, e + step)
-        ok, g_next = check(e_next, guess)
-        if not ok:
-            a, b = e, e_next
-            while b - a > rtol * b:
-                mid = 0.5 * (a + b)
-                ok_m, g_m = check(mid, guess)
-                if ok_m:
-                    a, guess = mid, g_m
-                else:
-                    b = mid
-            return 0.5 * (a + b)
-        e, guess = e_next, g_next
-    return hi
+    return shooting.first_loss(check, lo, hi, step, rtol,
+                               f"eccentricity={lo:g} (the bracket's low end) has no stable taut periodic orbit")
 
 
 __all__ = ["BATCH_DEFAULTS", "CHART_SLACK_STOP", "FLOQUET_TOL", "Floquet", "PeriodicOrbit", "critical_eccentricity",

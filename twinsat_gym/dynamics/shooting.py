@@ -577,6 +577,56 @@ def shoot_batch(starts, P, opts, out):
               (S[m], PH[m], MM[m], INFO[m]))
 
 
+def first_loss(check, lo: float, hi: float, step: float, rtol: float, low_end_error: str) -> float:
+    """The parameter where a property is first lost, by continuation then bisection.
+
+    Steps from ``lo`` towards ``hi`` by ``step``, passing each point's result on as the next
+    point's starting guess (continuation), and bisects the first step across which the property
+    is lost, each trial starting from the last point that kept it. Both critical-eccentricity
+    searches use it (:func:`twinsat_gym.analysis.periodic.critical_eccentricity`,
+    :func:`twinsat_gym.spatial.periodic.critical_eccentricity`).
+
+    Parameters
+    ----------
+    check : callable
+        ``check(x, guess) -> (holds, new_guess)``; ``guess`` is None at ``lo`` and afterwards the
+        ``new_guess`` of the last point that held.
+    lo, hi : float
+        The range; the property must hold at ``lo`` (``ValueError`` otherwise).
+    step : float
+        Continuation step (> 0), in the parameter's units.
+    rtol : float
+        Relative width at which the bisection stops (> 0).
+    low_end_error : str
+        The message of the ``ValueError`` raised when the property does not hold at ``lo``.
+
+    Returns
+    -------
+    float
+        The middle of the final bracket; ``hi`` when the property holds over the whole range.
+    """
+    ok, guess = check(lo, None)
+    if not ok:
+        raise ValueError(low_end_error)
+    x = lo
+    while x < hi:
+        x_next = min(hi, x + step)
+        ok, g_next = check(x_next, guess)
+        if not ok:
+            a, b = x, x_next
+            while b - a > rtol * b:
+                mid = 0.5 * (a + b)
+                ok_m, g_m = check(mid, guess)
+                if ok_m:
+                    a, guess = mid, g_m
+                else:
+                    b = mid
+            return 0.5 * (a + b)
+        x, guess = x_next, g_next
+    return hi
+
+
 __all__ = ["APPROX_STEPS", "DE", "EVEN", "INFO_FIELDS", "NOT_CONVERGED", "ODD", "RHO_MAX", "RHO_START", "SEGMENTS",
-           "SIGNS", "SINGULAR", "SLACK", "VARIATIONAL_BELOW", "VARIATIONAL_BELOW_CHARTS", "expm_into", "linear_start",
+           "SIGNS", "SINGULAR", "SLACK", "VARIATIONAL_BELOW", "VARIATIONAL_BELOW_CHARTS", "expm_into", "first_loss",
+           "linear_start",
            "monodromy_into", "quadratic_start", "shoot", "shoot_batch", "symmetric"]

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..dynamics import shooting
 from ..validation import check_real
 from . import integrate
 from .model import NQ, NSTATE, derivative, equilibrium, jacobian, tether_state
@@ -346,25 +347,8 @@ def critical_eccentricity(params, bracket=(0.0, 0.1), step: float = 0.005, rtol:
             chord[0] = f.monodromy
         return f.stable, f.state0
 
-    ok, guess = at(lo, None)
-    if not ok:
-        raise ValueError(f"bracket={bracket!r}: eccentricity {lo:g} (the low end) has no stable taut periodic orbit")
-    e = lo
-    while e < hi:
-        e_next = min(hi, e + step)
-        ok, g_next = at(e_next, guess)
-        if not ok:
-            a, b = e, e_next
-            while b - a > rtol * b:
-                mid = 0.5 * (a + b)
-                ok_m, g_m = at(mid, guess)
-                if ok_m:
-                    a, guess = mid, g_m
-                else:
-                    b = mid
-            return 0.5 * (a + b)
-        e, guess = e_next, g_next
-    return hi
+    return shooting.first_loss(at, lo, hi, step, rtol, f"bracket={bracket!r}: eccentricity {lo:g} (the low end) "
+                               "has no stable taut periodic orbit")
 
 
 __all__ = ["DIFF_STEP", "FLOQUET_TOL", "OUT_OF_PLANE_STATE", "PLANAR_STATE", "SpatialFloquet", "critical_eccentricity",
