@@ -96,7 +96,7 @@ def measure(params: SystemParams, method: str, rates, orbits: float, samples_per
             "jacobi_drift": jacobi_drift(tr)}
 
 
-def _plot(rows: dict, runs: dict, cs: list):
+def _plot(runs: dict, cs: list):
     import matplotlib.pyplot as plt
 
     fig, axs = plt.subplots(1, 2, figsize=(12, 4.2), constrained_layout=True)
@@ -207,7 +207,7 @@ def run(out_dir, quick: bool = False, context: outputs.Context | None = None) ->
         for k, v in zip(cols, vals, strict=True):
             rows[k].append(v)
     files = list(outputs.write_csv(Path(out) / "stiffness.csv", rows, cfg, ctx))
-    files += outputs.save_figure(_plot(rows, runs, cs), Path(out) / "stiffness.png", cfg, ctx,
+    files += outputs.save_figure(_plot(runs, cs), Path(out) / "stiffness.png", cfg, ctx,
                                  extra={"rows": rows, "orbits": orbits})
     summary = [dict(zip(cols, vals, strict=True)) for vals in zip(*rows.values(), strict=True)]
     return {"name": NAME, "files": files, "claims": _claims(runs, cs), "summary": summary, "config": cfg,
