@@ -127,10 +127,32 @@ def _rms_norm(x, scale):
 
 
 @jit(internal=True)
-def _dop853_error(K, h, y, ynew, rtol, atol, acc):
-    """DOP853's error norm of a step (Hairer's). The stage sums run with the state index innermost
-    (they vectorize over the state; each sum still adds its terms in stage order, so the result is
-    the same bit for bit as the stage-innermost loop). ``acc`` (2, n): work space."""
+def dop853_error(K, h, y, ynew, rtol, atol, acc):
+    """DOP853's error norm of a step (Hairer's), for a state of any size (the planar and the
+    spatial integrators both use it).
+
+    The stage sums run with the state index innermost (they vectorize over the state; each sum
+    still adds its terms in stage order, so the result is the same bit for bit as the
+    stage-innermost loop).
+
+    Parameters
+    ----------
+    K : (14, n) float64
+        The stages of the step (the last one the derivative at its end).
+    h : float
+        Step, rad of theta.
+    y, ynew : (n,) float64
+        The states at the step's start and end.
+    rtol, atol : float
+        Tolerances.
+    acc : (2, n) float64
+        Work space.
+
+    Returns
+    -------
+    float
+        The error norm (the step is accepted below 1).
+    """
     n = y.shape[0]
     for i in range(n):
         acc[0, i] = 0.0
@@ -285,7 +307,7 @@ def dop853_grid(y0, p, t_eval, tol, stop, Y):
             return k, STEP_UNDERFLOW, nfev, nacc, nrej
         _dop853_step(t, y, f0, hs, p, W)
         nfev += _NS
-        err = _dop853_error(K, hs, y, ynew, rtol, atol, acc)
+        err = dop853_error(K, hs, y, ynew, rtol, atol, acc)
         if not math.isfinite(err):
             h = 0.2 * hs
             nrej += 1
@@ -513,5 +535,5 @@ def rk4_grid(y0, p, t_eval, nsub, stop, Y):
 
 
 __all__ = ["COLLISION", "LANES", "MAX_STEPS", "NONFINITE", "OK", "STATUS_MESSAGES", "STEP_UNDERFLOW", "TETHER_BREAK",
-           "TILE", "TUMBLING", "check_state", "check_state_into", "dop853_grid", "dop853_grid_batch",
+           "TILE", "TUMBLING", "check_state", "check_state_into", "dop853_error", "dop853_grid", "dop853_grid_batch",
            "rk4_grid", "rk4_lanes", "stop_code", "tile_bounds", "tile_order"]

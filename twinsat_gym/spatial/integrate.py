@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from ..dynamics import dop853_tables as _dc
+from ..dynamics.integrators import dop853_error
 from ..jit import jit
 from .model import NQ, rhs
 
@@ -31,8 +32,6 @@ _NS = _dc.N_STAGES
 _A = np.ascontiguousarray(_dc.A[:_NS, :_NS])
 _B = np.ascontiguousarray(_dc.B)
 _Cn = np.ascontiguousarray(_dc.C[:_NS])
-_E3 = np.ascontiguousarray(_dc.E3)
-_E5 = np.ascontiguousarray(_dc.E5)
 
 
 @jit(internal=True)
@@ -82,6 +81,7 @@ def dop853_grid(y0, p, t_eval, tol, stop, Y):
     fnew = np.empty(n)
     tmp = np.empty(n)
     s0 = np.empty(n)
+    acc = np.empty((2, n))
     y = y0.copy()
     f0 = np.empty(n)
     for i in range(n):
@@ -157,19 +157,7 @@ def dop853_grid(y0, p, t_eval, tol, stop, Y):
             K[_NS, i] = fnew[i]
         nfev += _NS
         nsteps += 1
-        # Hairer's error norm
-        e5 = 0.0
-        e3 = 0.0
-        for i in range(n):
-            a5 = 0.0
-            a3 = 0.0
-            for m in range(_NS + 1):
-                a5 += _E5[m] * K[m, i]
-                a3 += _E3[m] * K[m, i]
-            s = atol + rtol * max(abs(y[i]), abs(ynew[i]))
-            e5 += (a5 / s) ** 2
-            e3 += (a3 / s) ** 2
-        err = 0.0 if (e5 == 0.0 and e3 == 0.0) else abs(hs) * e5 / math.sqrt((e5 + 0.01 * e3) * n)
+        err = dop853_error(K, hs, y, ynew, rtol, atol, acc)
         if not math.isfinite(err):
             h = 0.2 * hs
             continue
