@@ -16,6 +16,8 @@ evaluation and the ``twinsat compare`` main job.
   the tethers' slack constraint (OSQP; the extra ``twinsat_gym[control]``).
 * ``gated`` (:mod:`.gated`) -- gated tilt PD on the whole-system pitch for stiff (real) tethers:
   consistent tether-length tilts, moved only toward each satellite's own relative angle.
+* ``hold`` (:mod:`.hold`) -- attitude hold through the tether pairs, for tethers of any stiffness:
+  each pair tilts its satellite toward the local vertical, with a rate damper.
 * ``robust`` (:mod:`.robust_lqr`) -- multi-model LQR: one gain for the parameter ranges of the ``-dr``
   scenarios (mean LQ cost over vertex, midpoint and random models).
 * ``lqr3d`` (:mod:`.lqr3d`) -- discrete LQR for the three-axis ``TwinSat3D-v0`` from central differences
@@ -31,7 +33,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-AGENTS = ("passive", "pd", "lqr", "mpc", "robust", "gated", "ppo", "sac", "lqr3d")
+AGENTS = ("passive", "pd", "lqr", "mpc", "robust", "gated", "hold", "ppo", "sac", "lqr3d")
 
 __all__ = ["AGENTS", "make", "models_dir"]
 
@@ -67,6 +69,7 @@ def make(name: str, env, **kwargs):
         and the LQR's; ``robust``: ``ranges``, ``n_random``, ``seed`` (or ``design``) and the LQR's;
         ``gated``: ``omega``, ``zeta``, ``reach``, ``creep``, ``release``, ``hold_deg``,
         ``tilt_limit_deg``, ``gate``, ``allow_stable``, ``max_tilt_rate``;
+        ``hold``: ``line_gain``, ``rate_gain``, ``hold_deg``;
         ``lqr3d``: ``r``, ``typical_command``;
         ``ppo``, ``sac``: ``path`` (required; a file or a shipped model's name) or ``model``.
 
@@ -106,6 +109,10 @@ def make(name: str, env, **kwargs):
         from .gated import GatedTiltPolicy
 
         return GatedTiltPolicy(env, **kwargs)
+    if name == "hold":
+        from .hold import AttitudeHoldPolicy
+
+        return AttitudeHoldPolicy(env, **kwargs)
     if name == "lqr3d":
         from .lqr3d import LQR3DPolicy
 

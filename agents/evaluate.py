@@ -56,7 +56,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--action-mode", default=None, choices=("length", "offset", "length+offset"),
                         help="action mode (default: the PPO model's, else length)")
     parser.add_argument("--agents", default="passive,pd,lqr",
-                        help="comma-separated: passive, pd, lqr, mpc, robust, gated, ppo:PATH (a model .zip or a "
+                        help="comma-separated: passive, pd, lqr, mpc, robust, gated, hold, ppo:PATH (a model .zip or a "
                         "shipped model name such as ppo:short-tether-length), ppo-seeds:DIR (every seed's model "
                         "of a twinsat train --seeds output folder, aggregated across seeds)")
     parser.add_argument("--seed-model", default="best", choices=("best", "final"),
@@ -112,7 +112,7 @@ def parse_agents(text: str, seed_model: str = "best") -> list:
                 print(f"note: {tok}: {note}")
             for sd, path in models:
                 out.append((f"{group}/s{sd}", "ppo", {"path": path}))
-        elif tok in ("passive", "pd", "lqr", "mpc", "robust", "gated"):
+        elif tok in ("passive", "pd", "lqr", "mpc", "robust", "gated", "hold"):
             out.append((tok, tok, {}))
         elif tok.startswith("ppo:") and len(tok) > 4:
             from .ppo import resolve_model_path
@@ -123,7 +123,7 @@ def parse_agents(text: str, seed_model: str = "best") -> list:
                 raise ValueError(f"--agents: {e}") from None
             out.append(("ppo", "ppo", {"path": path}))
         else:
-            raise ValueError(f"--agents: {tok!r} is not one of passive, pd, lqr, mpc, robust, gated, ppo:PATH, "
+            raise ValueError(f"--agents: {tok!r} is not one of passive, pd, lqr, mpc, robust, gated, hold, ppo:PATH, "
                              "ppo-seeds:DIR")
     if not out:
         raise ValueError("--agents: give at least one agent")

@@ -72,6 +72,70 @@ def rigid_pitch_model(params, l: float):
     return i_t, kappa, b
 
 
+def tilt_actuation(spec, l: float, agent: str):
+    """How the length actions tilt each satellite against the tether line (a consistent differential).
+
+    A tilt phi of satellite i is made by l_i1 shorter and l_i2 longer by s t_i each (actions
+    a_i1 = -t_i, a_i2 = +t_i, s the length per unit action), with t_i = a_i l sin(phi) / (l_i0 s).
+
+    Parameters
+    ----------
+    spec : ControlSpec
+        The env's control loop; action mode ``"length"`` on a circular orbit, positive offsets
+        (``ValueError`` otherwise, naming the agent).
+    l : float
+        Separation, L_ref.
+    agent : str
+        The agent's name, for the messages.
+
+    Returns
+    -------
+    tilt_unit : numpy.ndarray, shape (2,)
+        Action units t_i per unit sin(phi), per satellite.
+    box_tilt : float
+        The largest tilt of both satellites that the length box allows, rad.
+    """
+    if spec.action_mode != "length":
+        raise ValueError(f"{agent}: action_mode={spec.action_mode!r} is not supported (the tilt is made by the "
+                         "tether lengths: use action_mode='length')")
+    if spec.params.eccentricity != 0.0:
+        raise ValueError(f"{agent}: eccentricity={spec.params.eccentricity!r}: the rigid pitch model is that of a "
+                         "circular orbit (eccentricity 0)")
+    a = np.asarray(spec.params.a, dtype=float).reshape(2, 2).mean(axis=1)
+    l0 = np.asarray(spec.params.l0, dtype=float).reshape(2, 2).mean(axis=1)
+    s = spec.action_scale.reshape(2, 2).mean(axis=1)
+    if np.any(a <= 0.0):
+        raise ValueError(f"{agent}: tether offsets a_hat={a.tolist()!r} must be positive (a tilt needs a lever arm)")
+    unit = a * l / (l0 * s)
+    return unit, float(np.arcsin(np.minimum(1.0, 1.0 / unit)).min())
+
+
+def check_tilt_rate(spec, tilt_unit, max_tilt_rate: float, agent: str) -> None:
+    """``ValueError`` (naming ``slew_orbits`` and the value needed) for actuators that tilt a satellite
+    faster than ``max_tilt_rate`` rad per rad of orbit: they move the vertex more abruptly within a step
+    and heat the rattle.
+
+    Parameters
+    ----------
+    spec : ControlSpec
+        The env's control loop (its slew rate, normalized action units per rad of orbit).
+    tilt_unit : numpy.ndarray, shape (2,)
+        From :func:`tilt_actuation`.
+    max_tilt_rate : float
+        The fastest tilt rate accepted, rad per rad of orbit (> 0).
+    agent : str
+        The agent's name, for the message.
+    """
+    if not (math.isfinite(max_tilt_rate) and max_tilt_rate > 0.0):
+        raise ValueError(f"max_tilt_rate={max_tilt_rate!r} is outside the allowed range (0, inf)")
+    tilt_rate = float(spec.slew_rate / np.min(tilt_unit))  # rad/rad of the fastest satellite tilt
+    if not (tilt_rate <= max_tilt_rate):
+        slew_orbits = 2.0 / (spec.slew_rate * 2.0 * math.pi)
+        raise ValueError(f"{agent}: the actuators tilt a satellite at up to {tilt_rate:.3g} rad/rad (slew_orbits="
+                         f"{slew_orbits:.3g} with this length box), above max_tilt_rate={max_tilt_rate:g}: use "
+                         f"slew_orbits >= {slew_orbits * tilt_rate / max_tilt_rate:.3g}")
+
+
 class GatedTiltPolicy(ModelBasedPolicy):
     """Gated tilt PD on the whole-system pitch (module description).
 
@@ -132,22 +196,12 @@ class GatedTiltPolicy(ModelBasedPolicy):
                 raise ValueError(f"{name}={v!r} is outside the allowed range [0, inf)")
         if not (math.isfinite(hold_deg) and 0.0 <= hold_deg <= 45.0):
             raise ValueError(f"hold_deg={hold_deg!r} is outside the allowed range [0, 45]")
-        if sp.action_mode != "length":
-            raise ValueError(f"gated: action_mode={sp.action_mode!r} is not supported (the tilt is made by the "
-                             "tether lengths: use action_mode='length')")
-        if sp.params.eccentricity != 0.0:
-            raise ValueError(f"gated: eccentricity={sp.params.eccentricity!r}: the rigid pitch model is that of a "
-                             "circular orbit (eccentricity 0)")
-        a = np.asarray(sp.params.a, dtype=float).reshape(2, 2).mean(axis=1)
         l0 = np.asarray(sp.params.l0, dtype=float).reshape(2, 2).mean(axis=1)
         s = sp.action_scale.reshape(2, 2).mean(axis=1)
         l_e = float(self.x_eq[3])
-        if np.any(a <= 0.0):
-            raise ValueError(f"gated: tether offsets a_hat={a.tolist()!r} must be positive (a tilt needs a lever arm)")
-        self._tilt_unit = a * l_e / (l0 * s)  # action units per unit sin(tilt), per satellite
+        self._tilt_unit, self.box_tilt = tilt_actuation(sp, l_e, "gated")
         if not (math.isfinite(tilt_limit_deg) and tilt_limit_deg > 0.0):
             raise ValueError(f"tilt_limit_deg={tilt_limit_deg!r} is outside the allowed range (0, 90]")
-        self.box_tilt = float(np.arcsin(np.minimum(1.0, 1.0 / self._tilt_unit)).min())
         self.max_tilt = min(self.box_tilt, math.radians(min(tilt_limit_deg, 90.0)))
         i_t, kappa, b = rigid_pitch_model(sp.params, l_e)
         if b <= 0.0:
@@ -163,12 +217,7 @@ class GatedTiltPolicy(ModelBasedPolicy):
             raise ValueError(f"gated: the length box (length_range={lr:.3g}) tilts a satellite by at most "
                              f"{self.box_tilt:.3g} rad, but holding a whole-system pitch of {hold_deg} deg needs "
                              f"{need:.3g} rad: use length_range >= {lr * need / self.box_tilt:.3g}")
-        tilt_rate = float(sp.slew_rate / self._tilt_unit.min())  # rad/rad of the fastest satellite tilt
-        if not (tilt_rate <= max_tilt_rate):
-            slew_orbits = 2.0 / (sp.slew_rate * 2.0 * math.pi)
-            raise ValueError(f"gated: the actuators tilt a satellite at up to {tilt_rate:.3g} rad/rad (slew_orbits="
-                             f"{slew_orbits:.3g} with this length box), above max_tilt_rate={max_tilt_rate:g}: use "
-                             f"slew_orbits >= {slew_orbits * tilt_rate / max_tilt_rate:.3g}")
+        check_tilt_rate(sp, self._tilt_unit, max_tilt_rate, "gated")
         self.kp = max((kappa + i_t * omega**2) / b, 0.0)  # never softer than the passive system
         self.kd = 2.0 * zeta * omega * i_t / b
         self.reach = float(reach)
