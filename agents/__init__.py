@@ -4,7 +4,7 @@ evaluation and the ``twinsat compare`` main job.
     import agents
     from twinsat_gym.envs.twinsat_env import TwinSatEnv
     env = TwinSatEnv(scenario="short-tether")
-    policy = agents.make("lqr", env)            # or "passive", "pd", "mpc", "robust", "ppo" (path=...)
+    policy = agents.make("lqr", env)            # or "passive", "pd", "mpc", "robust", "hold", "ppo" (path=...)
     obs, _ = env.reset(seed=0)
     action, _ = policy.predict(obs)             # one observation or a batch
 

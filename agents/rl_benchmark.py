@@ -21,7 +21,7 @@ each run finishes; a run that crashes is stored with its error while the others 
 deterministic policy every ``eval_every`` env steps on the same 32 seeded episodes (seeds
 10000.., disjoint from training) on which the passive system and the case's reference agent
 (:attr:`Case.reference`: the discrete LQR, or at real stiffness, where no linear design exists,
-the gated tilt agent) are scored.
+the attitude-hold agent) are scored.
 
 Cases (:data:`CASES`): the passively unstable scenarios, subcritical systems that no scenario
 names, the stable nominal system (where the target is a lower peak pitch than passive) and the
@@ -87,7 +87,7 @@ class Case:
         Algorithm -> env steps between evaluations.
     reference : str
         The reference agent of the normalized score (score 1; :func:`agents.make` name): the best
-        model-based agent that can be designed for the case (``"lqr"``; ``"gated"`` at real
+        model-based agent that can be designed for the case (``"lqr"``; ``"hold"`` at real
         stiffness, where the linear designs raise ``ValueError``).
     reference_kwargs : dict
         Options of the reference agent (:func:`agents.make` keyword arguments).
@@ -107,9 +107,9 @@ class Case:
 #: an env step at C = 1e8 resolves the stiff stretch mode, see docs/real-tethers.md)
 REAL_BUDGET = {"ppo": 300_000, "sac": 100_000}
 REAL_EVAL_EVERY = {"ppo": 50_000, "sac": 20_000}
-#: the gated agent's options on a passively stable system (it refuses one otherwise), with the faster
-#: tilt that the 0.3 % length box gives at l_t0 = 5 (docs/real-tethers.md)
-GATED_STABLE = {"allow_stable": True, "max_tilt_rate": 3.0}
+#: the attitude-hold agent's option on the passively stable cases: the faster tilt that the 0.3 % length box
+#: gives at l_t0 = 5 (docs/real-tethers.md)
+HOLD_STABLE = {"max_tilt_rate": 3.0}
 
 CASES = {c.name: c for c in (
     Case("short-tether", {"scenario": "short-tether", "action_mode": "length"}, "unstable",
@@ -133,18 +133,18 @@ CASES = {c.name: c for c in (
     Case("eccentric", {"scenario": "eccentric", "action_mode": "length"}, "unstable",
          "e = 0.04 > e_cr = 0.036 (nominal class 1), length control; time-varying, the orbit phase is observed"),
     # real stiffness (:data:`REAL`): tethers go slack and snap, the linear designs raise ValueError,
-    # the reference is the gated tilt agent; every case enforces a rated tension
+    # the reference is the attitude-hold agent; every case enforces a rated tension
     Case("stiff-short-tether", {"scenario": "stiff-short-tether", "action_mode": "length"}, "unstable",
          "C = 1e8, l_t0 = 1.8 < 2.0025 (critical), rated tension 1.32e6, length control",
-         budget=dict(REAL_BUDGET), eval_every=dict(REAL_EVAL_EVERY), reference="gated"),
+         budget=dict(REAL_BUDGET), eval_every=dict(REAL_EVAL_EVERY), reference="hold"),
     Case("stiff-nominal", {"params": {"C": 1e8, "rated_tension": 1.32e6}, "action_mode": "length"}, "stable",
          "the nominal geometry l_t0 = 5 at C = 1e8 (passively stable), rated tension 1.32e6: lower the peak pitch",
-         budget=dict(REAL_BUDGET), eval_every=dict(REAL_EVAL_EVERY), reference="gated",
-         reference_kwargs=dict(GATED_STABLE)),
+         budget=dict(REAL_BUDGET), eval_every=dict(REAL_EVAL_EVERY), reference="hold",
+         reference_kwargs=dict(HOLD_STABLE)),
     Case("dyneema-pair", {"scenario": "dyneema-pair", "action_mode": "length"}, "stable",
          "real hardware: 500 kg pair, 1 mm Dyneema, C = 2.74e8, l_t0 = 5 (passively stable), rated load 1.04 kN",
-         budget=dict(REAL_BUDGET), eval_every=dict(REAL_EVAL_EVERY), reference="gated",
-         reference_kwargs=dict(GATED_STABLE)),
+         budget=dict(REAL_BUDGET), eval_every=dict(REAL_EVAL_EVERY), reference="hold",
+         reference_kwargs=dict(HOLD_STABLE)),
 )}
 #: the cases of the circular-orbit study (:data:`FULL`); the eccentric orbit, beyond the paper, is its
 #: own design (:data:`ELLIPTIC`, ``--design elliptic``), so that the circular study's stores stay resumable
@@ -220,7 +220,7 @@ def baselines(env_kwargs: dict, episodes: int, case: Case | None = None) -> dict
     Returns
     -------
     dict
-        ``"passive"`` and the reference's name (``"lqr"``, ``"gated"``) -> :func:`evaluate` results,
+        ``"passive"`` and the reference's name (``"lqr"``, ``"hold"``) -> :func:`evaluate` results,
         and ``"reference"``: that name.
     """
     ref = case.reference if case is not None else "lqr"
@@ -259,7 +259,7 @@ def normalized_score(ret: float, base: dict) -> float:
     Returns
     -------
     float
-        0 for the passive system, 1 for the reference agent (the LQR, or the gated agent at real
+        0 for the passive system, 1 for the reference agent (the LQR, or the attitude-hold agent at real
         stiffness).
     """
     ref = reference_name(base)

@@ -17,10 +17,11 @@ import time
 
 import numpy as np
 
-#: passive, the linear designs, the plain (ungated) tilt PD, the gated agent at two frequencies, and the
-#: gated agent allowed on a passively stable case (whose longer tethers tilt faster per unit of length rate)
+#: passive, the linear designs, the plain (ungated) tilt PD, the gated agent at two frequencies, the
+#: gated agent allowed on a passively stable case (whose longer tethers tilt faster per unit of length rate),
+#: and the attitude hold (with the faster tilt accepted on the stable case)
 DEFAULT_AGENTS = ("passive,pd,lqr,mpc,gated:gate=0/allow_stable=1/max_tilt_rate=3,gated:omega=1.1,gated,"
-                  "gated:allow_stable=1/max_tilt_rate=3")
+                  "gated:allow_stable=1/max_tilt_rate=3,hold,hold:max_tilt_rate=3")
 
 
 def parse_args(argv=None):

@@ -185,11 +185,11 @@ def rl_aggregate_table(folder: str, ref: str = "LQR") -> str:
 
 
 def rl_real_table(folder: str = "rl-benchmark-real") -> str:
-    """The real-stiffness study, per case: passive and the gated reference (``baselines.json``, the
+    """The real-stiffness study, per case: passive and the reference agent (``baselines.json``, the
     32 evaluation episodes) and each algorithm's final evaluations on the same episodes (the
     stores; survival, peak pitch and mean peak tension averaged over seeds, the largest peak
     tension over seeds and episodes), against the rated tension, with the tether_break
-    terminations, the seeds at 95 % survival and the normalized score (0 passive, 1 gated)."""
+    terminations, the seeds at 95 % survival and the normalized score (0 passive, 1 reference)."""
     base = read_json(f"{folder}/baselines.json")
     runs = rl_runs(folder)
     lines = ["| case | agent | seeds | final survival | peak pitch (deg) | peak tension, mean / max | rated tension | "
@@ -222,7 +222,7 @@ REAL_CASE_LABELS = {"stiff-short-tether": "C = 1e8, l_t0 = 1.8 (unstable)",
 
 
 def readme_real_table(folder: str = "rl-benchmark-real") -> str:
-    """The README's short form of :func:`rl_real_table`: per case, passive, gated and the two
+    """The README's short form of :func:`rl_real_table`: per case, passive, the reference and the two
     algorithms' final models (means over seeds) with survival, peak pitch and the largest tension
     over the rated one."""
     base = read_json(f"{folder}/baselines.json")
@@ -487,7 +487,7 @@ TABLES = [  # (page, marker name, its table from the data)
     ("docs/rl.md", "rl-eccentric-aggregate", lambda: rl_aggregate_table("rl-benchmark-elliptic")),
     ("docs/rl.md", "rl-cost", rl_cost_table),
     ("docs/rl.md", "rl-real-table", rl_real_table),
-    ("docs/rl.md", "rl-real-aggregate", lambda: rl_aggregate_table("rl-benchmark-real", ref="gated")),
+    ("docs/rl.md", "rl-real-aggregate", lambda: rl_aggregate_table("rl-benchmark-real", ref="hold")),
     ("docs/rl.md", "rl-real-cost", rl_real_cost_table),
     ("docs/real-tethers.md", "rl-real-table", rl_real_table),
     ("docs/baselines.md", "robustness-survival", robustness_table),

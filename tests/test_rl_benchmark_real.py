@@ -30,11 +30,11 @@ def test_the_real_design_lists_its_cases_seeds_budgets_and_reference():
     for case in rb.REAL_CASES:
         c = rb.CASES[case]
         assert c.budget == {"ppo": 300_000, "sac": 100_000} and c.eval_every == {"ppo": 50_000, "sac": 20_000}
-        assert c.reference == "gated" and c.env_kwargs["action_mode"] == "length"
+        assert c.reference == "hold" and c.env_kwargs["action_mode"] == "length"
         assert ("ppo", case, 2, 300_000, 50_000) in runs and ("sac", case, 0, 100_000, 20_000) in runs
     assert rb.CASES["stiff-short-tether"].reference_kwargs == {}
     assert rb.CASES["stiff-nominal"].reference_kwargs == rb.CASES["dyneema-pair"].reference_kwargs == {
-        "allow_stable": True, "max_tilt_rate": 3.0}
+        "max_tilt_rate": 3.0}
     # the paper's cases keep the LQR, and no real case enters the circular or elliptic stores
     assert all(rb.CASES[c].reference == "lqr" for c in rb.CIRCULAR_CASES + ("eccentric",))
     assert not set(rb.REAL_CASES) & set(rb.FULL.cases + rb.ELLIPTIC.cases)
@@ -70,9 +70,9 @@ def test_real_cases_are_stiff_rated_and_as_stable_as_their_kind(case, stable):
 
 
 @pytest.mark.parametrize("case", rb.REAL_CASES)
-def test_no_lqr_at_real_stiffness_but_the_gated_reference_is_designed(case):
-    """Why the reference is per case: the discrete LQR raises there, the gated agent (with the
-    case's options) is built; without them it refuses a passively stable system."""
+def test_no_lqr_at_real_stiffness_but_the_hold_reference_is_designed(case):
+    """Why the reference is per case: the discrete LQR raises there, the attitude-hold agent (with the
+    case's options) is built; without them it refuses the faster tilt of a stable case's longer tethers."""
     import agents
     from twinsat_gym.envs.vector_env import TwinSatVectorEnv
 
@@ -85,8 +85,8 @@ def test_no_lqr_at_real_stiffness_but_the_gated_reference_is_designed(case):
     act, _ = pol.predict(obs)
     assert np.asarray(act).shape == (2, env.action_dim) and np.all(np.abs(act) <= 1.0)
     if c.kind == "stable":
-        with pytest.raises(ValueError, match="allow_stable"):
-            agents.make("gated", env)
+        with pytest.raises(ValueError, match="slew_orbits"):
+            agents.make("hold", env)
 
 
 def test_normalized_score_uses_the_reference_agent():
@@ -162,7 +162,7 @@ def test_report_gives_tensions_against_the_rated_load():
     assert rep_old["rows"][0]["final_peak_tension"] is None
 
 
-def test_report_only_on_a_fake_store_scores_passive_and_gated_on_the_same_episodes(tmp_path, capsys):
+def test_report_only_on_a_fake_store_scores_passive_and_hold_on_the_same_episodes(tmp_path, capsys):
     """The whole report path of the real design on a tiny fake store: the baselines are computed
     (2 episodes), the tables carry the tensions, summary.csv names the reference."""
     from twinsat_gym.cli import main
@@ -172,17 +172,17 @@ def test_report_only_on_a_fake_store_scores_passive_and_gated_on_the_same_episod
     assert main(["rl-benchmark", "--design", "real", "--report-only", "--out", str(tmp_path), "--eval-episodes", "2",
                  "--cases", "stiff-nominal", "--algos", "ppo", "--seeds", "0-1"]) == 0
     base = json.loads((tmp_path / "baselines.json").read_text())["stiff-nominal"]
-    assert base["reference"] == "gated" and set(base) == {"passive", "gated", "reference"}
-    for name in ("passive", "gated"):
+    assert base["reference"] == "hold" and set(base) == {"passive", "hold", "reference"}
+    for name in ("passive", "hold"):
         b = base[name]
         assert b["survival"] == 1.0 and b["rated_tension"] == RATED and b["tether_break"] == 0.0
         assert 0.0 < b["peak_tension"] <= b["max_peak_tension"] < 1e-2 * RATED
     md = (tmp_path / "summary.md").read_text()
-    assert "## Tensions (step ends) against the rated load" in md and "| stiff-nominal | gated | - | 100 % |" in md
+    assert "## Tensions (step ends) against the rated load" in md and "| stiff-nominal | hold | - | 100 % |" in md
     assert "configs/rl-zoo/ppo-real.yml" in md
     with open(tmp_path / "summary.csv", newline="") as fh:
         (row,) = list(csv.DictReader(fh))
-    assert row["reference"] == "gated" and float(row["final_max_peak_tension"]) == 401.0
+    assert row["reference"] == "hold" and float(row["final_max_peak_tension"]) == 401.0
     assert (tmp_path / "learning_curves.png").stat().st_size > 1000
 
 
