@@ -1,11 +1,12 @@
-"""``twinsat compare``: the main job -- passive vs PD vs LQR vs the shipped PPO models on the shipped scenarios.
+"""``twinsat compare``: the main job -- passive vs the model-based agents vs the shipped PPO models on the shipped scenarios.
 
     twinsat compare                 # 100 seeded episodes per agent and scenario, report in ./compare_report
     twinsat compare --quick         # 8 episodes each (a smoke run)
 
 For every shipped PPO model (``agents/models/*.zip``, package data, with its ``.json`` record: scenario, action mode,
-env kwargs) the four agents run on the same seeded episodes of that scenario with that action mode;
-scenarios in :data:`DEFAULT_CASES` without a shipped model still get passive, PD and LQR. Prints a
+env kwargs) passive, the case's model-based agents (:func:`model_based_agents`: PD and LQR, or at real tether
+stiffness the attitude hold and the gated tilt agent) and PPO run on the same seeded episodes of that scenario
+with that action mode; scenarios in :data:`DEFAULT_CASES` without a shipped model still get the others. Prints a
 table per scenario (means; survival with its 95 % bootstrap CI) and writes the report folder:
 ``summary.md`` (all tables, the command, what each column means), ``summary.csv``, ``summary.json``,
 ``overview.png`` (survival and peak pitch per agent and scenario) and one subfolder per case with
@@ -25,7 +26,27 @@ from . import models_dir
 
 DESCRIPTION = __doc__.split("\n\n")[0]
 #: (scenario, action_mode) evaluated even without a shipped model
-DEFAULT_CASES = (("nominal", "length"), ("short-tether", "length"), ("small-offset", "offset"))
+DEFAULT_CASES = (("nominal", "length"), ("short-tether", "length"), ("small-offset", "offset"),
+                 ("stiff-short-tether", "length"))
+#: the model-based agents of the real-stiffness scenarios, where PD and LQR cannot be designed (they raise
+#: ``ValueError``; docs/real-tethers.md)
+REAL_STIFFNESS_AGENTS = {"stiff-short-tether": ("hold", "gated")}
+
+
+def model_based_agents(scenario: str) -> tuple:
+    """The model-based agents ``twinsat compare`` plays on a scenario.
+
+    Parameters
+    ----------
+    scenario : str
+        A scenario name.
+
+    Returns
+    -------
+    tuple of str
+        ``("pd", "lqr")``, or for a real-stiffness scenario ``("hold", "gated")``.
+    """
+    return REAL_STIFFNESS_AGENTS.get(scenario, ("pd", "lqr"))
 #: the shipped PPO models (``agents/models/``, package data; :func:`agents.models_dir`)
 MODELS_DIR = models_dir()
 
@@ -195,7 +216,7 @@ def run(args) -> int:
         env_kwargs = {"scenario": c["scenario"], "action_mode": c["action_mode"]}
         for k, v in (c["meta"].get("env_kwargs") or {}).items():
             env_kwargs.setdefault(k, v)
-        agents_ = [("passive", "passive", {}), ("pd", "pd", {}), ("lqr", "lqr", {})]
+        agents_ = [("passive", "passive", {})] + [(a, a, {}) for a in model_based_agents(c["scenario"])]
         if c["model"]:
             agents_.append(("ppo", "ppo", {"path": c["model"]}))
         name = f"{c['scenario']}-{c['action_mode']}"

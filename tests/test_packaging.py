@@ -88,7 +88,7 @@ def test_wheel_installs_and_runs_outside_the_checkout(tmp_path):
     # the shipped PPO models: compare finds and uses every one of them
     out = _run([*twinsat, "compare", "--episodes", "2", "--out", "cmp", "--no-progress"], cwd=run_dir, env=env)
     cases = json.loads((run_dir / "cmp" / "summary.json").read_text())["provenance"]["cases"]
-    assert len(cases) == 3 and all(c["ppo_model"] for c in cases.values()), cases
+    assert len(cases) == 4 and all(c["ppo_model"] for c in cases.values()), cases
     for c in cases.values():
         assert Path(c["ppo_model"]).resolve().is_relative_to((site / "agents" / "models").resolve())
     assert "no shipped PPO model" not in out.stdout

@@ -96,12 +96,14 @@ def steps_k(n: float) -> str:
 
 
 # --------------------------------------------------------------------------- README: compare
-COMPARE_CASES = {  # case folder of the compare report -> the README's label
-    "nominal-length": "nominal, length (stable)",
-    "short-tether-length": "short-tether l_t0 = 1.8, length (unstable)",
-    "small-offset-offset": "small-offset â = 0.02, offset (unstable)",
+COMPARE_CASES = {  # case folder of the compare report -> the README's label and the agents it plays
+    "nominal-length": ("nominal, length (stable)", ("passive", "pd", "lqr", "ppo")),
+    "short-tether-length": ("short-tether l_t0 = 1.8, length (unstable)", ("passive", "pd", "lqr", "ppo")),
+    "small-offset-offset": ("small-offset â = 0.02, offset (unstable)", ("passive", "pd", "lqr", "ppo")),
+    "stiff-short-tether-length": ("stiff-short-tether C = 1e8, l_t0 = 1.8, length (unstable)",
+                                  ("passive", "hold", "gated", "ppo")),
 }
-COMPARE_AGENTS = {"passive": "passive", "pd": "pd", "lqr": "lqr", "ppo": "ppo (from scratch)"}
+COMPARE_AGENTS = {"ppo": "ppo (from scratch)"}  # the README's name of an agent, where it differs
 
 
 def compare_table() -> str:
@@ -109,8 +111,9 @@ def compare_table() -> str:
     val = {(r["case"], r["agent"], r["metric"]): float(r["mean"]) for r in rows}
     lines = ["| scenario (passive stability) | agent | survival | max \\|α1\\| (deg) | settling (orbits) | "
              "effort (RMS command) | return |", "|---|---|---|---|---|---|---|"]
-    for case, label in COMPARE_CASES.items():
-        for i, (agent, name) in enumerate(COMPARE_AGENTS.items()):
+    for case, (label, agents_) in COMPARE_CASES.items():
+        for i, agent in enumerate(agents_):
+            name = COMPARE_AGENTS.get(agent, agent)
             def v(metric, agent=agent, case=case):
                 return val[(case, agent, metric)]
             survived = v("survived")
@@ -119,7 +122,7 @@ def compare_table() -> str:
             else:
                 peak = f"{v('max_alpha1_deg'):.2f}"
                 horizon = v("episode_orbits")
-                settle = f"never ({horizon:g})" if v("settling_orbits") >= horizon else f"{v('settling_orbits'):.1f}"
+                settle = f"never ({horizon:.3g})" if v("settling_orbits") >= horizon else f"{v('settling_orbits'):.1f}"
             lines.append(f"| {label if i == 0 else ''}".rstrip() + f" | {name} | {pct(survived)} | {peak} | {settle} | "
                          f"{sig2(v('effort'))} | {v('return'):.0f} |")
     return "\n".join(lines) + "\n"

@@ -104,20 +104,24 @@ def test_compare_quick_writes_report(tmp_path):
     assert main(["compare", "--quick", "--out", str(out), "--no-progress"]) == 0
     assert (out / "summary.md").is_file() and (out / "overview.png").is_file() and (out / "summary.json").is_file()
     js = json.loads((out / "summary.json").read_text())
-    assert set(js["results"]) >= {"nominal-length", "short-tether-length", "small-offset-offset"}
+    assert set(js["results"]) >= {"nominal-length", "short-tether-length", "small-offset-offset",
+                                  "stiff-short-tether-length"}
     for case in js["results"]:
         assert (out / case / "response.png").is_file()
-        assert js["results"][case]["lqr"]["survived"]["mean"] == 1.0
-    assert js["results"]["short-tether-length"]["passive"]["survived"]["mean"] == 0.0
+        best = "hold" if case.startswith("stiff-") else "lqr"  # at real stiffness PD and LQR cannot be designed
+        assert js["results"][case][best]["survived"]["mean"] == 1.0
+    assert set(js["results"]["stiff-short-tether-length"]) == {"passive", "hold", "gated", "ppo"}
+    for case in ("short-tether-length", "stiff-short-tether-length"):
+        assert js["results"][case]["passive"]["survived"]["mean"] == 0.0
     assert "compare" in (out / "summary.md").read_text()
 
 
 SHIPPED = list(shipped_models(MODELS_DIR))
 
 
-def test_the_issue_s_three_models_are_shipped():
+def test_the_shipped_models_cover_the_compare_cases():
     assert {(s, m) for s, m, _, _ in SHIPPED} >= {("nominal", "length"), ("short-tether", "length"),
-                                                  ("small-offset", "offset")}
+                                                  ("small-offset", "offset"), ("stiff-short-tether", "length")}
     for _, _, path, meta in SHIPPED:  # trained from scratch, and named so
         assert os.path.basename(path).startswith("ppo-scratch-") and meta["training"].startswith("from scratch")
         assert not meta.get("pretrain") and meta["algo"] == "ppo" and f"seed{meta['seed']}" in meta["candidates"]
