@@ -1,4 +1,4 @@
-"""``twinsat compare``: the main job -- passive vs the model-based agents vs the shipped PPO models on the shipped scenarios.
+"""``twinsat compare``: the main job -- passive vs model-based agents vs the shipped PPO models, per scenario.
 
     twinsat compare                 # 100 seeded episodes per agent and scenario, report in ./compare_report
     twinsat compare --quick         # 8 episodes each (a smoke run)
