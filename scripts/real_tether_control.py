@@ -36,6 +36,10 @@ def parse_args(argv=None):
                     help="length box, fraction of l_ij0 (default 0.003, passed explicitly to the env)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the first episode (default 0)")
     ap.add_argument("--steps-per-orbit", type=int, default=100, help="control steps per orbit (default 100)")
+    ap.add_argument("--slew-orbits", type=float, default=None,
+                    help="actuator slew: orbits to cross the whole action range (default: the env's, 0.02)")
+    ap.add_argument("--tether-damping", type=float, default=0.0,
+                    help="Kelvin-Voigt tether damping c, units of 1/Omega (default 0, the paper's elastic tether)")
     return ap.parse_args(argv)
 
 
@@ -46,9 +50,10 @@ def run_case(agent: str, C: float, lt0: float, args) -> dict:
     from twinsat_gym import SystemParams
     from twinsat_gym.envs.vector_env import TwinSatVectorEnv
 
-    params = SystemParams(C=C, lt0=lt0)
+    params = SystemParams(C=C, lt0=lt0, tether_damping=args.tether_damping)
+    slew = {} if args.slew_orbits is None else {"slew_orbits": args.slew_orbits}
     venv = TwinSatVectorEnv(args.episodes, params=params, action_mode="length", max_orbits=args.orbits,
-                            length_range=args.length_range, steps_per_orbit=args.steps_per_orbit)
+                            length_range=args.length_range, steps_per_orbit=args.steps_per_orbit, **slew)
     name, _, opts = agent.partition(":")
     kwargs = {k: float(v) for k, v in (kv.split("=") for kv in opts.split("/") if kv)}
     try:
@@ -74,7 +79,9 @@ def main(argv=None) -> int:
     lts = [float(v) for v in args.lt0.split(",")]
     names = [a.strip() for a in args.agents.split(",") if a.strip()]
     print("command: " + " ".join(shlex.quote(a) for a in [sys.executable, *sys.argv]))
-    print(f"C = {args.C:g}, length_range = {args.length_range:g}, {args.steps_per_orbit} steps per orbit, "
+    print(f"C = {args.C:g}, tether_damping = {args.tether_damping:g}, length_range = {args.length_range:g}, "
+          f"slew_orbits = {'default' if args.slew_orbits is None else f'{args.slew_orbits:g}'}, "
+          f"{args.steps_per_orbit} steps per orbit, "
           f"{args.episodes} episodes x {args.orbits:g} orbits, "
           f"seeds {args.seed}..{args.seed + args.episodes - 1}; peak tension: largest sampled (step-end) tension, "
           "dimensionless (lambda = C eps)\n")
