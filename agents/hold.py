@@ -82,6 +82,54 @@ def peak_pitch_floor(params, l: float, theta0: float, rate0: float) -> float:
     return 0.5 * (th + math.sqrt(th * th + 4.0 * c))
 
 
+def held_rigid_poles(params, l: float, line_gain: float, rate_gain: float) -> np.ndarray:
+    """Eigenvalues of the held system in the stiff limit, per rad of orbit.
+
+    Each satellite sits at its pair's vertex, alpha_i = beta + phi_i, and the law makes its pitch a
+    first-order lag of the line's: rate_gain alpha_i' + alpha_i = (1 - line_gain) beta. The line
+    follows from the whole system's angular momentum, H = alpha1' + alpha2'/g + I_d beta' and
+    H' = 3 (Ir1 alpha1 + Ir2 alpha2 / g - I_d beta) (the linearized gravity gradient; the tether forces
+    are internal). States (beta, beta', alpha1, alpha2). The slow complex pair is the whole-system
+    libration the law leaves; ``rate_gain -> 0`` or ``line_gain = 1`` leave it undamped.
+
+    Parameters
+    ----------
+    params : SystemParams
+        The system (k, g, Ir1, Ir2).
+    l : float
+        Separation, L_ref.
+    line_gain, rate_gain : float
+        The law's gains (:class:`AttitudeHoldPolicy`); ``rate_gain > 0``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (4,), complex
+        The eigenvalues, sorted by real part.
+    """
+    if not (math.isfinite(rate_gain) and rate_gain > 0.0):
+        raise ValueError(f"rate_gain={rate_gain!r} is outside the allowed range (0, inf) for the rigid model")
+    if not (math.isfinite(line_gain) and math.isfinite(l) and l > 0.0):
+        raise ValueError(f"line_gain={line_gain!r} and l={l!r} must be finite, l > 0")
+    g, i_d = float(params.g), l * l / float(params.k)
+    w = np.array([1.0, 1.0 / g])  # the satellites' inertias in H, units of Ix1
+    ir = np.array([float(params.Ir1), float(params.Ir2) / g])  # their gravity-gradient weights
+    c = (1.0 - line_gain) / rate_gain
+    A = np.zeros((4, 4))
+    A[0, 1] = 1.0
+    A[2:, 0] = c  # alpha_i' = c beta - alpha_i / rate_gain
+    A[2, 2] = A[3, 3] = -1.0 / rate_gain
+    # alpha_i'' = c beta' - alpha_i' / rate_gain, in the states
+    dd = np.zeros((2, 4))
+    dd[:, 1] = c
+    dd[:, :] -= A[2:, :] / rate_gain
+    # I_d beta'' = 3 (ir . alpha - I_d beta) - w . alpha''
+    A[1, 0] = -3.0
+    A[1, 2:] += 3.0 * ir / i_d
+    A[1, :] -= (w @ dd) / i_d
+    ev = np.linalg.eigvals(A)
+    return ev[np.argsort(ev.real)]
+
+
 class AttitudeHoldPolicy(ModelBasedPolicy):
     """Attitude hold of each satellite through its tether pair (module description).
 
@@ -109,6 +157,8 @@ class AttitudeHoldPolicy(ModelBasedPolicy):
     kappa_hold : float
         The held whole-system pitch stiffness 3 ((1 - line_gain) S - I_d), units of Ix1 Omega^2
         (negative = restoring).
+    rigid_poles : numpy.ndarray or None
+        :func:`held_rigid_poles` at the equilibrium separation (None for ``rate_gain = 0``).
     """
 
     name = "hold"
@@ -141,6 +191,7 @@ class AttitudeHoldPolicy(ModelBasedPolicy):
         check_tilt_rate(sp, self._tilt_unit, max_tilt_rate, "hold")
         self.line_gain, self.rate_gain = float(line_gain), float(rate_gain)
         self.kappa_hold = 3.0 * ((1.0 - self.line_gain) * s - i_d)
+        self.rigid_poles = held_rigid_poles(sp.params, l_e, self.line_gain, self.rate_gain) if rate_gain > 0 else None
 
     def _act(self, obs: np.ndarray) -> np.ndarray:
         x, _ = self.deviations(obs)

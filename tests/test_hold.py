@@ -9,7 +9,7 @@ import pytest
 
 import agents
 from agents.gated import rigid_pitch_model
-from agents.hold import AttitudeHoldPolicy, peak_pitch_floor
+from agents.hold import AttitudeHoldPolicy, held_rigid_poles, peak_pitch_floor
 from agents.rollout import run_episodes
 from twinsat_gym import SystemParams
 from twinsat_gym.envs.twinsat_env import TwinSatEnv
@@ -120,3 +120,47 @@ def test_no_agent_goes_below_the_floor_and_passive_sits_near_its_stiff_limit():
         assert np.all(peak >= floor), (name, peak / floor)
         if name == "passive":
             assert np.all(peak >= 0.98 * np.abs(thd) / math.sqrt(-kappa / i_t))
+
+
+def test_held_rigid_model_closed_forms():
+    i_d = 1.8**2 / STIFF.k
+    # line_gain = 1: the satellites level, the dumbbell librates undamped at sqrt(3)
+    ev = held_rigid_poles(STIFF, 1.8, 1.0, 0.3)
+    assert np.allclose(sorted(ev[np.abs(ev.imag) > 0].imag), [-math.sqrt(3.0), math.sqrt(3.0)])
+    assert np.allclose(ev[np.abs(ev.imag) > 0].real, 0.0, atol=1e-12)
+    # rate_gain -> 0: alpha = (1 - k) beta held rigidly, undamped at 3 (I_d - S (1 - k)) / (I_d + 2 (1 - k))
+    ev = held_rigid_poles(STIFF, 1.8, 0.7, 1e-6)
+    slow = ev[np.abs(ev.imag) > 0]
+    assert abs(slow[0].imag) == pytest.approx(math.sqrt(3 * (i_d - 2 * 0.3) / (i_d + 2 * 0.3)), rel=1e-3)
+    assert np.all(np.abs(slow.real) < 1e-4)
+    # the defaults: a damped slow pair, every pole stable
+    ev = AttitudeHoldPolicy(TwinSatEnv(params=STIFF, action_mode="length", length_range=BOX)).rigid_poles
+    assert np.all(ev.real < 0.0) and np.any(np.abs(ev.imag) > 1.0)
+    with pytest.raises(ValueError, match="rate_gain"):
+        held_rigid_poles(STIFF, 1.8, 0.7, 0.0)
+
+
+def test_held_rigid_model_predicts_the_closed_loop_at_the_papers_stiffness():
+    """A small line kick at C = 1e4 (the tethers stay taut): the whole-system pitch of the env under
+    the law rings down at the rigid model's slow pair (decay within 15 %, frequency within 5 %)."""
+    params = STIFF.replace(C=1e4)
+    env = TwinSatEnv(params=params, action_mode="length", length_range=BOX, max_orbits=6.0)
+    pol = AttitudeHoldPolicy(env)
+    obs, _ = env.reset(seed=0, options={"rates0": [0.0, 0.0, 0.003, 0.0]})
+    th = []
+    for _ in range(600):
+        obs, _, term, trunc, info = env.step(pol.predict(obs)[0])
+        y = info["state"]
+        i_d = y[3] ** 2 / params.k
+        th.append((y[0] + y[1] / params.g + i_d * y[2]) / (1.0 + 1.0 / params.g + i_d))
+        assert not term
+    th = np.array(th)
+    t = np.arange(1, th.size + 1) * env.unwrapped.dt
+    pk = np.array([i for i in range(1, th.size - 1) if abs(th[i]) >= max(abs(th[i - 1]), abs(th[i + 1]))])
+    pk = pk[t[pk] > 1.0]
+    decay = np.polyfit(t[pk], np.log(np.abs(th[pk])), 1)[0]
+    zc = np.flatnonzero(np.diff(np.sign(th)) != 0)
+    freq = math.pi / np.mean(np.diff(t[zc]))
+    slow = pol.rigid_poles[np.argmax(np.abs(pol.rigid_poles.imag))]
+    assert decay == pytest.approx(slow.real, rel=0.15)
+    assert freq == pytest.approx(abs(slow.imag), rel=0.05)
