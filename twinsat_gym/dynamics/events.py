@@ -135,6 +135,82 @@ class ContactSet(NamedTuple):
     VI: np.ndarray
 
 
+class StepStart(NamedTuple):
+    """The start of a step, as the step and its checks read it (arrays that :func:`run` keeps up to
+    date in place).
+
+    Attributes
+    ----------
+    z, n : (8,) float64
+        Modal coordinates and the modal remainder N_S there.
+    e0, e1, e2 : (4,) float64
+        The strains and their first and second theta-derivatives.
+    osc : NodeOscillation
+        The unresolved fast modes there.
+    """
+
+    z: np.ndarray
+    n: np.ndarray
+    e0: np.ndarray
+    e1: np.ndarray
+    e2: np.ndarray
+    osc: NodeOscillation
+
+
+class StepEnd(NamedTuple):
+    """The end of a computed step (arrays written in place by :func:`_do_step` and :func:`_etd_step`).
+
+    Attributes
+    ----------
+    z, n : (8,) float64
+        Modal coordinates and the modal remainder.
+    x, y, f : (8,) float64
+        The deviation from y_ref, the state and f_S(y).
+    g0, g1, g2 : (4,) float64
+        The strains and their first and second theta-derivatives.
+    osc : NodeOscillation
+        The unresolved fast modes there.
+    """
+
+    z: np.ndarray
+    n: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    f: np.ndarray
+    g0: np.ndarray
+    g1: np.ndarray
+    g2: np.ndarray
+    osc: NodeOscillation
+
+
+class Scratch(NamedTuple):
+    """Work arrays of one integration.
+
+    Attributes
+    ----------
+    cf : (8, 6) complex128
+        ETDRK4 coefficients per mode (:func:`_coeffs`).
+    W : (10, 8) float64
+        Stage states and remainders (:func:`_etd_step`; rows 8 and 9 also the midpoint's).
+    J : (8, 8) float64
+        The contact set's Jacobian at the midpoint.
+    cp : (10, 8) complex128
+        The fast modes' coupling (:func:`_midpoint_coupling`).
+    zf : (8,) complex128
+        A mode vector in complex form.
+    cw : (4, 8) complex128, lw : (8,) complex128
+        The unresolved modes' amplitudes and eigenvalues in the strain predictions.
+    """
+
+    cf: np.ndarray
+    W: np.ndarray
+    J: np.ndarray
+    cp: np.ndarray
+    zf: np.ndarray
+    cw: np.ndarray
+    lw: np.ndarray
+
+
 # integrator settings vector ``cfg`` (:func:`settings`), by index
 CFG_H_MAX, CFG_THR, CFG_TOL, CFG_NEWTON_MAX, CFG_MAX_STEPS, CFG_MARGIN, CFG_PREDICT, CFG_GROW, CFG_NPER, \
     CFG_H_FLOOR, CFG_MIDPOINT = range(11)
@@ -492,11 +568,13 @@ def _mrem(zt, S, p, yref, A4, P, PI, x, y, f, nu):
 
 
 @jit(internal=True)
-def _etd_step(z0, n0, cp, use, h, cs, cf, p, W, zf, z1, x1, y1, f1, n1):
-    """One ETDRK4 step of length h in modal coordinates from (z0, n0 = modal remainder at z0); end
-    state z1, x1, y1, f1 = f_S(y1), n1. With ``use``, the coupling ``cp`` (:func:`_midpoint_coupling`)
-    of the unresolved fast modes is taken out of the stage remainders and integrated exactly
-    instead. W (10, 8) float and zf (8,) complex scratch."""
+def _etd_step(z0, n0, use, h, cs, cf, p, scr, end):
+    """One ETDRK4 step of length h in modal coordinates from (z0, n0 = modal remainder at z0) with
+    the coefficients ``cf``; end state into ``end`` (:class:`StepEnd`: z, x, y, f = f_S(y), n). With
+    ``use``, the coupling ``scr.cp`` (:func:`_midpoint_coupling`) of the unresolved fast modes is taken
+    out of the stage remainders and integrated exactly instead."""
+    cp, W, zf = scr.cp, scr.W, scr.zf
+    z1, x1, y1, f1, n1 = end.z, end.x, end.y, end.f, end.n
     za = W[0]
     zb = W[1]
     zc = W[2]
@@ -598,11 +676,13 @@ def _couple_exact(z1, z0, cp, lam, h, kind, reps, nrep, zf):
 
 
 @jit(internal=True)
-def _midpoint_coupling(h, z0, n0, S, lam, kind, thr, P, yref, A4, V, VI, p, J, xm, ym, zf, cp):
-    """The coupling of the modes unresolved by a step h, at an estimate of the step's slow midpoint
-    (unresolved modes at their quasi-static centre -n/lam, the others by a Taylor step), into
-    ``cp`` (10, 8) complex: rows 0-7 D = V^-1 (J_S(y_mid) - A_S) V over the fast columns, row 8 the
-    fast modes' centres at the start, row 9 their flags (1: fast)."""
+def _midpoint_coupling(h, z0, n0, cs, thr, p, scr):
+    """The coupling of the modes unresolved by a step h from (z0, n0), at an estimate of the step's
+    slow midpoint (unresolved modes at their quasi-static centre -n/lam, the others by a Taylor step),
+    into ``scr.cp`` (10, 8) complex: rows 0-7 D = V^-1 (J_S(y_mid) - A_S) V over the fast columns,
+    row 8 the fast modes' centres at the start, row 9 their flags (1: fast)."""
+    S, lam, kind, P, yref, A4, V, VI = cs.S, cs.lam, cs.kind, cs.P, cs.yref, cs.A4, cs.V, cs.VI
+    J, xm, ym, zf, cp = scr.J, scr.W[9], scr.W[8], scr.zf, scr.cp
     hh = 0.5 * h
     _zfull(n0, kind, zf)
     for j in range(8):
@@ -648,10 +728,13 @@ LAM_SLOW = 10.0  # modes slower than this (rad/rad) never enter the oscillation 
 
 
 @jit(internal=True)
-def _node_osc(z, n, lam, kind, reps, nrep, gv, hthr, osc, dosc, amp, ampr):
-    """Per tether j at one node: the unresolved fast oscillation (modes |lam| > hthr) about its
-    quasi-static centre, osc_j = Re sum g w (w = z + n/lam), its theta-derivative, its amplitude bound
-    sum |g w|, and the amplitude of the resolved fast-ish modes (|lam| > LAM_SLOW) for the margin."""
+def _node_osc(z, n, cs, hthr, o):
+    """Per tether j at one node (z, n) of contact set ``cs``, into ``o`` (:class:`NodeOscillation`):
+    the unresolved fast oscillation (modes |lam| > hthr) about its quasi-static centre,
+    osc_j = Re sum g w (w = z + n/lam), its theta-derivative, its amplitude bound sum |g w|, and the
+    amplitude of the resolved fast-ish modes (|lam| > LAM_SLOW) for the margin."""
+    lam, kind, reps, nrep, gv = cs.lam, cs.kind, cs.reps, cs.nrep, cs.gv
+    osc, dosc, amp, ampr = o.osc, o.dosc, o.amp, o.ampr
     for j in range(4):
         osc[j] = 0.0
         dosc[j] = 0.0
@@ -717,11 +800,13 @@ def _herm_extrema(s0, d0, s1, d1, h):
 
 
 @jit(internal=True)
-def _unresolved_modes(j, h, lam, kind, reps, nrep, gv, hthr, z0, n0, z1, n1, c0, c1, lw):
+def _unresolved_modes(j, h, cs, hthr, start, end, c0, c1, lw):
     """The unresolved fast modes' contributions to the strain of tether j over a step of h rad:
     their complex amplitudes at the start (``c0``) and the end (``c1``, rotated back to the start)
     and their eigenvalues (``lw``), written into the first ``nu`` entries. Returns (nu, the largest
     modulus among them, rad/rad)."""
+    lam, kind, reps, nrep, gv = cs.lam, cs.kind, cs.reps, cs.nrep, cs.gv
+    z0, n0, z1, n1 = start.z, start.n, end.z, end.n
     wmax = 0.0
     nu = 0
     for r in range(nrep):
@@ -743,16 +828,18 @@ def _unresolved_modes(j, h, lam, kind, reps, nrep, gv, hthr, z0, n0, z1, n1, c0,
 
 
 @jit(internal=True)
-def _pred_search(j, taut, s0, d0, s1, d1, h, cs, hthr, z0, n0, z1, n1, tol, cw, lw, band, nper):
+def _pred_search(j, taut, herm, h, cs, hthr, start, end, tol, scr, band, nper):
     """First t in (0, h] where the predicted strain of tether j has the wrong sign (taut: < -tol,
-    slack: > tol): cubic-Hermite smooth part + the unresolved modes as sinusoids, their complex
-    amplitudes blended linearly from the start to the end values. Returns t or -1.
-    cw (3, 8) complex, lw (8,) complex scratch."""
-    c0 = cw[0]
-    c1 = cw[1]
-    E = cw[2]
-    lwe = cw[3]
-    nu, wmax = _unresolved_modes(j, h, cs.lam, cs.kind, cs.reps, cs.nrep, cs.gv, hthr, z0, n0, z1, n1, c0, c1, lw)
+    slack: > tol): cubic-Hermite smooth part (``herm`` = (s0, d0, s1, d1), the smooth strain and its
+    rate at both ends) + the unresolved modes as sinusoids, their complex amplitudes blended linearly
+    from the start to the end values. Returns (t or -1, kind)."""
+    s0, d0, s1, d1 = herm
+    lw = scr.lw
+    c0 = scr.cw[0]
+    c1 = scr.cw[1]
+    E = scr.cw[2]
+    lwe = scr.cw[3]
+    nu, wmax = _unresolved_modes(j, h, cs, hthr, start, end, c0, c1, lw)
     # first time the bound (smooth part -/+ amplitude) can fail: scan the cubic only
     ampt = 0.0
     for q in range(nu):
@@ -830,14 +917,16 @@ def _pred_search(j, taut, s0, d0, s1, d1, h, cs, hthr, z0, n0, z1, n1, tol, cw, 
 
 
 @jit(internal=True)
-def _pred_max(j, s0, d0, s1, d1, h, cs, hthr, z0, n0, z1, n1, cw, lw):
+def _pred_max(j, herm, h, cs, hthr, start, end, scr):
     """Maximum over [0, h] of the predicted strain of tether j (as in _pred_search), sampled at
     0.3 rad of the fastest unresolved mode with a parabolic refinement at the largest sample."""
-    c0 = cw[0]
-    c1 = cw[1]
-    E = cw[2]
-    lwe = cw[3]
-    nu, wmax = _unresolved_modes(j, h, cs.lam, cs.kind, cs.reps, cs.nrep, cs.gv, hthr, z0, n0, z1, n1, c0, c1, lw)
+    s0, d0, s1, d1 = herm
+    lw = scr.lw
+    c0 = scr.cw[0]
+    c1 = scr.cw[1]
+    E = scr.cw[2]
+    lwe = scr.cw[3]
+    nu, wmax = _unresolved_modes(j, h, cs, hthr, start, end, c0, c1, lw)
     dt = h / 16.0 if nu == 0 else min(h / 16.0, 0.3 / wmax)
     ns = int(math.ceil(h / dt))
     dt = h / ns
@@ -880,8 +969,9 @@ NSTAT = 10
 
 
 @jit(internal=True)
-def _node_dd(z, n, lam, kind, reps, nrep, gv, hthr, ddosc):
+def _node_dd(z, n, cs, hthr, ddosc):
     """Second theta-derivative of the unresolved oscillation at a node (see _node_osc)."""
+    lam, kind, reps, nrep, gv = cs.lam, cs.kind, cs.reps, cs.nrep, cs.gv
     for j in range(4):
         ddosc[j] = 0.0
     for r in range(nrep):
@@ -897,10 +987,12 @@ def _node_dd(z, n, lam, kind, reps, nrep, gv, hthr, ddosc):
 
 
 @jit(internal=True)
-def _check_step(cs, h, e0, e1, g0, g1, o0, o1, hthr, z0, n0, z1, n1, tol, mrel, pin, cw, lw, ST, nper):
+def _check_step(cs, h, start, end, hthr, tol, mrel, pin, scr, ST, nper):
     """Safety check of a computed step [0, h] for every tether: returns (j, t) of the earliest
     predicted wrong-sign crossing, or (-1, 2h). Tether pin (-1: none) is taken as exactly at zero at
     the end (a located root): only an earlier crossing of it counts."""
+    e0, e1, o0 = start.e0, start.e1, start.osc
+    g0, g1, o1 = end.g0, end.g1, end.osc
     tcross = 2.0 * h
     jcross = -1
     kcross = 0
@@ -922,7 +1014,7 @@ def _check_step(cs, h, e0, e1, g0, g1, o0, o1, hthr, z0, n0, z1, n1, tol, mrel, 
         if safe:
             continue
         ST[ST_SEARCHES] += 1
-        tc, kd = _pred_search(j, taut, s0, d0, s1, d1, h, cs, hthr, z0, n0, z1, n1, tol, cw, lw, marg + tol, nper)
+        tc, kd = _pred_search(j, taut, (s0, d0, s1, d1), h, cs, hthr, start, end, tol, scr, marg + tol, nper)
         if end_bad and kd != 1:
             tc = h if kd == 0 else tc
             kd = 1
@@ -936,12 +1028,14 @@ def _check_step(cs, h, e0, e1, g0, g1, o0, o1, hthr, z0, n0, z1, n1, tol, mrel, 
 
 
 @jit(internal=True)
-def _predict_start(cs, h, e0, e1, e2, o0, ddosc0, hthr, z0, n0, tol, mrel, cw, lw):
+def _predict_start(cs, h, start, ddosc0, hthr, tol, mrel, scr):
     """Before stepping: earliest crossing predicted from the start state alone (quadratic Taylor
     smooth part + unresolved modes as sinusoids with the start amplitudes). Returns (j, t) or (-1, 2h)."""
-    c0 = cw[0]
-    E = cw[2]
-    lwe = cw[3]
+    e0, e1, e2, o0, z0, n0 = start.e0, start.e1, start.e2, start.osc, start.z, start.n
+    lw = scr.lw
+    c0 = scr.cw[0]
+    E = scr.cw[2]
+    lwe = scr.cw[3]
     tbest = 2.0 * h
     jbest = -1
     for j in range(4):
@@ -1017,22 +1111,22 @@ def _predict_start(cs, h, e0, e1, e2, o0, ddosc0, hthr, z0, n0, tol, mrel, cw, l
 
 
 @jit(internal=True)
-def _do_step(tau, z0, n0, cs, p, thr, cf, W, z1, x1, y1, f1, n1, g0, g1, g2, o0, o1, ST, mid, J, cp, zf):
-    """Take the step [0, tau] from the start state; end state, strain jets and oscillation data
-    (``mid``: with the midpoint coupling of the fast modes, :func:`_midpoint_coupling`)."""
+def _do_step(tau, start, cs, p, thr, mid, end, scr, ST):
+    """Take the step [0, tau] from ``start`` (:class:`StepStart`); end state, strain jets and
+    oscillation data into ``end`` (:class:`StepEnd`), the start's oscillation data refreshed for this
+    step length (``mid``: with the midpoint coupling of the fast modes, :func:`_midpoint_coupling`)."""
     use = False
     if mid:
-        _midpoint_coupling(tau, z0, n0, cs.S, cs.lam, cs.kind, thr, cs.P, cs.yref, cs.A4, cs.V, cs.VI, p, J, W[9],
-                           W[8], zf, cp)
+        _midpoint_coupling(tau, start.z, start.n, cs, thr, p, scr)
         use = True
-    _coeffs(cs.lam, cs.reps, cs.nrep, tau, cf)
-    _etd_step(z0, n0, cp, use, tau, cs, cf, p, W, zf, z1, x1, y1, f1, n1)
+    _coeffs(cs.lam, cs.reps, cs.nrep, tau, scr.cf)
+    _etd_step(start.z, start.n, use, tau, cs, scr.cf, p, scr, end)
     ST[ST_ATTEMPTS] += 1
     ST[ST_RHS] += 4
-    _strain_jet(y1, f1, p, g0, g1, g2)
+    _strain_jet(end.y, end.f, p, end.g0, end.g1, end.g2)
     hthr = thr / tau
-    _node_osc(z0, n0, cs.lam, cs.kind, cs.reps, cs.nrep, cs.gv, hthr, o0.osc, o0.dosc, o0.amp, o0.ampr)
-    _node_osc(z1, n1, cs.lam, cs.kind, cs.reps, cs.nrep, cs.gv, hthr, o1.osc, o1.dosc, o1.amp, o1.ampr)
+    _node_osc(start.z, start.n, cs, hthr, start.osc)
+    _node_osc(end.z, end.n, cs, hthr, end.osc)
 
 
 @jit(splice=True)
@@ -1155,6 +1249,9 @@ def run(y0, S0, p, tab, t_eval, cfg, stop, Y, PT, ST, Sout, FS):
     ampr1 = np.empty(4)
     o0 = NodeOscillation(osc0, dosc0, amp0, ampr0)
     o1 = NodeOscillation(osc1, dosc1, amp1, ampr1)
+    start = StepStart(z0, n0, e0, e1, e2, o0)
+    end = StepEnd(z1, n1, x1, y1, f1, g0, g1, g2, o1)
+    scr = Scratch(cf, W, J, cp, zf, cw, lw)
     t = t_eval[0]
     kout = 1
     pk = np.zeros(4)
@@ -1178,13 +1275,13 @@ def run(y0, S0, p, tab, t_eval, cfg, stop, Y, PT, ST, Sout, FS):
             h = h_cur
             hit_out = False
         hthr = thr / h
-        _node_osc(z0, n0, cs.lam, cs.kind, cs.reps, cs.nrep, cs.gv, hthr, osc0, dosc0, amp0, ampr0)
+        _node_osc(z0, n0, cs, hthr, o0)
         jcross = -1
         tcross = 2.0 * h
         have_step = False
         if use_pred:
-            _node_dd(z0, n0, cs.lam, cs.kind, cs.reps, cs.nrep, cs.gv, hthr, ddosc0)
-            jcross, tcross = _predict_start(cs, h, e0, e1, e2, o0, ddosc0, hthr, z0, n0, tol, mrel, cw, lw)
+            _node_dd(z0, n0, cs, hthr, ddosc0)
+            jcross, tcross = _predict_start(cs, h, start, ddosc0, hthr, tol, mrel, scr)
             if jcross >= 0:
                 ST[ST_PREDICTED] += 1
         if jcross < 0:
@@ -1201,15 +1298,13 @@ def run(y0, S0, p, tab, t_eval, cfg, stop, Y, PT, ST, Sout, FS):
                     cfok[cs.S] = True
                 cfc = cfh[cs.S]
             if mid:
-                _midpoint_coupling(h, z0, n0, cs.S, cs.lam, cs.kind, thr, cs.P, cs.yref, cs.A4, cs.V, cs.VI, p, J,
-                                   W[9], W[8], zf, cp)
-            _etd_step(z0, n0, cp, mid, h, cs, cfc, p, W, zf, z1, x1, y1, f1, n1)
+                _midpoint_coupling(h, z0, n0, cs, thr, p, scr)
+            _etd_step(z0, n0, mid, h, cs, cfc, p, scr, end)
             ST[ST_ATTEMPTS] += 1
             ST[ST_RHS] += 4
             _strain_jet(y1, f1, p, g0, g1, g2)
-            _node_osc(z1, n1, cs.lam, cs.kind, cs.reps, cs.nrep, cs.gv, hthr, osc1, dosc1, amp1, ampr1)
-            jcross, tcross, _ = _check_step(cs, h, e0, e1, g0, g1, o0, o1, hthr, z0, n0, z1, n1, tol, mrel, -1, cw,
-                                            lw, ST, nper)
+            _node_osc(z1, n1, cs, hthr, o1)
+            jcross, tcross, _ = _check_step(cs, h, start, end, hthr, tol, mrel, -1, scr, ST, nper)
             have_step = True
             if jcross >= 0:
                 ST[ST_WASTED] += 1
@@ -1223,7 +1318,7 @@ def run(y0, S0, p, tab, t_eval, cfg, stop, Y, PT, ST, Sout, FS):
                     _, hi = _herm_extrema(s0, d0, s1, d1, h)
                     v = C * (hi + max(amp0[j], amp1[j]))
                     if v > pk[j]:
-                        v = C * _pred_max(j, s0, d0, s1, d1, h, cs, hthr, z0, n0, z1, n1, cw, lw)
+                        v = C * _pred_max(j, (s0, d0, s1, d1), h, cs, hthr, start, end, scr)
                         if v > pk[j]:
                             pk[j] = v
             t = t + h
@@ -1253,13 +1348,12 @@ def run(y0, S0, p, tab, t_eval, cfg, stop, Y, PT, ST, Sout, FS):
                 tau = h
             else:
                 tau = min(h, max(tcross + _overshoot(tcross, cs.lam, cs.reps, cs.nrep), 1e-12))
-                _do_step(tau, z0, n0, cs, p, thr, cf, W, z1, x1, y1, f1, n1, g0, g1, g2, o0, o1, ST, mid, J, cp, zf)
+                _do_step(tau, start, cs, p, thr, mid, end, scr, ST)
             crossed = False
             j = -1
             pin = -1
             for _outer in range(64):
-                kk, tk, kd = _check_step(cs, tau, e0, e1, g0, g1, o0, o1, thr / tau, z0, n0, z1, n1, tol, mrel, pin,
-                                         cw, lw, ST, nper)
+                kk, tk, kd = _check_step(cs, tau, start, end, thr / tau, tol, mrel, pin, scr, ST, nper)
                 if kk < 0:
                     break  # nothing (else) crosses on [0, tau]
                 tk_ = (cs.S >> kk) & 1 == 1
@@ -1282,7 +1376,7 @@ def run(y0, S0, p, tab, t_eval, cfg, stop, Y, PT, ST, Sout, FS):
                 if tn > 0.0 and (kk == pin or kd != 1 or not _wrong_sign(g0[kk], tk_, tol)):
                     tau = tn
                     pin = -1
-                    _do_step(tau, z0, n0, cs, p, thr, cf, W, z1, x1, y1, f1, n1, g0, g1, g2, o0, o1, ST, mid, J, cp, zf)
+                    _do_step(tau, start, cs, p, thr, mid, end, scr, ST)
                     continue
                 # bracket [0, tau] for kk
                 j = kk
@@ -1306,7 +1400,7 @@ def run(y0, S0, p, tab, t_eval, cfg, stop, Y, PT, ST, Sout, FS):
                 nslow = 0
                 for _it in range(nmax):
                     tau = tg
-                    _do_step(tau, z0, n0, cs, p, thr, cf, W, z1, x1, y1, f1, n1, g0, g1, g2, o0, o1, ST, mid, J, cp, zf)
+                    _do_step(tau, start, cs, p, thr, mid, end, scr, ST)
                     last = tau
                     ev = g0[j]
                     dv = g1[j]
@@ -1337,8 +1431,7 @@ def run(y0, S0, p, tab, t_eval, cfg, stop, Y, PT, ST, Sout, FS):
                     ST[ST_ROOT_FAIL] += 1
                     if last != hi_b:
                         tau = hi_b
-                        _do_step(tau, z0, n0, cs, p, thr, cf, W, z1, x1, y1, f1, n1, g0, g1, g2, o0, o1, ST, mid, J,
-                                 cp, zf)
+                        _do_step(tau, start, cs, p, thr, mid, end, scr, ST)
                 pin = j
             else:
                 ST[ST_UNRESOLVED] += 1
@@ -1366,7 +1459,7 @@ def run(y0, S0, p, tab, t_eval, cfg, stop, Y, PT, ST, Sout, FS):
                     _, hi = _herm_extrema(s0, d0, s1, d1, tau)
                     v = C * (hi + max(amp0[jj], amp1[jj]))
                     if v > pk[jj]:
-                        v = C * _pred_max(jj, s0, d0, s1, d1, tau, cs, thr / tau, z0, n0, z1, n1, cw, lw)
+                        v = C * _pred_max(jj, (s0, d0, s1, d1), tau, cs, thr / tau, start, end, scr)
                         if v > pk[jj]:
                             pk[jj] = v
             t = t + tau
