@@ -47,6 +47,8 @@ def model_based_agents(scenario: str) -> tuple:
         ``("pd", "lqr")``, or for a real-stiffness scenario ``("hold", "gated")``.
     """
     return REAL_STIFFNESS_AGENTS.get(scenario, ("pd", "lqr"))
+
+
 #: the shipped PPO models (``agents/models/``, package data; :func:`agents.models_dir`)
 MODELS_DIR = models_dir()
 

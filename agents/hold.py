@@ -2,7 +2,7 @@
 
 In the stiff limit each satellite sits at the vertex of the V-shaped potential of its tether pair:
 its pitch relative to the tether line, alpha_i - beta, is the tilt phi_i that the pair's
-differential length sets (the rattle about the vertex is of order 1e-4 rad at C = 1e8). The pair
+differential length sets (the rattle about the vertex shrinks as C grows). The pair
 therefore places each satellite's attitude directly. This law places it near the local vertical:
 
     phi_i = -line_gain * beta - rate_gain * alpha_i'        (rad; alpha_i', beta' in rad per rad of orbit)
@@ -57,7 +57,7 @@ def peak_pitch_floor(params, l: float, theta0: float, rate0: float) -> float:
     params : SystemParams
         The system (k, g, Ir1, Ir2).
     l : float
-        Separation, L_ref (the equilibrium one; it changes by the strain only, order 1e-6 at C = 1e8).
+        Separation, L_ref (the equilibrium one; in the stiff limit it changes by the strain only).
     theta0 : float
         Initial whole-system pitch theta_c, rad.
     rate0 : float

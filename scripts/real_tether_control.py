@@ -46,6 +46,7 @@ def parse_args(argv=None):
 def run_case(agent: str, C: float, lt0: float, args) -> dict:
     """One agent on one case: a dict of the table's entries (or ``error``)."""
     import agents as agents_pkg
+    from agents.hold import peak_pitch_floor
     from agents.rollout import run_episodes
     from twinsat_gym import SystemParams
     from twinsat_gym.envs.vector_env import TwinSatVectorEnv
@@ -67,11 +68,19 @@ def run_case(agent: str, C: float, lt0: float, args) -> dict:
     valid = ep.valid()  # (T+1, n)
     pitch = np.degrees(np.abs(ep.state[..., :3])).max(axis=2)
     peak = np.where(valid, pitch, 0.0).max(axis=0)
+    y = ep.state[0]  # the floor no internal-force controller goes below, from each episode's start
+    i_d = y[:, 3] ** 2 / params.k
+    i_t = 1.0 + 1.0 / params.g + i_d
+    floor = np.degrees([peak_pitch_floor(params, float(y[i, 3]), float(th), float(thd)) for i, (th, thd) in
+                        enumerate(zip((y[:, 0] + y[:, 1] / params.g + i_d * y[:, 2]) / i_t,
+                                      (y[:, 4] + y[:, 5] / params.g + i_d * y[:, 6]) / i_t, strict=True))])
     tension = C * np.maximum(ep.strain, 0.0).max(axis=2)
     t_peak = float(np.where(valid, tension, 0.0).max())
     eq = float(C * np.maximum(ep.strain[0], 0.0).max())  # the equilibrium tension (first sample, before the kick acts)
     return {"survived": int((~ep.terminated).sum()), "n": ep.n, "median": float(np.median(peak)),
-            "max": float(peak.max()), "tension": t_peak, "eq_tension": eq, "wall": wall}
+            "max": float(peak.max()), "tension": t_peak, "eq_tension": eq, "wall": wall,
+            "floor": float(np.median(floor)), "ratio_min": float(np.min(peak / floor)),
+            "ratio_median": float(np.median(peak / floor))}
 
 
 def main(argv=None) -> int:
@@ -84,17 +93,20 @@ def main(argv=None) -> int:
           f"{args.steps_per_orbit} steps per orbit, "
           f"{args.episodes} episodes x {args.orbits:g} orbits, "
           f"seeds {args.seed}..{args.seed + args.episodes - 1}; peak tension: largest sampled (step-end) tension, "
-          "dimensionless (lambda = C eps)\n")
-    print("| agent | l_t0 | survived | peak pitch median, deg | peak pitch max, deg | peak tension | wall, s |")
-    print("|---|---|---|---|---|---|---|")
+          "dimensionless (lambda = C eps); floor: agents.hold.peak_pitch_floor of each episode's start, median, "
+          "and each episode's peak over it, smallest and median\n")
+    print("| agent | l_t0 | survived | peak pitch median, deg | peak pitch max, deg | peak tension | floor median, deg | "
+          "peak / floor, min / median | wall, s |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for lt in lts:
         for name in names:
             r = run_case(name, args.C, lt, args)
             if "error" in r:
-                print(f"| {name} | {lt:g} | cannot be designed: {r['error']} | | | | |", flush=True)
+                print(f"| {name} | {lt:g} | cannot be designed: {r['error']} | | | | | | |", flush=True)
                 continue
             print(f"| {name} | {lt:g} | {r['survived']}/{r['n']} | {r['median']:.2f} | {r['max']:.2f} | "
-                  f"{r['tension']:.0f} | {r['wall']:.0f} |", flush=True)
+                  f"{r['tension']:.0f} | {r['floor']:.3f} | {r['ratio_min']:.2f} / {r['ratio_median']:.2f} | "
+                  f"{r['wall']:.0f} |", flush=True)
     return 0
 
 

@@ -128,7 +128,7 @@ def test_held_rigid_model_closed_forms():
     ev = held_rigid_poles(STIFF, 1.8, 1.0, 0.3)
     assert np.allclose(sorted(ev[np.abs(ev.imag) > 0].imag), [-math.sqrt(3.0), math.sqrt(3.0)])
     assert np.allclose(ev[np.abs(ev.imag) > 0].real, 0.0, atol=1e-12)
-    # rate_gain -> 0: alpha = (1 - k) beta held rigidly, undamped at 3 (I_d - S (1 - k)) / (I_d + 2 (1 - k))
+    # rate_gain -> 0: alpha = (1 - k) beta held rigidly, undamped at omega^2 = 3 (I_d - S (1 - k)) / (I_d + 2 (1 - k))
     ev = held_rigid_poles(STIFF, 1.8, 0.7, 1e-6)
     slow = ev[np.abs(ev.imag) > 0]
     assert abs(slow[0].imag) == pytest.approx(math.sqrt(3 * (i_d - 2 * 0.3) / (i_d + 2 * 0.3)), rel=1e-3)
