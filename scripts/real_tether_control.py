@@ -95,8 +95,8 @@ def main(argv=None) -> int:
           f"seeds {args.seed}..{args.seed + args.episodes - 1}; peak tension: largest sampled (step-end) tension, "
           "dimensionless (lambda = C eps); floor: agents.hold.peak_pitch_floor of each episode's start, median, "
           "and each episode's peak over it, smallest and median\n")
-    print("| agent | l_t0 | survived | peak pitch median, deg | peak pitch max, deg | peak tension | floor median, deg | "
-          "peak / floor, min / median | wall, s |")
+    print("| agent | l_t0 | survived | peak pitch median, deg | peak pitch max, deg | peak tension | "
+          "floor median, deg | peak / floor, min / median | wall, s |")
     print("|---|---|---|---|---|---|---|---|---|")
     for lt in lts:
         for name in names:
