@@ -24,8 +24,10 @@ perturbation   wrapper and meaning of the level                         levels (
 Level 0 (1 for ``stiffness``) is the unperturbed env, played once and shared by the perturbations.
 
 Agents (:data:`AGENTS`): passive, pd, lqr, mpc (needs ``twinsat_gym[control]``; skipped with a
-note without it), robust (the multi-model LQR, :mod:`.robust_lqr`) and the shipped PPO model of the
-case when there is one (``agents/models``). Model-based agents read the design parameters through
+note without it), robust (the multi-model LQR, :mod:`.robust_lqr`), the attitude hold and the gated
+tilt agent (:mod:`.hold`, :mod:`.gated`) and the shipped PPO model of the case when there is one
+(``agents/models``). A model-based agent whose design does not apply to a case (its ``ValueError``:
+PD and LQR at real stiffness, the tilt agents in offset mode) is skipped there with the reason. Model-based agents read the design parameters through
 the wrapper chain, so under ``stiffness`` they are designed on the nominal model.
 
 Metrics per episode: survival, peak pitch (max over the episode of |alpha1|, |alpha2|, |beta|,
@@ -72,7 +74,7 @@ NEUTRAL = {"noise": 0.0, "delay": 0, "bias": 0.0, "impulse": 0.0, "stiffness": 1
 #: cases (scenario, action mode): the shipped unstable scenarios; --quick runs the first. On ``eccentric``
 #: the LQR is the periodic one, and MPC and the robust LQR do not apply (skipped, with the reason)
 CASES = (("short-tether", "length"), ("small-offset", "offset"), ("soft-tether", "length"), ("eccentric", "length"))
-AGENTS = ("passive", "pd", "lqr", "mpc", "robust", "ppo")
+AGENTS = ("passive", "pd", "lqr", "mpc", "robust", "hold", "gated", "ppo")
 METRICS = ("survived", "peak_pitch_deg", "effort", "slack_fraction", "saturation")
 METRIC_HEAD = {"survived": "survival", "peak_pitch_deg": "peak pitch deg", "effort": "effort",
                "slack_fraction": "slack frac", "saturation": "saturation"}
@@ -404,8 +406,8 @@ def run_suite(cases, agent_names, perturbations, episodes: int, seed: int, max_o
         probe = gym.make("TwinSat-v0", **kw)
         steps = int(probe.unwrapped.max_steps)
         cache = {}  # the robust design, made once per case
-        for name in list(names):  # agents that do not apply to the case (mpc, robust on an elliptic orbit)
-            if name in ("mpc", "robust"):
+        for name in list(names):  # model-based agents that do not apply to the case (mpc and robust on an
+            if name not in ("passive", "ppo"):  # elliptic orbit, pd and lqr at real stiffness, hold in offset mode)
                 try:
                     make_policies(name, [probe], model, cache)
                 except ValueError as exc:

@@ -317,6 +317,30 @@ def robustness_table() -> str:
     return "\n".join(lines) + "\n"
 
 
+REAL_ROBUSTNESS_AGENTS = ("passive", "hold", "gated", "ppo")
+
+
+def robustness_real_table() -> str:
+    """The real-stiffness case (``robustness-real/robustness.csv``): survival and mean peak pitch at
+    every level of each perturbation, per agent."""
+    d = {(r["agent"], r["perturbation"], float(r["level"]), r["metric"]): float(r["mean"])
+         for r in read_csv("robustness-real/robustness.csv")}
+    lines = ["| perturbation | level | " + " | ".join(REAL_ROBUSTNESS_AGENTS) + " |",
+             "|---|---|" + "---|" * len(REAL_ROBUSTNESS_AGENTS)]
+    for pert in PERTURBATIONS:
+        levels = sorted({k[2] for k in d if k[1] == pert}, reverse=pert == "stiffness")
+        for lv in levels:
+            cells = []
+            for a in REAL_ROBUSTNESS_AGENTS:
+                if (a, pert, lv, "survived") not in d:
+                    cells.append("–")
+                    continue
+                surv = d[(a, pert, lv, "survived")]
+                cells.append(pct(surv) + ("" if surv == 0 else f", {d[(a, pert, lv, 'peak_pitch_deg')]:.2f}°"))
+            lines.append(f"| {pert} | {lv:g} {UNITS[pert]} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def robustness_delay_table() -> str:
     """Survival against the action delay for the linear agents (and PPO), per case."""
     d = robustness_rows()
@@ -493,6 +517,7 @@ TABLES = [  # (page, marker name, its table from the data)
     ("docs/rl.md", "rl-real-aggregate", lambda: rl_aggregate_table("rl-benchmark-real", ref="hold")),
     ("docs/rl.md", "rl-real-cost", rl_real_cost_table),
     ("docs/real-tethers.md", "rl-real-table", rl_real_table),
+    ("docs/real-tethers.md", "robustness-real", robustness_real_table),
     ("docs/baselines.md", "robustness-survival", robustness_table),
     ("docs/baselines.md", "robustness-delay", robustness_delay_table),
     ("docs/baselines.md", "robustness-delay-prediction", robustness_delay_prediction_table),

@@ -86,3 +86,13 @@ def test_robustness_suite_skips_agents_that_do_not_apply_and_says_why():
     assert any(n.startswith("robust skipped") and "eccentricity" in n for n in r["notes"])
     if "mpc" not in " ".join(r["notes"]):  # without the control extra mpc is skipped for that reason instead
         pytest.fail(f"no note on mpc: {r['notes']}")
+
+
+def test_robustness_suite_at_real_stiffness_skips_the_linear_designs_and_runs_the_tilt_agents():
+    r = robustness.run_suite([("stiff-short-tether", "length")], ["passive", "pd", "lqr", "hold", "gated"],
+                             ["delay"], episodes=1, seed=0, max_orbits=0.2, quick=True,
+                             progress=False)["stiff-short-tether:length"]
+    assert r["agents"] == ["passive", "hold", "gated"]
+    for name in ("pd", "lqr"):
+        assert any(n.startswith(f"{name} skipped") and "Nyquist" in n for n in r["notes"]), r["notes"]
+    assert ("hold", "delay", 5) in r["cells"]
