@@ -27,8 +27,9 @@ Agents (:data:`AGENTS`): passive, pd, lqr, mpc (needs ``twinsat_gym[control]``; 
 note without it), robust (the multi-model LQR, :mod:`.robust_lqr`), the attitude hold and the gated
 tilt agent (:mod:`.hold`, :mod:`.gated`) and the shipped PPO model of the case when there is one
 (``agents/models``). A model-based agent whose design does not apply to a case (its ``ValueError``:
-PD and LQR at real stiffness, the tilt agents in offset mode) is skipped there with the reason. Model-based agents read the design parameters through
-the wrapper chain, so under ``stiffness`` they are designed on the nominal model.
+PD and LQR at real stiffness, the tilt agents in offset mode) is skipped there with the reason.
+Model-based agents read the design parameters through the wrapper chain, so under ``stiffness``
+they are designed on the nominal model.
 
 Metrics per episode: survival, peak pitch (max over the episode of |alpha1|, |alpha2|, |beta|,
 deg), effort (RMS normalized command), slack fraction (fraction of samples with a slack tether:
