@@ -198,8 +198,10 @@ class Scratch(NamedTuple):
         The fast modes' coupling (:func:`_midpoint_coupling`).
     zf : (8,) complex128
         A mode vector in complex form.
-    cw : (4, 8) complex128, lw : (8,) complex128
-        The unresolved modes' amplitudes and eigenvalues in the strain predictions.
+    cw : (4, 8) complex128
+        The unresolved modes' amplitudes in the strain predictions.
+    lw : (8,) complex128
+        Their eigenvalues.
     """
 
     cf: np.ndarray
