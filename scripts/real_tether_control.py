@@ -38,6 +38,9 @@ def parse_args(argv=None):
     ap.add_argument("--steps-per-orbit", type=int, default=100, help="control steps per orbit (default 100)")
     ap.add_argument("--slew-orbits", type=float, default=None,
                     help="actuator slew: orbits to cross the whole action range (default: the env's, 0.02)")
+    ap.add_argument("--preset", default=None,
+                    help="a real hardware preset (twinsat_gym.presets.REAL_SYSTEMS) instead of the nominal system "
+                    "at --C; --lt0 then replaces its tether length")
     ap.add_argument("--tether-damping", type=float, default=0.0,
                     help="Kelvin-Voigt tether damping c, units of 1/Omega (default 0, the paper's elastic tether)")
     return ap.parse_args(argv)
@@ -51,7 +54,13 @@ def run_case(agent: str, C: float, lt0: float, args) -> dict:
     from twinsat_gym import SystemParams
     from twinsat_gym.envs.vector_env import TwinSatVectorEnv
 
-    params = SystemParams(C=C, lt0=lt0, tether_damping=args.tether_damping)
+    if args.preset is None:
+        params = SystemParams(C=C, lt0=lt0, tether_damping=args.tether_damping)
+    else:
+        from twinsat_gym.presets import real_system
+
+        params = real_system(args.preset).params().replace(lt0=lt0, tether_damping=args.tether_damping)
+    C = float(params.C)
     slew = {} if args.slew_orbits is None else {"slew_orbits": args.slew_orbits}
     venv = TwinSatVectorEnv(args.episodes, params=params, action_mode="length", max_orbits=args.orbits,
                             length_range=args.length_range, steps_per_orbit=args.steps_per_orbit, **slew)
@@ -88,7 +97,8 @@ def main(argv=None) -> int:
     lts = [float(v) for v in args.lt0.split(",")]
     names = [a.strip() for a in args.agents.split(",") if a.strip()]
     print("command: " + " ".join(shlex.quote(a) for a in [sys.executable, *sys.argv]))
-    print(f"C = {args.C:g}, tether_damping = {args.tether_damping:g}, length_range = {args.length_range:g}, "
+    system = f"preset {args.preset}" if args.preset else f"C = {args.C:g}"
+    print(f"{system}, tether_damping = {args.tether_damping:g}, length_range = {args.length_range:g}, "
           f"slew_orbits = {'default' if args.slew_orbits is None else f'{args.slew_orbits:g}'}, "
           f"{args.steps_per_orbit} steps per orbit, "
           f"{args.episodes} episodes x {args.orbits:g} orbits, "
