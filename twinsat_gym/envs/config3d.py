@@ -33,6 +33,7 @@ from .config import (
     OBS_RATE_SCALE,
     EnvArg,
 )
+from .engine import refuse_nonfinite_action
 from .registration import ENV3D_ID
 from .step3d import SPEC3D, SYSTEM3D, check_state3d, observe_rows3d, start_rows3d, step_rows3d, step_rows3d_parallel
 
@@ -663,9 +664,7 @@ class Engine3D:
         A = self.actions(actions)
         ended = self._kernel(A, self.systems, self.spec, record, obs)
         if ended < 0:
-            bad = -1 - ended
-            where = "action" if self.single else f"actions[{bad}]"
-            raise ValueError(f"{where}={A[bad]!r} holds NaN or inf; allowed are finite values (clipped to [-1, 1])")
+            refuse_nonfinite_action(A, -1 - ended, self.single)
         return ended
 
     def info(self, record: np.ndarray, k=None) -> dict:

@@ -100,6 +100,22 @@ def step_info(fields, theta, shape: tuple) -> dict:
             "jacobi": fields[_JACOBI], "cost_terms": fields[_COST]}
 
 
+
+def refuse_nonfinite_action(A, bad: int, single: bool):
+    """Raise the ``ValueError`` for row ``bad`` of the actions ``A`` holding NaN or inf (both engines).
+
+    Parameters
+    ----------
+    A : (n, m) array
+        The actions as the kernel received them.
+    bad : int
+        The row the kernel refused.
+    single : bool
+        The single env (the message says ``action``, not ``actions[bad]``).
+    """
+    where = "action" if single else f"actions[{bad}]"
+    raise ValueError(f"{where}={A[bad]!r} holds NaN or inf; allowed are finite values (clipped to [-1, 1])")
+
 class Engine:
     """``n`` rows of twin-satellite systems stepped by one compiled call.
 
@@ -324,8 +340,7 @@ class Engine:
 
     def _refuse(self, A, bad: int):
         """The ``ValueError`` for row ``bad`` of the actions ``A`` holding NaN or inf."""
-        where = "action" if self.single else f"actions[{bad}]"
-        raise ValueError(f"{where}={A[bad]!r} holds NaN or inf; allowed are finite values (clipped to [-1, 1])")
+        refuse_nonfinite_action(A, bad, self.single)
 
     def info(self, record: np.ndarray, k=None) -> dict:
         """The ``info`` of a step of every row.

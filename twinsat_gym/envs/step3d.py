@@ -22,7 +22,7 @@ from ..jit import jit
 from ..spatial.model import NQ, NSTATE, energy, tether_state
 from ..spatial.params import N_PARAMS, P_L0
 from ..spatial.rk4 import rk4_ramp
-from .step_kernels import first_bad_row
+from .step_kernels import count_ended, first_bad_row
 
 #: most actuated entries (the action dimension of ``length+offset``)
 MAX_ACTIONS = 8
@@ -285,16 +285,6 @@ def step_row3d(r, actions, systems, spec, record, obs):
     observe_row3d(r, systems, spec, obs)
 
 
-@jit(internal=True)
-def _ended(record):
-    """Number of rows that terminated or were truncated."""
-    n = 0
-    for r in range(record.shape[0]):
-        if record[r].terminated or record[r].truncated:
-            n += 1
-    return n
-
-
 @jit
 def step_rows3d(actions, systems, spec, record, obs):
     """One control step of every row, on one thread.
@@ -324,7 +314,7 @@ def step_rows3d(actions, systems, spec, record, obs):
     sp = spec[0]
     for r in range(systems.shape[0]):
         step_row3d(r, actions, systems, sp, record, obs)
-    return _ended(record)
+    return count_ended(record)
 
 
 @jit(parallel=True)
@@ -346,7 +336,7 @@ def step_rows3d_parallel(actions, systems, spec, record, obs):
         return -1 - bad
     for r in prange(systems.shape[0]):
         step_row3d(r, actions, systems, spec[0], record, obs)
-    return _ended(record)
+    return count_ended(record)
 
 
 @jit

@@ -463,8 +463,18 @@ def _tile_bounds(systems, order):
 
 
 @jit(splice=True)
-def _ended(record):
-    """Number of rows that terminated or were truncated."""
+def count_ended(record):
+    """Number of rows of a step record that terminated or were truncated (both env kernels).
+
+    Parameters
+    ----------
+    record : (n,) STEP or STEP3D
+        The step's record.
+
+    Returns
+    -------
+    int
+    """
     n = 0
     for r in range(record.shape[0]):
         if record[r].terminated or record[r].truncated:
@@ -509,7 +519,7 @@ def step_rows(actions, systems, spec, record, obs, order):
     post = np.empty(1, dtype=POST)
     for t in range(nt):
         step_tile(actions, systems, spec[0], record, obs, order[bounds[t]:bounds[t + 1]], lanes[0], post[0])
-    return _ended(record)
+    return count_ended(record)
 
 
 @jit(parallel=True)
@@ -533,7 +543,7 @@ def step_rows_parallel(actions, systems, spec, record, obs, order):
     nt, bounds = _tile_bounds(systems, order)
     for t in prange(nt):
         _tile_task(actions, systems, spec[0], record, obs, order[bounds[t]:bounds[t + 1]])
-    return _ended(record)
+    return count_ended(record)
 
 
 @jit(internal=True)
@@ -725,6 +735,6 @@ def new_record(n: int) -> np.ndarray:
     return np.empty(n, dtype=STEP)
 
 
-__all__ = ["MAX_ACTIONS", "POST", "SETUP", "SPEC", "STEP", "SYSTEM", "autoreset_rows", "command_lanes",
+__all__ = ["MAX_ACTIONS", "POST", "SETUP", "SPEC", "STEP", "SYSTEM", "autoreset_rows", "command_lanes", "count_ended",
            "first_bad_row", "install_row", "new_record", "observe_row", "observe_rows", "outcome_lanes", "refresh_row",
            "start_rows", "step_rows", "step_rows_parallel", "step_tile", "store_lanes", "undo_nonfinite"]
