@@ -183,6 +183,31 @@ class StepEnd(NamedTuple):
     osc: NodeOscillation
 
 
+class EventOutput(NamedTuple):
+    """What :func:`run` writes (arrays filled in place; in :func:`run_batch` each with a leading axis
+    over the systems).
+
+    Attributes
+    ----------
+    Y : (n, 8) float64
+        The states at ``t_eval``.
+    PT : (n - 1, 4) float64
+        The peak tension per tether between consecutive samples.
+    ST : (N_STATS,) int64
+        The counters (:data:`STAT_NAMES`, accumulated; ``ST[ST_STATUS]`` the status code).
+    Sout : (1,) int64
+        The final contact set.
+    FS : (N_FS,) float64
+        The time with some, all and any tethers slack (accumulated, rad).
+    """
+
+    Y: np.ndarray
+    PT: np.ndarray
+    ST: np.ndarray
+    Sout: np.ndarray
+    FS: np.ndarray
+
+
 class Scratch(NamedTuple):
     """Work arrays of one integration.
 
@@ -1150,7 +1175,7 @@ def _overshoot(tc, lam, reps, nrep):
 
 
 @jit
-def run(y0, S0, p, tab, t_eval, cfg, stop, Y, PT, ST, Sout, FS):
+def run(y0, S0, p, tab, t_eval, cfg, stop, out):
     """The compiled integrator (:func:`integrate` is its Python entry).
 
     Parameters
@@ -1170,17 +1195,15 @@ def run(y0, S0, p, tab, t_eval, cfg, stop, Y, PT, ST, Sout, FS):
         :func:`settings`.
     stop : (3,) float64
         Stop criteria checked at the samples (angle limit rad, breaking strain, minimum separation).
-    Y, PT, ST, Sout, FS :
-        Out: states (n, 8) at ``t_eval``, peak tension per tether between samples (n - 1, 4),
-        counters (:data:`STAT_NAMES`, accumulated
-        ``ST[ST_STATUS]`` the status code), the final
-        contact set (1,), time with some / all / any tethers slack (:data:`N_FS`,, accumulated).
+    out : EventOutput
+        Out: the samples, peak tensions, counters, final contact set and slack times.
 
     Returns
     -------
     int
         Number of samples written.
     """
+    Y, PT, ST, Sout, FS = out.Y, out.PT, out.ST, out.Sout, out.FS
     h_max = cfg[CFG_H_MAX]
     thr = cfg[CFG_THR]
     tol = cfg[CFG_TOL]
@@ -1524,7 +1547,7 @@ def run(y0, S0, p, tab, t_eval, cfg, stop, Y, PT, ST, Sout, FS):
 
 
 @jit(parallel=True)
-def run_batch(Y0, S0, p, tab, t_eval, cfg, stop, Y, PT, ST, Sout, FS, n_done):
+def run_batch(Y0, S0, p, tab, t_eval, cfg, stop, out, n_done):
     """:func:`run` for many initial states of one system on numba's threads (``prange``).
 
     Parameters
@@ -1535,12 +1558,14 @@ def run_batch(Y0, S0, p, tab, t_eval, cfg, stop, Y, PT, ST, Sout, FS, n_done):
         Initial contact sets (-1: from the strain signs).
     p, tab, t_eval, cfg, stop :
         As for :func:`run` (shared).
-    Y, PT, ST, Sout, FS, n_done :
-        Out, one row per system: (m, n, 8), (m, n - 1, 4), (m, N_STATS), (m,), (m, N_FS) and the
-        samples written (m,).
+    out : EventOutput
+        Out, one row per system: Y (m, n, 8), PT (m, n - 1, 4), ST (m, N_STATS), Sout (m,), FS (m, N_FS).
+    n_done : (m,) int64
+        Out: the samples written per system.
     """
     for b in prange(Y0.shape[0]):
-        n_done[b] = run(Y0[b], S0[b], p, tab, t_eval, cfg, stop, Y[b], PT[b], ST[b], Sout[b:b + 1], FS[b])
+        n_done[b] = run(Y0[b], S0[b], p, tab, t_eval, cfg, stop,
+                        EventOutput(out.Y[b], out.PT[b], out.ST[b], out.Sout[b:b + 1], out.FS[b]))
 
 
 # ------------------------------------------------------------------------------------------- Python side
@@ -1704,7 +1729,7 @@ def integrate(params: SystemParams, y0, t_eval, Y, S0: int = -1, stop=None,
     ST = np.zeros(N_STATS, np.int64)
     Sout = np.zeros(1, np.int64)
     FS = np.zeros(N_FS)
-    n = run(np.ascontiguousarray(y0, dtype=float), int(S0), p, tab, t_eval, cfg, stop, Y, PT, ST, Sout, FS)
+    n = run(np.ascontiguousarray(y0, dtype=float), int(S0), p, tab, t_eval, cfg, stop, EventOutput(Y, PT, ST, Sout, FS))
     stats = {k: int(v) for k, v in zip(STAT_NAMES, ST, strict=True)}
     total = FS[FS_TOTAL]
     return EventRun(n_done=int(n), status=int(ST[ST_STATUS]), final_set=int(Sout[0]), peak=PT[:max(n - 1, 0)],
@@ -1782,7 +1807,7 @@ def integrate_batch(params: SystemParams, Y0, t_eval, S0=None, stop=None,
     FS = np.zeros((m, N_FS))
     n_done = np.zeros(m, np.int64)
     run_batch(Y0, S0, params.as_array(), modal_tables(params), t_eval, settings(params.C, steps_per_orbit, max_steps),
-              stop, Y, PT, ST, Sout, FS, n_done)
+              stop, EventOutput(Y, PT, ST, Sout, FS), n_done)
     total = FS[:, FS_TOTAL]
     frac = np.divide(FS[:, FS_SOME_SLACK], total, out=np.zeros(m), where=total > 0)
     return EventBatch(state=Y, n_done=n_done, status=ST[:, ST_STATUS].copy(), final_set=Sout, peak=PT, stats=ST,
