@@ -173,7 +173,7 @@ class AttitudeHoldPolicy(ModelBasedPolicy):
             raise ValueError(f"hold_deg={hold_deg!r} is outside the allowed range [0, 45]")
         l_e = float(self.x_eq[3])
         self._tilt_unit, self.box_tilt = tilt_actuation(sp, l_e, "hold")
-        i_t, kappa, _ = rigid_pitch_model(sp.params, l_e)
+        _, kappa, _ = rigid_pitch_model(sp.params, l_e)
         i_d = l_e * l_e / float(sp.params.k)
         s = kappa / 3.0 + i_d
         lo = 1.0 - i_d / s if s > 0.0 else -math.inf
